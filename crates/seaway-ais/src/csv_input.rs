@@ -159,6 +159,8 @@ pub const CSV_BAD_POSITION: &str = "csv_bad_position";
 #[derive(Debug, Default)]
 pub struct CsvOutput {
     pub rows: u64,
+    /// The read error that ended the file early (a truncated gzip stream, say).
+    pub io_error: Option<String>,
     pub schema: &'static str,
     pub rejected: BTreeMap<&'static str, u64>,
 }
@@ -212,6 +214,10 @@ pub fn read_csv<R: Read>(
         match rdr.read_byte_record(&mut rec) {
             Ok(false) => break,
             Ok(true) => {}
+            Err(e) if matches!(e.kind(), csv::ErrorKind::Io(_)) => {
+                out.io_error = Some(format!("input ends early at row {}: {e}", out.rows + 1));
+                break;
+            }
             Err(_) => {
                 out.rows += 1;
                 *out.rejected.entry(CSV_MALFORMED).or_default() += 1;

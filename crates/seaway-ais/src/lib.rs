@@ -8,6 +8,7 @@
 //! [`import`] runs the whole pipeline over files and directories; [`synth`] generates the
 //! embedded default traffic of the default region in the same format.
 
+pub mod bench;
 pub mod bits;
 pub mod clean;
 pub mod csv_input;

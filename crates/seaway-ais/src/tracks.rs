@@ -67,6 +67,9 @@ pub enum TracksError {
 pub struct TracksMeta {
     pub interval_s: Option<f64>,
     pub source: Option<String>,
+    /// Further `seaway.*` entries: `seaway.config` (the resolved config, JSON) and
+    /// `seaway.summary` (the import or generator summary, JSON).
+    pub extra: std::collections::BTreeMap<String, String>,
 }
 
 const ROW_GROUP: usize = 1 << 20;
@@ -82,6 +85,9 @@ pub fn write_tracks(path: &Path, tracks: &[Track], meta: &TracksMeta) -> Result<
     }
     if let Some(s) = &meta.source {
         kv.push(KeyValue::new("seaway.source".into(), s.clone()));
+    }
+    for (k, v) in &meta.extra {
+        kv.push(KeyValue::new(k.clone(), v.clone()));
     }
     let props = Arc::new(
         WriterProperties::builder()
@@ -194,6 +200,10 @@ pub fn read_tracks(path: &Path) -> Result<(Vec<Track>, TracksMeta), TracksError>
             match (e.key.as_str(), &e.value) {
                 ("seaway.interval_s", Some(v)) => meta.interval_s = v.parse().ok(),
                 ("seaway.source", Some(v)) => meta.source = Some(v.clone()),
+                ("seaway.schema", _) => {}
+                (k, Some(v)) if k.starts_with("seaway.") => {
+                    meta.extra.insert(k.to_string(), v.clone());
+                }
                 _ => {}
             }
         }
@@ -284,7 +294,8 @@ mod tests {
         let u = Track { track_id: 8, mmsi: 1, vessel: VesselStatic::default(), points: vec![t.points[0]] };
         let dir = std::env::temp_dir().join(format!("seaway-tracks-{}", std::process::id()));
         let path = dir.join("t.parquet");
-        let meta = TracksMeta { interval_s: Some(600.0), source: Some("test".into()) };
+        let mut meta = TracksMeta { interval_s: Some(600.0), source: Some("test".into()), ..Default::default() };
+        meta.extra.insert("seaway.config".into(), "{\"a\":1}".into());
         write_tracks(&path, &[t.clone(), u.clone()], &meta).unwrap();
         let (back, m) = read_tracks(&path).unwrap();
         assert_eq!(back, vec![t, u]);

@@ -1,1 +1,46 @@
-fn main() {}
+//! `seaway`: the command-line tool. A thin layer: parse, validate, call the library crates,
+//! print. Every `--json` output is a stable interface documented in the README.
+
+mod ais_cmd;
+mod demo;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "seaway", version, about = "Curriculum reinforcement learning for fuel-aware, safe ship navigation", long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// AIS data: decode NMEA, import CSV/NMEA into clean tracks, summarise, generate default traffic.
+    #[command(subcommand)]
+    Ais(ais_cmd::AisCommand),
+    /// Run the whole pipeline on the embedded defaults and say what it did.
+    Demo(demo::DemoArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let res = match cli.command {
+        Command::Ais(c) => ais_cmd::run(c),
+        Command::Demo(a) => demo::run(a),
+    };
+    match res {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // A closed pipe (`seaway ais decode … | head`) is not an error.
+            if e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)) {
+                return ExitCode::SUCCESS;
+            }
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
