@@ -22,7 +22,10 @@ pub struct DecodeBench {
 /// calling thread. Each pass frames lines, checks checksums, reassembles fragments and decodes
 /// every message in full; nothing is printed.
 pub fn bench_decode(data: &[u8], min_seconds: f64) -> DecodeBench {
-    let lines: Vec<&[u8]> = data.split(|&c| c == b'\n').filter(|l| !l.is_empty()).collect();
+    let lines: Vec<&[u8]> = data
+        .split(|&c| c == b'\n')
+        .filter(|l| !l.is_empty())
+        .collect();
     let mut passes = 0u64;
     let mut sentences;
     let mut messages;

@@ -39,7 +39,16 @@ impl RawFix {
         heading_deg: Option<f64>,
         status: Option<u8>,
     ) -> Self {
-        Self { mmsi, time_ms, lat_deg, lon_deg, sog_kn, cog_deg, heading_deg, status }
+        Self {
+            mmsi,
+            time_ms,
+            lat_deg,
+            lon_deg,
+            sog_kn,
+            cog_deg,
+            heading_deg,
+            status,
+        }
     }
 }
 
@@ -154,7 +163,13 @@ pub struct TrackBuilder {
 
 impl TrackBuilder {
     pub fn new(cfg: CleanConfig) -> Self {
-        Self { cfg, vessels: HashMap::new(), statics: HashMap::new(), rejected: BTreeMap::new(), fixes_in: 0 }
+        Self {
+            cfg,
+            vessels: HashMap::new(),
+            statics: HashMap::new(),
+            rejected: BTreeMap::new(),
+            fixes_in: 0,
+        }
     }
 
     pub fn reject(&mut self, reason: &'static str) {
@@ -170,7 +185,8 @@ impl TrackBuilder {
         if (f.lat_deg - 91.0).abs() < 1e-6 || (f.lon_deg - 181.0).abs() < 1e-6 {
             return self.reject(POSITION_UNAVAILABLE);
         }
-        let valid = LatLon::new(f.lat_deg, f.lon_deg).is_valid() && !(f.lat_deg == 0.0 && f.lon_deg == 0.0);
+        let valid =
+            LatLon::new(f.lat_deg, f.lon_deg).is_valid() && !(f.lat_deg == 0.0 && f.lon_deg == 0.0);
         if !valid {
             return self.reject(INVALID_POSITION);
         }
@@ -214,16 +230,25 @@ impl TrackBuilder {
         mmsis.sort_unstable();
         let cfg = &self.cfg;
         let mut vessels = std::mem::take(&mut self.vessels);
-        let work: Vec<(u32, VesselFixes)> = mmsis.iter().map(|m| (*m, vessels.remove(m).unwrap())).collect();
+        let work: Vec<(u32, VesselFixes)> = mmsis
+            .iter()
+            .map(|m| (*m, vessels.remove(m).unwrap()))
+            .collect();
         let results: Vec<(u32, Vec<Vec<TrackPoint>>, LocalStats)> = work
             .into_par_iter()
             .map(|(mmsi, mut v)| {
-                let mut st = LocalStats { duplicates: v.compact(), ..Default::default() };
+                let mut st = LocalStats {
+                    duplicates: v.compact(),
+                    ..Default::default()
+                };
                 let segs = clean_vessel(&v.fixes, cfg, &mut st);
                 (mmsi, segs, st)
             })
             .collect();
-        let mut stats = CleanStats { fixes_in: self.fixes_in, ..Default::default() };
+        let mut stats = CleanStats {
+            fixes_in: self.fixes_in,
+            ..Default::default()
+        };
         let mut tracks = Vec::new();
         for (mmsi, segs, st) in results {
             *self.rejected.entry(DUPLICATE).or_default() += st.duplicates;
@@ -234,10 +259,20 @@ impl TrackBuilder {
             stats.fixes_kept += st.kept;
             let vessel = self.statics.get(&mmsi).cloned().unwrap_or_default();
             for points in segs {
-                tracks.push(Track { track_id: tracks.len() as u64 + 1, mmsi, vessel: vessel.clone(), points });
+                tracks.push(Track {
+                    track_id: tracks.len() as u64 + 1,
+                    mmsi,
+                    vessel: vessel.clone(),
+                    points,
+                });
             }
         }
-        stats.rejected = self.rejected.iter().filter(|(_, n)| **n > 0).map(|(k, n)| (k.to_string(), *n)).collect();
+        stats.rejected = self
+            .rejected
+            .iter()
+            .filter(|(_, n)| **n > 0)
+            .map(|(k, n)| (k.to_string(), *n))
+            .collect();
         (tracks, stats)
     }
 }
@@ -276,7 +311,9 @@ fn clean_vessel(fixes: &[Fix], cfg: &CleanConfig, st: &mut LocalStats) -> Vec<Ve
             cur.push(*f);
             continue;
         }
-        let next_ok = fixes.get(i + 1).is_some_and(|n| n.t - last.t <= cfg.gap_ms && implied_kn(last, n) <= cfg.max_speed_kn);
+        let next_ok = fixes
+            .get(i + 1)
+            .is_some_and(|n| n.t - last.t <= cfg.gap_ms && implied_kn(last, n) <= cfg.max_speed_kn);
         if next_ok || cur.len() > 1 && fixes.get(i + 1).is_none() {
             st.speed_jumps += 1; // a spike: this fix alone is wrong
         } else if cur.len() == 1 {
@@ -340,7 +377,9 @@ fn lerp_angle(a: f64, b: f64, f: f64) -> f64 {
 /// Resamples sorted fixes onto the grid of multiples of `interval_ms` (UTC-aligned), along the
 /// great circle between the fixes that bracket each grid time.
 fn resample(fixes: &[Fix], interval_ms: i64) -> Vec<TrackPoint> {
-    let (Some(first), Some(last)) = (fixes.first(), fixes.last()) else { return Vec::new() };
+    let (Some(first), Some(last)) = (fixes.first(), fixes.last()) else {
+        return Vec::new();
+    };
     let mut t = first.t.div_euclid(interval_ms) * interval_ms;
     if t < first.t {
         t += interval_ms;
@@ -355,10 +394,18 @@ fn resample(fixes: &[Fix], interval_ms: i64) -> Vec<TrackPoint> {
         let a = &fixes[k];
         let b = fixes.get(k + 1).unwrap_or(a);
         let span = (b.t - a.t) as f64;
-        let f = if span > 0.0 { (t - a.t) as f64 / span } else { 0.0 };
+        let f = if span > 0.0 {
+            (t - a.t) as f64 / span
+        } else {
+            0.0
+        };
         let (pa, pb) = (a.pos(), b.pos());
         let pos = pa.interpolate(pb, f);
-        let derived_kn = if span > 0.0 { pa.distance_nm(pb) / (span / 3.6e6) } else { 0.0 };
+        let derived_kn = if span > 0.0 {
+            pa.distance_nm(pb) / (span / 3.6e6)
+        } else {
+            0.0
+        };
         let sog = match (a.sog(), b.sog()) {
             (Some(x), Some(y)) => x + (y - x) * f,
             (Some(x), None) if span == 0.0 => x,
@@ -377,7 +424,14 @@ fn resample(fixes: &[Fix], interval_ms: i64) -> Vec<TrackPoint> {
             (Some(x), None) if span == 0.0 => Some(x),
             _ => None,
         };
-        out.push(TrackPoint { time_ms: t, lat_deg: pos.lat_deg, lon_deg: pos.lon_deg, sog_kn: sog, cog_deg: cog, heading_deg: heading });
+        out.push(TrackPoint {
+            time_ms: t,
+            lat_deg: pos.lat_deg,
+            lon_deg: pos.lon_deg,
+            sog_kn: sog,
+            cog_deg: cog,
+            heading_deg: heading,
+        });
         t += interval_ms;
     }
     out
@@ -388,18 +442,33 @@ mod tests {
     use super::*;
 
     fn fix(t_min: f64, lat: f64, lon: f64, sog: Option<f64>) -> RawFix {
-        RawFix::new(219_000_001, (t_min * 60_000.0) as i64, lat, lon, sog, None, None, None)
+        RawFix::new(
+            219_000_001,
+            (t_min * 60_000.0) as i64,
+            lat,
+            lon,
+            sog,
+            None,
+            None,
+            None,
+        )
     }
 
     /// A ship at 12 kn due east along the equator: 0.2 nm per minute.
     fn eastbound(minutes: usize) -> Vec<RawFix> {
-        let deg_per_min = 0.2 / (seaway_core::geo::EARTH_RADIUS_NM.to_radians() * 0.5f64.to_radians().cos());
-        (0..minutes).map(|m| fix(m as f64, 0.5, 80.0 + m as f64 * deg_per_min, Some(12.0))).collect()
+        let deg_per_min =
+            0.2 / (seaway_core::geo::EARTH_RADIUS_NM.to_radians() * 0.5f64.to_radians().cos());
+        (0..minutes)
+            .map(|m| fix(m as f64, 0.5, 80.0 + m as f64 * deg_per_min, Some(12.0)))
+            .collect()
     }
 
     #[test]
     fn resamples_a_straight_track_at_the_interval() {
-        let mut b = TrackBuilder::new(CleanConfig { interval_ms: 10 * MS_PER_MIN, ..Default::default() });
+        let mut b = TrackBuilder::new(CleanConfig {
+            interval_ms: 10 * MS_PER_MIN,
+            ..Default::default()
+        });
         for f in eastbound(61) {
             b.push(f);
         }
@@ -409,16 +478,24 @@ mod tests {
         assert_eq!(t.points.len(), 7, "0, 10, …, 60 minutes");
         for w in t.points.windows(2) {
             assert_eq!(w[1].time_ms - w[0].time_ms, 600_000);
-            let d = LatLon::new(w[0].lat_deg, w[0].lon_deg).distance_nm(LatLon::new(w[1].lat_deg, w[1].lon_deg));
+            let d = LatLon::new(w[0].lat_deg, w[0].lon_deg)
+                .distance_nm(LatLon::new(w[1].lat_deg, w[1].lon_deg));
             assert!((d - 2.0).abs() < 0.01, "12 kn for 10 min is 2 nm, got {d}");
         }
-        assert!((t.points[3].cog_deg - 90.0).abs() < 0.1, "COG derived east: {}", t.points[3].cog_deg);
+        assert!(
+            (t.points[3].cog_deg - 90.0).abs() < 0.1,
+            "COG derived east: {}",
+            t.points[3].cog_deg
+        );
         assert_eq!(stats.fixes_kept, 61);
     }
 
     #[test]
     fn spikes_duplicates_sentinels_and_gaps() {
-        let mut b = TrackBuilder::new(CleanConfig { interval_ms: MS_PER_MIN, ..Default::default() });
+        let mut b = TrackBuilder::new(CleanConfig {
+            interval_ms: MS_PER_MIN,
+            ..Default::default()
+        });
         let mut fixes = eastbound(30);
         fixes[10].lat_deg += 0.5; // 30 nm off in a minute: a spike
         let dup = fixes[5];
@@ -442,12 +519,17 @@ mod tests {
         assert_eq!(stats.rejected[POSITION_UNAVAILABLE], 1);
         assert_eq!(stats.rejected[INVALID_POSITION], 1);
         assert_eq!(tracks[0].points.len(), 30);
-        assert!(tracks.iter().all(|t| t.points.iter().all(|p| p.lat_deg < 0.6)));
+        assert!(tracks
+            .iter()
+            .all(|t| t.points.iter().all(|p| p.lat_deg < 0.6)));
     }
 
     #[test]
     fn a_port_stay_splits_and_is_dropped() {
-        let mut b = TrackBuilder::new(CleanConfig { interval_ms: MS_PER_MIN, ..Default::default() });
+        let mut b = TrackBuilder::new(CleanConfig {
+            interval_ms: MS_PER_MIN,
+            ..Default::default()
+        });
         let mut fixes = eastbound(20);
         let moored = fixes[19];
         for m in 20..80 {

@@ -32,22 +32,54 @@ pub struct ColumnMap {
 }
 
 const FIELDS: [&str; 15] = [
-    "time", "mmsi", "lat", "lon", "sog", "cog", "heading", "status", "name", "ship_type", "length", "beam", "draught",
-    "imo", "callsign",
+    "time",
+    "mmsi",
+    "lat",
+    "lon",
+    "sog",
+    "cog",
+    "heading",
+    "status",
+    "name",
+    "ship_type",
+    "length",
+    "beam",
+    "draught",
+    "imo",
+    "callsign",
 ];
 
 /// Header aliases of the known schemas, per field, in the order of [`FIELDS`].
 const ALIASES: [&[&str]; 15] = [
-    &["basedatetime", "timestamp", "datetime", "time", "date_time", "ts", "utc"],
+    &[
+        "basedatetime",
+        "timestamp",
+        "datetime",
+        "time",
+        "date_time",
+        "ts",
+        "utc",
+    ],
     &["mmsi"],
     &["lat", "latitude"],
     &["lon", "longitude", "long", "lng"],
     &["sog", "speed"],
     &["cog", "course"],
     &["heading", "true_heading", "hdg"],
-    &["status", "navigational status", "navigational_status", "nav_status"],
+    &[
+        "status",
+        "navigational status",
+        "navigational_status",
+        "nav_status",
+    ],
     &["vesselname", "name", "shipname", "vessel_name"],
-    &["vesseltype", "ship type", "shiptype", "ship_type", "vessel_type"],
+    &[
+        "vesseltype",
+        "ship type",
+        "shiptype",
+        "ship_type",
+        "vessel_type",
+    ],
     &["length", "loa"],
     &["width", "beam"],
     &["draft", "draught"],
@@ -60,7 +92,9 @@ impl ColumnMap {
     pub fn parse_pairs(s: &str) -> Result<ColumnMap, String> {
         let mut m = ColumnMap::default();
         for pair in s.split(',').filter(|p| !p.trim().is_empty()) {
-            let (k, v) = pair.split_once('=').ok_or_else(|| format!("`{pair}`: expected FIELD=COLUMN"))?;
+            let (k, v) = pair
+                .split_once('=')
+                .ok_or_else(|| format!("`{pair}`: expected FIELD=COLUMN"))?;
             m.set(k.trim(), v.trim())?;
         }
         Ok(m)
@@ -88,7 +122,12 @@ impl ColumnMap {
             "draught" => &mut self.draught,
             "imo" => &mut self.imo,
             "callsign" => &mut self.callsign,
-            _ => return Err(format!("unknown field `{k}` (known: {})", FIELDS.join(", "))),
+            _ => {
+                return Err(format!(
+                    "unknown field `{k}` (known: {})",
+                    FIELDS.join(", ")
+                ))
+            }
         };
         *slot = Some(v.to_string());
         Ok(())
@@ -96,8 +135,21 @@ impl ColumnMap {
 
     fn get(&self, i: usize) -> Option<&String> {
         [
-            &self.time, &self.mmsi, &self.lat, &self.lon, &self.sog, &self.cog, &self.heading, &self.status, &self.name,
-            &self.ship_type, &self.length, &self.beam, &self.draught, &self.imo, &self.callsign,
+            &self.time,
+            &self.mmsi,
+            &self.lat,
+            &self.lon,
+            &self.sog,
+            &self.cog,
+            &self.heading,
+            &self.status,
+            &self.name,
+            &self.ship_type,
+            &self.length,
+            &self.beam,
+            &self.draught,
+            &self.imo,
+            &self.callsign,
         ][i]
             .as_ref()
     }
@@ -123,13 +175,22 @@ impl Resolved {
             if let Some(col) = map.get(i) {
                 let want = norm(col);
                 *slot = Some(names.iter().position(|n| *n == want).ok_or_else(|| {
-                    format!("column `{col}` (given for `{}`) is not in the header [{}]", FIELDS[i], header.join(","))
+                    format!(
+                        "column `{col}` (given for `{}`) is not in the header [{}]",
+                        FIELDS[i],
+                        header.join(",")
+                    )
                 })?);
             } else {
-                *slot = ALIASES[i].iter().find_map(|a| names.iter().position(|n| n == a));
+                *slot = ALIASES[i]
+                    .iter()
+                    .find_map(|a| names.iter().position(|n| n == a));
             }
         }
-        let missing: Vec<&str> = (0..4).filter(|&i| idx[i].is_none()).map(|i| FIELDS[i]).collect();
+        let missing: Vec<&str> = (0..4)
+            .filter(|&i| idx[i].is_none())
+            .map(|i| FIELDS[i])
+            .collect();
         if !missing.is_empty() {
             return Err(format!(
                 "no column for {} in header [{}]; name them with --columns {}=COLUMN,… or a --columns-file",
@@ -140,7 +201,10 @@ impl Resolved {
         }
         let schema = if names.iter().any(|n| n == "basedatetime") {
             "marinecadastre"
-        } else if names.iter().any(|n| n == "type of mobile") || (names.first().map(|n| n == "datetime").unwrap_or(false) && names.iter().any(|n| n == "navigational_status")) {
+        } else if names.iter().any(|n| n == "type of mobile")
+            || (names.first().map(|n| n == "datetime").unwrap_or(false)
+                && names.iter().any(|n| n == "navigational_status"))
+        {
             "dma"
         } else {
             "mapped"
@@ -174,11 +238,13 @@ fn status_code(s: &str) -> Option<u8> {
         return (v <= 15).then_some(v);
     }
     let l = s.to_ascii_lowercase();
-    (0u8..16).find(|&c| crate::gpsd::status_text(c).eq_ignore_ascii_case(&l)).or(match l.as_str() {
-        "unknown value" | "unknown" => Some(15),
-        "restricted manoeuverability" | "restricted maneuverability" => Some(3),
-        _ => None,
-    })
+    (0u8..16)
+        .find(|&c| crate::gpsd::status_text(c).eq_ignore_ascii_case(&l))
+        .or(match l.as_str() {
+            "unknown value" | "unknown" => Some(15),
+            "restricted manoeuverability" | "restricted maneuverability" => Some(3),
+            _ => None,
+        })
 }
 
 fn num(s: &[u8]) -> Option<f64> {
@@ -196,7 +262,10 @@ pub fn read_csv<R: Read>(
     mut on_fix: impl FnMut(RawFix),
     mut on_static: impl FnMut(u32, VesselStatic),
 ) -> Result<CsvOutput, String> {
-    let mut rdr = csv::ReaderBuilder::new().flexible(true).has_headers(true).from_reader(input);
+    let mut rdr = csv::ReaderBuilder::new()
+        .flexible(true)
+        .has_headers(true)
+        .from_reader(input);
     let header: Vec<String> = rdr
         .headers()
         .map_err(|e| format!("cannot read the CSV header: {e}"))?
@@ -204,7 +273,10 @@ pub fn read_csv<R: Read>(
         .map(|s| s.to_string())
         .collect();
     let r = Resolved::new(&header, map)?;
-    let mut out = CsvOutput { schema: r.schema, ..Default::default() };
+    let mut out = CsvOutput {
+        schema: r.schema,
+        ..Default::default()
+    };
     let mut rec = csv::ByteRecord::new();
     let mut last_static: Option<(u32, VesselStatic)> = None;
     fn field<'a>(r: &Resolved, rec: &'a csv::ByteRecord, i: usize) -> &'a [u8] {
@@ -229,11 +301,17 @@ pub fn read_csv<R: Read>(
             *out.rejected.entry(CSV_MALFORMED).or_default() += 1;
             continue;
         }
-        let Some(time_ms) = std::str::from_utf8(field(&r, &rec, 0)).ok().and_then(parse_utc_ms) else {
+        let Some(time_ms) = std::str::from_utf8(field(&r, &rec, 0))
+            .ok()
+            .and_then(parse_utc_ms)
+        else {
             *out.rejected.entry(CSV_BAD_TIME).or_default() += 1;
             continue;
         };
-        let Some(mmsi) = num(field(&r, &rec, 1)).filter(|m| *m >= 1.0 && *m < 1e9 && m.fract() == 0.0).map(|m| m as u32) else {
+        let Some(mmsi) = num(field(&r, &rec, 1))
+            .filter(|m| *m >= 1.0 && *m < 1e9 && m.fract() == 0.0)
+            .map(|m| m as u32)
+        else {
             *out.rejected.entry(CSV_BAD_MMSI).or_default() += 1;
             continue;
         };
@@ -250,10 +328,15 @@ pub fn read_csv<R: Read>(
             num(field(&r, &rec, 4)),
             num(field(&r, &rec, 5)),
             heading,
-            std::str::from_utf8(field(&r, &rec, 7)).ok().and_then(status_code),
+            std::str::from_utf8(field(&r, &rec, 7))
+                .ok()
+                .and_then(status_code),
         ));
         let text = |i: usize| {
-            std::str::from_utf8(field(&r, &rec, i)).ok().map(|s| s.trim().to_string()).filter(|s| !s.is_empty())
+            std::str::from_utf8(field(&r, &rec, i))
+                .ok()
+                .map(|s| s.trim().to_string())
+                .filter(|s| !s.is_empty())
         };
         let ship_type = text(9).map(|t| match t.parse::<u32>() {
             Ok(code) => code,
@@ -265,11 +348,17 @@ pub fn read_csv<R: Read>(
             length_m: num(field(&r, &rec, 10)).filter(|v| *v > 0.0 && *v < 600.0),
             beam_m: num(field(&r, &rec, 11)).filter(|v| *v > 0.0 && *v < 100.0),
             draught_m: num(field(&r, &rec, 12)).filter(|v| *v > 0.0 && *v < 30.0),
-            imo: text(13).and_then(|s| s.trim_start_matches("IMO").parse::<u32>().ok()).filter(|v| *v > 0),
+            imo: text(13)
+                .and_then(|s| s.trim_start_matches("IMO").parse::<u32>().ok())
+                .filter(|v| *v > 0),
             callsign: text(14),
         };
         // Exports repeat the static columns on every row: hand them on only when they change.
-        if st != VesselStatic::default() && last_static.as_ref().is_none_or(|(m, s)| *m != mmsi || *s != st) {
+        if st != VesselStatic::default()
+            && last_static
+                .as_ref()
+                .is_none_or(|(m, s)| *m != mmsi || *s != st)
+        {
             on_static(mmsi, st.clone());
             last_static = Some((mmsi, st));
         }
@@ -288,13 +377,20 @@ mod tests {
         assert!(ColumnMap::parse_pairs("colour=red").is_err());
         let t = ColumnMap::from_toml("time = \"ts\"\nmmsi = \"id\"\n").unwrap();
         assert_eq!(t.mmsi.as_deref(), Some("id"));
-        let data = "ts,id,y,x,speed_kn\n2024-02-08T00:00:00Z,123456789,5.5,80.1,12.5\nbad,1,2,3,4\n";
+        let data =
+            "ts,id,y,x,speed_kn\n2024-02-08T00:00:00Z,123456789,5.5,80.1,12.5\nbad,1,2,3,4\n";
         let mut fixes = Vec::new();
         let out = read_csv(data.as_bytes(), &m, |f| fixes.push(f), |_, _| {}).unwrap();
         assert_eq!(out.rows, 2);
         assert_eq!(fixes.len(), 1);
         assert_eq!(out.rejected[CSV_BAD_TIME], 1);
-        let err = read_csv("a,b,c\n1,2,3\n".as_bytes(), &ColumnMap::default(), |_| {}, |_, _| {}).unwrap_err();
+        let err = read_csv(
+            "a,b,c\n1,2,3\n".as_bytes(),
+            &ColumnMap::default(),
+            |_| {},
+            |_, _| {},
+        )
+        .unwrap_err();
         assert!(err.contains("no column for time, mmsi, lat, lon"), "{err}");
     }
 
@@ -304,7 +400,13 @@ mod tests {
                     01/11/2022 00:00:00,Class A,219000001,55.5,10.5,Moored,,0.0,12.3,511,Unknown,OXAB2,TEST,Cargo,,20,120\n";
         let mut fixes = Vec::new();
         let mut statics = Vec::new();
-        let out = read_csv(data.as_bytes(), &ColumnMap::default(), |f| fixes.push(f), |m, s| statics.push((m, s))).unwrap();
+        let out = read_csv(
+            data.as_bytes(),
+            &ColumnMap::default(),
+            |f| fixes.push(f),
+            |m, s| statics.push((m, s)),
+        )
+        .unwrap();
         assert_eq!(out.schema, "dma");
         assert_eq!(fixes[0].status, Some(5));
         assert_eq!(statics[0].1.ship_type, Some(70));

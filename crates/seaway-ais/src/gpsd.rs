@@ -146,7 +146,9 @@ fn position(o: &mut Obj, p: &PositionReport) {
         o.s("turn", &turn_text(t));
     }
     match p.extra {
-        PositionExtra::ClassB { reserved, .. } | PositionExtra::ClassBExtended { reserved, .. } => o.u("reserved", reserved),
+        PositionExtra::ClassB { reserved, .. } | PositionExtra::ClassBExtended { reserved, .. } => {
+            o.u("reserved", reserved)
+        }
         PositionExtra::Sar { alt_m, .. } => o.u("alt", alt_m),
         _ => {}
     }
@@ -179,7 +181,16 @@ fn position(o: &mut Obj, p: &PositionReport) {
     }
     match &p.extra {
         PositionExtra::ClassA => {}
-        PositionExtra::ClassB { regional, cs, display, dsc, band, msg22, assigned, .. } => {
+        PositionExtra::ClassB {
+            regional,
+            cs,
+            display,
+            dsc,
+            band,
+            msg22,
+            assigned,
+            ..
+        } => {
             o.u("regional", regional);
             o.b("cs", *cs);
             o.b("display", *display);
@@ -188,7 +199,14 @@ fn position(o: &mut Obj, p: &PositionReport) {
             o.b("msg22", *msg22);
             o.b("assigned", *assigned);
         }
-        PositionExtra::ClassBExtended { regional, statics, epfd, dte, assigned, .. } => {
+        PositionExtra::ClassBExtended {
+            regional,
+            statics,
+            epfd,
+            dte,
+            assigned,
+            ..
+        } => {
             o.u("regional", regional);
             statics_fields(o, statics);
             o.u("epfd", epfd);
@@ -197,7 +215,12 @@ fn position(o: &mut Obj, p: &PositionReport) {
             o.b("assigned", *assigned);
         }
         PositionExtra::LongRange { gnss } => o.b("gnss", *gnss),
-        PositionExtra::Sar { regional, dte, assigned, .. } => {
+        PositionExtra::Sar {
+            regional,
+            dte,
+            assigned,
+            ..
+        } => {
             o.u("regional", regional);
             o.u("dte", u8::from(*dte));
             o.b("assigned", *assigned);
@@ -254,7 +277,11 @@ fn statics_fields(o: &mut Obj, r: &StaticReport) {
 /// Appends one decoded message as a gpsd-style JSON object and a newline to `out`.
 pub fn write_json(out: &mut String, d: &Decoded) {
     let h = d.message.header();
-    let _ = write!(out, "{{\"class\":\"AIS\",\"type\":{},\"repeat\":{},\"mmsi\":{},\"scaled\":true", h.msg_type, h.repeat, h.mmsi);
+    let _ = write!(
+        out,
+        "{{\"class\":\"AIS\",\"type\":{},\"repeat\":{},\"mmsi\":{},\"scaled\":true",
+        h.msg_type, h.repeat, h.mmsi
+    );
     let mut o = Obj { out };
     o.s("talker", std::str::from_utf8(&d.talker).unwrap_or("??"));
     if let Some(t) = d.time_ms {
@@ -265,7 +292,10 @@ pub fn write_json(out: &mut String, d: &Decoded) {
         AisMessage::BaseStation(b) => {
             o.s(
                 "timestamp",
-                &format!("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}Z", b.year, b.month, b.day, b.hour, b.minute, b.second),
+                &format!(
+                    "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}Z",
+                    b.year, b.month, b.day, b.hour, b.minute, b.second
+                ),
             );
             o.b("accuracy", b.accuracy);
             o.f("lon", b.lon_deg, 7);

@@ -17,7 +17,10 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum ImportError {
     #[error("{path}: {source}")]
-    Input { path: PathBuf, source: std::io::Error },
+    Input {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}: no input files found (looked for .nmea, .aivdm, .ais, .txt, .log, .csv, optionally .gz)")]
     Empty { path: PathBuf },
 }
@@ -34,7 +37,11 @@ pub struct ImportConfig {
 
 impl ImportConfig {
     pub fn new(clean: CleanConfig, columns: ColumnMap) -> Self {
-        Self { clean, columns, max_fragment_age_lines: 50 }
+        Self {
+            clean,
+            columns,
+            max_fragment_age_lines: 50,
+        }
     }
 }
 
@@ -93,7 +100,12 @@ impl ImportSummary {
             t1 = t1.max(p.time_ms);
         }
         if !bbox.is_empty() {
-            self.bbox_deg = Some([bbox.lat_min_deg, bbox.lat_max_deg, bbox.lon_min_deg, bbox.lon_max_deg]);
+            self.bbox_deg = Some([
+                bbox.lat_min_deg,
+                bbox.lat_max_deg,
+                bbox.lon_min_deg,
+                bbox.lon_max_deg,
+            ]);
             self.time_start = Some(format_utc(t0));
             self.time_end = Some(format_utc(t1));
         }
@@ -107,18 +119,49 @@ impl ImportSummary {
             if m.is_empty() {
                 "none".to_string()
             } else {
-                m.iter().map(|(k, v)| format!("{k}: {v}")).collect::<Vec<_>>().join(", ")
+                m.iter()
+                    .map(|(k, v)| format!("{k}: {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             }
         };
-        let _ = writeln!(s, "lines read        {}", self.lines);
-        let _ = writeln!(s, "sentences         {} ({})", self.sentences, map(&self.sentences_by_talker));
-        // Message types in numeric order (the JSON object keys sort as text).
-        let mut types: Vec<(u32, u64)> = self.messages.iter().filter_map(|(k, v)| Some((k.parse().ok()?, *v))).collect();
-        types.sort_unstable();
-        let types = types.iter().map(|(k, v)| format!("{k}: {v}")).collect::<Vec<_>>().join(", ");
-        let _ = writeln!(s, "messages by type  {}", if types.is_empty() { "none".into() } else { types });
-        let _ = writeln!(s, "rejected          {}", map(&self.rejected));
-        let _ = writeln!(s, "fixes             {} in, {} kept in tracks", self.fixes, self.fixes_kept);
+        // Generated tracks have nothing read or rejected: leave those lines out.
+        if self.lines > 0 || self.fixes > 0 {
+            let _ = writeln!(s, "lines read        {}", self.lines);
+            let _ = writeln!(
+                s,
+                "sentences         {} ({})",
+                self.sentences,
+                map(&self.sentences_by_talker)
+            );
+            // Message types in numeric order (the JSON object keys sort as text).
+            let mut types: Vec<(u32, u64)> = self
+                .messages
+                .iter()
+                .filter_map(|(k, v)| Some((k.parse().ok()?, *v)))
+                .collect();
+            types.sort_unstable();
+            let types = types
+                .iter()
+                .map(|(k, v)| format!("{k}: {v}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let _ = writeln!(
+                s,
+                "messages by type  {}",
+                if types.is_empty() {
+                    "none".into()
+                } else {
+                    types
+                }
+            );
+            let _ = writeln!(s, "rejected          {}", map(&self.rejected));
+            let _ = writeln!(
+                s,
+                "fixes             {} in, {} kept in tracks",
+                self.fixes, self.fixes_kept
+            );
+        }
         let _ = writeln!(s, "vessels           {}", self.vessels);
         let _ = writeln!(s, "tracks            {}", self.tracks);
         let _ = writeln!(s, "points            {}", self.points);
@@ -126,10 +169,18 @@ impl ImportSummary {
             let _ = writeln!(s, "time span         {a} .. {b}");
         }
         if let Some([a, b, c, d]) = self.bbox_deg {
-            let _ = writeln!(s, "bounding box      lat {a:.4}..{b:.4}, lon {c:.4}..{d:.4}");
+            let _ = writeln!(
+                s,
+                "bounding box      lat {a:.4}..{b:.4}, lon {c:.4}..{d:.4}"
+            );
         }
         for f in self.files.iter().filter(|f| f.error.is_some()) {
-            let _ = writeln!(s, "warning           {}: {}", f.path, f.error.as_deref().unwrap_or(""));
+            let _ = writeln!(
+                s,
+                "warning           {}: {}",
+                f.path,
+                f.error.as_deref().unwrap_or("")
+            );
         }
         s
     }
@@ -138,7 +189,10 @@ impl ImportSummary {
 const EXTENSIONS: [&str; 6] = ["nmea", "aivdm", "ais", "txt", "log", "csv"];
 
 fn wanted(p: &Path) -> bool {
-    let name = p.file_name().map(|n| n.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    let name = p
+        .file_name()
+        .map(|n| n.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
     let name = name.strip_suffix(".gz").unwrap_or(&name);
     EXTENSIONS.iter().any(|e| name.ends_with(&format!(".{e}")))
 }
@@ -148,7 +202,10 @@ fn wanted(p: &Path) -> bool {
 pub fn expand_inputs(paths: &[PathBuf]) -> Result<Vec<PathBuf>, ImportError> {
     let mut out = Vec::new();
     for p in paths {
-        let md = std::fs::metadata(p).map_err(|source| ImportError::Input { path: p.clone(), source })?;
+        let md = std::fs::metadata(p).map_err(|source| ImportError::Input {
+            path: p.clone(),
+            source,
+        })?;
         if md.is_dir() {
             let before = out.len();
             walk(p, &mut out)?;
@@ -163,8 +220,14 @@ pub fn expand_inputs(paths: &[PathBuf]) -> Result<Vec<PathBuf>, ImportError> {
 }
 
 fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), ImportError> {
-    let err = |source| ImportError::Input { path: dir.to_path_buf(), source };
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir).map_err(err)?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    let err = |source| ImportError::Input {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(err)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
     entries.sort();
     for e in entries {
         if e.is_dir() {
@@ -178,12 +241,18 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), ImportError> {
 
 /// Opens a file, transparently gunzipping `.gz` (or anything starting with the gzip magic).
 pub fn open_input(path: &Path) -> Result<Box<dyn BufRead + Send>, ImportError> {
-    let err = |source| ImportError::Input { path: path.to_path_buf(), source };
+    let err = |source| ImportError::Input {
+        path: path.to_path_buf(),
+        source,
+    };
     let file = std::fs::File::open(path).map_err(err)?;
     let mut r = BufReader::with_capacity(1 << 16, file);
     let magic = r.fill_buf().map_err(err)?;
     if magic.len() >= 2 && magic[0] == 0x1f && magic[1] == 0x8b {
-        Ok(Box::new(BufReader::with_capacity(1 << 16, flate2::bufread::MultiGzDecoder::new(r))))
+        Ok(Box::new(BufReader::with_capacity(
+            1 << 16,
+            flate2::bufread::MultiGzDecoder::new(r),
+        )))
     } else {
         Ok(Box::new(r))
     }
@@ -191,7 +260,10 @@ pub fn open_input(path: &Path) -> Result<Box<dyn BufRead + Send>, ImportError> {
 
 /// Runs the import; returns the tracks and the summary. Bad lines, rows and truncated files
 /// are counted and skipped; only a missing or unreadable input stops the import.
-pub fn import(paths: &[PathBuf], cfg: &ImportConfig) -> Result<(Vec<Track>, ImportSummary), ImportError> {
+pub fn import(
+    paths: &[PathBuf],
+    cfg: &ImportConfig,
+) -> Result<(Vec<Track>, ImportSummary), ImportError> {
     let files = expand_inputs(paths)?;
     let mut builder = TrackBuilder::new(cfg.clean.clone());
     let mut decode_stats = DecodeStats::default();
@@ -200,12 +272,20 @@ pub fn import(paths: &[PathBuf], cfg: &ImportConfig) -> Result<(Vec<Track>, Impo
     let mut csv_rows = 0u64;
     for path in &files {
         let mut reader = open_input(path)?;
-        let head = reader.fill_buf().map_err(|source| ImportError::Input { path: path.clone(), source });
+        let head = reader.fill_buf().map_err(|source| ImportError::Input {
+            path: path.clone(),
+            source,
+        });
         let is_nmea = match head {
             Ok(h) => looks_like_nmea(h),
             Err(e) => {
                 // A gzip stream broken in its first block reads as an error here.
-                summary.files.push(FileSummary { path: path.display().to_string(), format: "unknown".into(), lines: 0, error: Some(e.to_string()) });
+                summary.files.push(FileSummary {
+                    path: path.display().to_string(),
+                    format: "unknown".into(),
+                    lines: 0,
+                    error: Some(e.to_string()),
+                });
                 *csv_rejected.entry("truncated_input".into()).or_default() += 1;
                 continue;
             }
@@ -215,14 +295,24 @@ pub fn import(paths: &[PathBuf], cfg: &ImportConfig) -> Result<(Vec<Track>, Impo
             dec.max_fragment_age_lines = cfg.max_fragment_age_lines;
             let err = feed_nmea(&mut reader, &mut dec, &mut builder);
             let stats = dec.finish();
-            summary.files.push(FileSummary { path: path.display().to_string(), format: "nmea".into(), lines: stats.lines, error: err.clone() });
+            summary.files.push(FileSummary {
+                path: path.display().to_string(),
+                format: "nmea".into(),
+                lines: stats.lines,
+                error: err.clone(),
+            });
             if err.is_some() {
                 *csv_rejected.entry("truncated_input".into()).or_default() += 1;
             }
             decode_stats.merge(&stats);
         } else {
             let mut statics = Vec::new();
-            let res = read_csv(&mut reader, &cfg.columns, |f| builder.push(f), |m, s| statics.push((m, s)));
+            let res = read_csv(
+                &mut reader,
+                &cfg.columns,
+                |f| builder.push(f),
+                |m, s| statics.push((m, s)),
+            );
             for (m, s) in &statics {
                 builder.push_static(*m, s);
             }
@@ -236,11 +326,21 @@ pub fn import(paths: &[PathBuf], cfg: &ImportConfig) -> Result<(Vec<Track>, Impo
                     if truncated.is_some() {
                         *csv_rejected.entry("truncated_input".into()).or_default() += 1;
                     }
-                    summary.files.push(FileSummary { path: path.display().to_string(), format: out.schema.into(), lines: out.rows, error: truncated });
+                    summary.files.push(FileSummary {
+                        path: path.display().to_string(),
+                        format: out.schema.into(),
+                        lines: out.rows,
+                        error: truncated,
+                    });
                 }
                 Err(msg) => {
                     *csv_rejected.entry("csv_unmapped_file".into()).or_default() += 1;
-                    summary.files.push(FileSummary { path: path.display().to_string(), format: "csv".into(), lines: 0, error: Some(msg) });
+                    summary.files.push(FileSummary {
+                        path: path.display().to_string(),
+                        format: "csv".into(),
+                        lines: 0,
+                        error: Some(msg),
+                    });
                 }
             }
         }
@@ -270,7 +370,11 @@ fn looks_like_nmea(head: &[u8]) -> bool {
 
 /// Streams NMEA lines into the decoder and the track builder. Returns the I/O error that
 /// ended the file early, if any (the lines before it are kept).
-fn feed_nmea(reader: &mut dyn BufRead, dec: &mut NmeaDecoder, builder: &mut TrackBuilder) -> Option<String> {
+fn feed_nmea(
+    reader: &mut dyn BufRead,
+    dec: &mut NmeaDecoder,
+    builder: &mut TrackBuilder,
+) -> Option<String> {
     let mut line = Vec::with_capacity(256);
     loop {
         line.clear();
@@ -279,19 +383,32 @@ fn feed_nmea(reader: &mut dyn BufRead, dec: &mut NmeaDecoder, builder: &mut Trac
             Ok(_) => {}
             Err(e) => return Some(format!("input ends early: {e}")),
         }
-        let Some(d) = dec.feed_line(&line) else { continue };
+        let Some(d) = dec.feed_line(&line) else {
+            continue;
+        };
         match &d.message {
             AisMessage::Position(p) if p.is_vessel() => {
                 let Some(t) = d.time_ms else {
                     builder.reject(NO_TIMESTAMP);
                     continue;
                 };
-                builder.push(RawFix::new(p.header.mmsi, t, p.lat_deg, p.lon_deg, p.sog_kn(), p.cog_deg(), p.heading(), p.status));
+                builder.push(RawFix::new(
+                    p.header.mmsi,
+                    t,
+                    p.lat_deg,
+                    p.lon_deg,
+                    p.sog_kn(),
+                    p.cog_deg(),
+                    p.heading(),
+                    p.status,
+                ));
                 if let PositionExtra::ClassBExtended { statics, .. } = &p.extra {
                     builder.push_static(p.header.mmsi, &statics.vessel());
                 }
             }
-            AisMessage::Static { header, report } => builder.push_static(header.mmsi, &report.vessel()),
+            AisMessage::Static { header, report } => {
+                builder.push_static(header.mmsi, &report.vessel())
+            }
             _ => {}
         }
     }

@@ -43,10 +43,33 @@ pub struct PositionReport {
 #[derive(Debug, Clone, PartialEq)]
 pub enum PositionExtra {
     ClassA,
-    ClassB { reserved: u8, regional: u8, cs: bool, display: bool, dsc: bool, band: bool, msg22: bool, assigned: bool },
-    ClassBExtended { reserved: u8, regional: u8, statics: StaticReport, epfd: u8, dte: bool, assigned: bool },
-    LongRange { gnss: bool },
-    Sar { alt_m: u16, regional: u8, dte: bool, assigned: bool },
+    ClassB {
+        reserved: u8,
+        regional: u8,
+        cs: bool,
+        display: bool,
+        dsc: bool,
+        band: bool,
+        msg22: bool,
+        assigned: bool,
+    },
+    ClassBExtended {
+        reserved: u8,
+        regional: u8,
+        statics: StaticReport,
+        epfd: u8,
+        dte: bool,
+        assigned: bool,
+    },
+    LongRange {
+        gnss: bool,
+    },
+    Sar {
+        alt_m: u16,
+        regional: u8,
+        dte: bool,
+        assigned: bool,
+    },
 }
 
 impl PositionReport {
@@ -68,7 +91,11 @@ impl PositionReport {
 
     /// Course over ground in compass degrees; `None` for 360 (not available) and above.
     pub fn cog_deg(&self) -> Option<f64> {
-        let na = if matches!(self.extra, PositionExtra::LongRange { .. }) { 511.0 } else { 360.0 };
+        let na = if matches!(self.extra, PositionExtra::LongRange { .. }) {
+            511.0
+        } else {
+            360.0
+        };
         (self.course_deg < 360.0 && self.course_deg < na).then_some(self.course_deg)
     }
 
@@ -177,10 +204,15 @@ pub struct AidToNavigation {
 pub enum AisMessage {
     Position(PositionReport),
     BaseStation(BaseStation),
-    Static { header: Header, report: StaticReport },
+    Static {
+        header: Header,
+        report: StaticReport,
+    },
     AidToNavigation(AidToNavigation),
     /// A type seaway does not decode beyond its header (binary messages, safety text, …).
-    Other { header: Header },
+    Other {
+        header: Header,
+    },
 }
 
 impl AisMessage {
@@ -204,8 +236,18 @@ pub enum DecodeError {
     UnknownType,
 }
 
-fn lonlat(b: &BitBuf, lon_at: usize, lon_bits: usize, lat_at: usize, lat_bits: usize, div: f64) -> (f64, f64) {
-    (b.i(lon_at, lon_bits) as f64 / div, b.i(lat_at, lat_bits) as f64 / div)
+fn lonlat(
+    b: &BitBuf,
+    lon_at: usize,
+    lon_bits: usize,
+    lat_at: usize,
+    lat_bits: usize,
+    div: f64,
+) -> (f64, f64) {
+    (
+        b.i(lon_at, lon_bits) as f64 / div,
+        b.i(lat_at, lat_bits) as f64 / div,
+    )
 }
 
 fn text_opt(b: &BitBuf, at: usize, chars: usize) -> Option<String> {
@@ -240,7 +282,11 @@ pub fn decode(b: &BitBuf) -> Result<AisMessage, DecodeError> {
     if b.len() < min_bits(msg_type) {
         return Err(DecodeError::TooShort);
     }
-    let header = Header { msg_type, repeat: b.u(6, 2) as u8, mmsi: b.u(8, 30) as u32 };
+    let header = Header {
+        msg_type,
+        repeat: b.u(6, 2) as u8,
+        mmsi: b.u(8, 30) as u32,
+    };
     Ok(match msg_type {
         1..=3 => {
             let (lon, lat) = lonlat(b, 61, 28, 89, 27, 600_000.0);
@@ -292,7 +338,12 @@ pub fn decode(b: &BitBuf) -> Result<AisMessage, DecodeError> {
                 to_port: Some(b.u(258, 6) as u8),
                 to_starboard: Some(b.u(264, 6) as u8),
                 epfd: Some(b.u(270, 4) as u8),
-                eta: Some((b.u(274, 4) as u8, b.u(278, 5) as u8, b.u(283, 5) as u8, b.u(288, 6) as u8)),
+                eta: Some((
+                    b.u(274, 4) as u8,
+                    b.u(278, 5) as u8,
+                    b.u(283, 5) as u8,
+                    b.u(288, 6) as u8,
+                )),
                 draught_m: Some(b.u(294, 8) as f64 / 10.0),
                 destination: Some(b.text(302, 20)),
                 dte: Some(b.bool(422)),
@@ -369,7 +420,11 @@ pub fn decode(b: &BitBuf) -> Result<AisMessage, DecodeError> {
                 heading_deg: Some(b.u(124, 9) as u16),
                 second: Some(b.u(133, 6) as u8),
                 maneuver: None,
-                raim: if msg_type == 18 { b.bool(147) } else { b.bool(305) },
+                raim: if msg_type == 18 {
+                    b.bool(147)
+                } else {
+                    b.bool(305)
+                },
                 radio: (msg_type == 18).then(|| b.u(148, 20) as u32),
                 extra,
             })
@@ -404,7 +459,11 @@ pub fn decode(b: &BitBuf) -> Result<AisMessage, DecodeError> {
         24 => {
             let partno = b.u(38, 2) as u8;
             let report = if partno == 0 {
-                StaticReport { partno: Some(0), shipname: text_opt(b, 40, 20), ..Default::default() }
+                StaticReport {
+                    partno: Some(0),
+                    shipname: text_opt(b, 40, 20),
+                    ..Default::default()
+                }
             } else {
                 if b.len() < 162 {
                     return Err(DecodeError::TooShort);

@@ -109,15 +109,25 @@ impl DecodeStats {
     }
 
     pub fn sentences_by_talker(&self) -> BTreeMap<String, u64> {
-        self.talkers.iter().map(|(t, n)| (String::from_utf8_lossy(t).into_owned(), *n)).collect()
+        self.talkers
+            .iter()
+            .map(|(t, n)| (String::from_utf8_lossy(t).into_owned(), *n))
+            .collect()
     }
 
     pub fn messages_map(&self) -> BTreeMap<String, u64> {
-        (1..28).filter(|&t| self.messages_by_type[t] > 0).map(|t| (t.to_string(), self.messages_by_type[t])).collect()
+        (1..28)
+            .filter(|&t| self.messages_by_type[t] > 0)
+            .map(|t| (t.to_string(), self.messages_by_type[t]))
+            .collect()
     }
 
     pub fn rejected_map(&self) -> BTreeMap<String, u64> {
-        Reject::ALL.iter().filter(|r| self.rejected(**r) > 0).map(|r| (r.name().to_string(), self.rejected(*r))).collect()
+        Reject::ALL
+            .iter()
+            .filter(|r| self.rejected(**r) > 0)
+            .map(|r| (r.name().to_string(), self.rejected(*r)))
+            .collect()
     }
 
     pub fn merge(&mut self, o: &DecodeStats) {
@@ -309,7 +319,11 @@ impl NmeaDecoder {
         }
         let mut tag_time = None;
         if line[0] == b'\\' {
-            let close = line[1..].iter().position(|&c| c == b'\\').ok_or(Reject::BadTagBlock)? + 1;
+            let close = line[1..]
+                .iter()
+                .position(|&c| c == b'\\')
+                .ok_or(Reject::BadTagBlock)?
+                + 1;
             let tag = checked(&line[1..close]).map_err(|_| Reject::BadTagBlock)?;
             tag_time = parse_tag_time(tag);
             if tag_time.is_some() {
@@ -331,7 +345,12 @@ impl NmeaDecoder {
                 }
                 if line.len() >= 6 && (&line[3..6] == b"VDM" || &line[3..6] == b"VDO") {
                     // `$` framing of VDM is non-standard but seen in the wild.
-                } else if line.len() >= 6 && line[1..].iter().take(6).all(|c| c.is_ascii_alphanumeric() || *c == b',') {
+                } else if line.len() >= 6
+                    && line[1..]
+                        .iter()
+                        .take(6)
+                        .all(|c| c.is_ascii_alphanumeric() || *c == b',')
+                {
                     return Err(Reject::UnsupportedSentence);
                 } else {
                     return Err(Reject::NotNmea);
@@ -340,7 +359,9 @@ impl NmeaDecoder {
             _ => {
                 // Some logs prefix each line with a receive timestamp; find the sentence.
                 match line.iter().position(|&c| c == b'!') {
-                    Some(i) if line.len() > i + 6 && &line[i + 3..i + 5] == b"VD" => line = &line[i..],
+                    Some(i) if line.len() > i + 6 && &line[i + 3..i + 5] == b"VD" => {
+                        line = &line[i..]
+                    }
                     _ => return Err(Reject::NotNmea),
                 }
             }
@@ -369,14 +390,27 @@ impl NmeaDecoder {
             return Err(Reject::Malformed);
         }
         self.stats.count_talker(talker);
-        let total = parse_uint(fields[1]).filter(|v| (1..=9).contains(v)).ok_or(Reject::Malformed)? as u8;
-        let index = parse_uint(fields[2]).filter(|v| (1..=9).contains(v)).ok_or(Reject::Malformed)? as u8;
+        let total = parse_uint(fields[1])
+            .filter(|v| (1..=9).contains(v))
+            .ok_or(Reject::Malformed)? as u8;
+        let index = parse_uint(fields[2])
+            .filter(|v| (1..=9).contains(v))
+            .ok_or(Reject::Malformed)? as u8;
         if index > total {
             return Err(Reject::Malformed);
         }
-        let seq = if fields[3].is_empty() { 0 } else { parse_uint(fields[3]).filter(|v| *v <= 9).ok_or(Reject::Malformed)? as u8 + 1 };
+        let seq = if fields[3].is_empty() {
+            0
+        } else {
+            parse_uint(fields[3])
+                .filter(|v| *v <= 9)
+                .ok_or(Reject::Malformed)? as u8
+                + 1
+        };
         let channel = fields[4].first().copied().unwrap_or(0);
-        let fill = parse_uint(fields[6]).filter(|v| *v <= 5).ok_or(Reject::BadPayload)? as usize;
+        let fill = parse_uint(fields[6])
+            .filter(|v| *v <= 5)
+            .ok_or(Reject::BadPayload)? as usize;
         let payload = fields[5];
         let time_ms = tag_time.or_else(|| self.pghp_time.take());
 
@@ -386,7 +420,13 @@ impl NmeaDecoder {
                 return Err(Reject::BadPayload);
             }
             let msg = decode_counted(&self.single, &mut self.stats)?;
-            return Ok(Some(Decoded { message: msg, time_ms, talker, channel, own_ship: own }));
+            return Ok(Some(Decoded {
+                message: msg,
+                time_ms,
+                talker,
+                channel,
+                own_ship: own,
+            }));
         }
 
         let line_no = self.stats.lines;
@@ -402,7 +442,10 @@ impl NmeaDecoder {
                 i += 1;
             }
         }
-        let slot = self.pending.iter().position(|p| p.channel == channel && p.seq == seq);
+        let slot = self
+            .pending
+            .iter()
+            .position(|p| p.channel == channel && p.seq == seq);
         if index == 1 {
             if let Some(s) = slot {
                 // A new first fragment supersedes an unfinished set on the same key.
@@ -416,7 +459,17 @@ impl NmeaDecoder {
                 self.spare.push(bits);
                 return Err(Reject::BadPayload);
             }
-            self.pending.push(Pending { channel, seq, total, next: 2, started_line: line_no, time_ms, talker, own, bits });
+            self.pending.push(Pending {
+                channel,
+                seq,
+                total,
+                next: 2,
+                started_line: line_no,
+                time_ms,
+                talker,
+                own,
+                bits,
+            });
             return Ok(None);
         }
         let s = match slot {
@@ -440,7 +493,15 @@ impl NmeaDecoder {
         }
         let p = self.pending.swap_remove(s);
         let res = decode_counted(&p.bits, &mut self.stats);
-        let out = res.map(|m| Some(Decoded { message: m, time_ms: p.time_ms.or(time_ms), talker: p.talker, channel: p.channel, own_ship: p.own }));
+        let out = res.map(|m| {
+            Some(Decoded {
+                message: m,
+                time_ms: p.time_ms.or(time_ms),
+                talker: p.talker,
+                channel: p.channel,
+                own_ship: p.own,
+            })
+        });
         self.spare.push(p.bits);
         out
     }
@@ -479,7 +540,15 @@ fn parse_pghp(body: &[u8]) -> Option<UnixMs> {
     for slot in v.iter_mut() {
         *slot = parse_uint(f.next()?)?;
     }
-    time::from_fields(v[0] as i32, v[1] as u32, v[2] as u32, v[3] as u32, v[4] as u32, v[5] as u32, v[6] as u32)
+    time::from_fields(
+        v[0] as i32,
+        v[1] as u32,
+        v[2] as u32,
+        v[3] as u32,
+        v[4] as u32,
+        v[5] as u32,
+        v[6] as u32,
+    )
 }
 
 #[cfg(test)]
@@ -490,7 +559,9 @@ mod tests {
     #[test]
     fn single_sentence_with_any_talker() {
         let mut d = NmeaDecoder::new();
-        let m = d.feed_line(b"!BSVDM,1,1,,A,13:WB@0vC2PmgjpP`WO=DbdF0<0U,0*5D\r\n").expect("decodes");
+        let m = d
+            .feed_line(b"!BSVDM,1,1,,A,13:WB@0vC2PmgjpP`WO=DbdF0<0U,0*5D\r\n")
+            .expect("decodes");
         assert_eq!(&m.talker, b"BS");
         assert!(matches!(m.message, AisMessage::Position(_)));
         assert_eq!(d.stats().sentences_by_talker()["BS"], 1);
@@ -499,10 +570,16 @@ mod tests {
     #[test]
     fn checksum_and_garbage_are_counted() {
         let mut d = NmeaDecoder::new();
-        assert!(d.feed_line(b"!AIVDM,1,1,,A,15RTgt0PAso;90TKcjM8h6g208CQ,0*4B").is_none());
+        assert!(d
+            .feed_line(b"!AIVDM,1,1,,A,15RTgt0PAso;90TKcjM8h6g208CQ,0*4B")
+            .is_none());
         assert!(d.feed_line(b"hello world").is_none());
-        assert!(d.feed_line(b"$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*47").is_none());
-        assert!(d.feed_line(b"!AIVDM,1,1,,A,15RTgt0PAso;90TKcjM8h6g208CQ,0").is_none());
+        assert!(d
+            .feed_line(b"$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*47")
+            .is_none());
+        assert!(d
+            .feed_line(b"!AIVDM,1,1,,A,15RTgt0PAso;90TKcjM8h6g208CQ,0")
+            .is_none());
         assert!(d.feed_line(b"").is_none());
         let s = d.finish();
         assert_eq!(s.rejected(Reject::BadChecksum), 1);
@@ -516,8 +593,14 @@ mod tests {
     fn fragments_reassemble_and_orphans_are_rejected() {
         let mut d = NmeaDecoder::new();
         // From gpsd_sample.aivdm: a type 5 in two fragments.
-        assert!(d.feed_line(b"!AIVDM,2,1,1,A,55?MbV02;H;s<HtKR20EHE:0@T4@Dn2222222216L961O5Gf0NSQEp6ClRp8,0*1C").is_none());
-        let m = d.feed_line(b"!AIVDM,2,2,1,A,88888888880,2*25").expect("second fragment completes");
+        assert!(d
+            .feed_line(
+                b"!AIVDM,2,1,1,A,55?MbV02;H;s<HtKR20EHE:0@T4@Dn2222222216L961O5Gf0NSQEp6ClRp8,0*1C"
+            )
+            .is_none());
+        let m = d
+            .feed_line(b"!AIVDM,2,2,1,A,88888888880,2*25")
+            .expect("second fragment completes");
         match m.message {
             AisMessage::Static { header, report } => {
                 assert_eq!(header.mmsi, 351_759_000);
@@ -532,21 +615,31 @@ mod tests {
     #[test]
     fn pghp_and_tag_block_times() {
         let mut d = NmeaDecoder::new();
-        assert!(d.feed_line(b"$PGHP,1,2010,6,11,11,46,11,929,244,0,,1,72*21").is_none());
-        let m = d.feed_line(b"!AIVDM,1,1,,A,15RTgt0PAso;90TKcjM8h6g208CQ,0*4A").unwrap();
+        assert!(d
+            .feed_line(b"$PGHP,1,2010,6,11,11,46,11,929,244,0,,1,72*21")
+            .is_none());
+        let m = d
+            .feed_line(b"!AIVDM,1,1,,A,15RTgt0PAso;90TKcjM8h6g208CQ,0*4A")
+            .unwrap();
         assert_eq!(m.time_ms, time::from_fields(2010, 6, 11, 11, 46, 11, 929));
         let line = b"\\s:2573345,c:1241544035*08\\!AIVDM,1,1,,A,15RTgt0PAso;90TKcjM8h6g208CQ,0*4A";
         let m = d.feed_line(line).unwrap();
         assert_eq!(m.time_ms, Some(1_241_544_035_000));
-        let m = d.feed_line(b"!AIVDM,1,1,,A,15RTgt0PAso;90TKcjM8h6g208CQ,0*4A").unwrap();
+        let m = d
+            .feed_line(b"!AIVDM,1,1,,A,15RTgt0PAso;90TKcjM8h6g208CQ,0*4A")
+            .unwrap();
         assert_eq!(m.time_ms, None, "a PGHP time is used once");
     }
 
     #[test]
     fn a_superseded_fragment_set_is_stale() {
         let mut d = NmeaDecoder::new();
-        d.feed_line(b"!AIVDM,2,1,1,A,55?MbV02;H;s<HtKR20EHE:0@T4@Dn2222222216L961O5Gf0NSQEp6ClRp8,0*1C");
-        d.feed_line(b"!AIVDM,2,1,1,A,55?MbV02;H;s<HtKR20EHE:0@T4@Dn2222222216L961O5Gf0NSQEp6ClRp8,0*1C");
+        d.feed_line(
+            b"!AIVDM,2,1,1,A,55?MbV02;H;s<HtKR20EHE:0@T4@Dn2222222216L961O5Gf0NSQEp6ClRp8,0*1C",
+        );
+        d.feed_line(
+            b"!AIVDM,2,1,1,A,55?MbV02;H;s<HtKR20EHE:0@T4@Dn2222222216L961O5Gf0NSQEp6ClRp8,0*1C",
+        );
         assert!(d.feed_line(b"!AIVDM,2,2,1,A,88888888880,2*25").is_some());
         assert_eq!(d.finish().rejected(Reject::StaleFragment), 1);
     }

@@ -51,24 +51,24 @@ const NODES: [(&str, f64, f64); 16] = [
 
 /// Lane edges between node indices, with intermediate waypoints (lat, lon).
 const EDGES: [(usize, usize, &[(f64, f64)]); 18] = [
-    (0, 1, &[]),                            // Dondra Head traffic separation scheme
-    (0, 3, &[(6.42, 79.83)]),               // Dondra to Colombo
-    (3, 6, &[]),                            // Colombo to the Gulf of Mannar approach
-    (0, 6, &[]),                            // Dondra to Cape Comorin route
-    (6, 5, &[]),                            //
-    (6, 4, &[]),                            // to Cape Comorin
-    (5, 7, &[]),                            // to the Arabian Sea, Gulf and Red Sea
-    (0, 8, &[(4.91, 76.55)]),               // to the Maldives and the Eight Degree Channel
-    (4, 9, &[]),                            // up the Indian west coast
-    (1, 2, &[(6.12, 81.96)]),               // Dondra to Trincomalee
-    (2, 10, &[]),                           // to Chennai
-    (2, 11, &[]),                           // to Kolkata and the head of the Bay
-    (1, 12, &[(6.2, 85.95)]),               // to Malacca
-    (1, 13, &[]),                           // to the Sunda Strait and Australia
-    (1, 14, &[(2.61, 79.55)]),              // to the Cape of Good Hope
-    (1, 15, &[]),                           // to Chagos and the southern Indian Ocean
-    (3, 5, &[]),                            // Colombo to the Arabian Sea
-    (11, 12, &[(8.5, 86.4)]),               // Bay of Bengal to Malacca, outside Sri Lanka
+    (0, 1, &[]),               // Dondra Head traffic separation scheme
+    (0, 3, &[(6.42, 79.83)]),  // Dondra to Colombo
+    (3, 6, &[]),               // Colombo to the Gulf of Mannar approach
+    (0, 6, &[]),               // Dondra to Cape Comorin route
+    (6, 5, &[]),               //
+    (6, 4, &[]),               // to Cape Comorin
+    (5, 7, &[]),               // to the Arabian Sea, Gulf and Red Sea
+    (0, 8, &[(4.91, 76.55)]),  // to the Maldives and the Eight Degree Channel
+    (4, 9, &[]),               // up the Indian west coast
+    (1, 2, &[(6.12, 81.96)]),  // Dondra to Trincomalee
+    (2, 10, &[]),              // to Chennai
+    (2, 11, &[]),              // to Kolkata and the head of the Bay
+    (1, 12, &[(6.2, 85.95)]),  // to Malacca
+    (1, 13, &[]),              // to the Sunda Strait and Australia
+    (1, 14, &[(2.61, 79.55)]), // to the Cape of Good Hope
+    (1, 15, &[]),              // to Chagos and the southern Indian Ocean
+    (3, 5, &[]),               // Colombo to the Arabian Sea
+    (11, 12, &[(8.5, 86.4)]),  // Bay of Bengal to Malacca, outside Sri Lanka
 ];
 
 /// Where voyages start and end, with their share of through-traffic. The east–west flow past
@@ -102,21 +102,59 @@ struct ClassFigures {
 /// and other from vessels ≥ 100 m). Speeds: position reports of vessels ≥ 100 m under way in the
 /// same set (cargo n = 2,754, tanker 1,537, passenger 854, other 361).
 const LANE_CLASSES: [ClassFigures; 4] = [
-    ClassFigures { ais_code: 70, share: 0.58, loa_m: (179.0, 199.0, 248.0), beam_m: (27.0, 32.0, 32.0), sog_kn: (8.9, 11.2, 13.6) },
-    ClassFigures { ais_code: 80, share: 0.24, loa_m: (179.0, 183.0, 243.0), beam_m: (27.0, 32.0, 42.0), sog_kn: (7.7, 10.7, 12.5) },
-    ClassFigures { ais_code: 90, share: 0.12, loa_m: (110.0, 130.0, 160.0), beam_m: (18.0, 22.0, 26.0), sog_kn: (4.8, 6.9, 9.1) },
-    ClassFigures { ais_code: 60, share: 0.06, loa_m: (120.0, 180.0, 230.0), beam_m: (20.0, 26.0, 30.0), sog_kn: (11.7, 15.2, 16.7) },
+    ClassFigures {
+        ais_code: 70,
+        share: 0.58,
+        loa_m: (179.0, 199.0, 248.0),
+        beam_m: (27.0, 32.0, 32.0),
+        sog_kn: (8.9, 11.2, 13.6),
+    },
+    ClassFigures {
+        ais_code: 80,
+        share: 0.24,
+        loa_m: (179.0, 183.0, 243.0),
+        beam_m: (27.0, 32.0, 42.0),
+        sog_kn: (7.7, 10.7, 12.5),
+    },
+    ClassFigures {
+        ais_code: 90,
+        share: 0.12,
+        loa_m: (110.0, 130.0, 160.0),
+        beam_m: (18.0, 22.0, 26.0),
+        sog_kn: (4.8, 6.9, 9.1),
+    },
+    ClassFigures {
+        ais_code: 60,
+        share: 0.06,
+        loa_m: (120.0, 180.0, 230.0),
+        beam_m: (20.0, 26.0, 30.0),
+        sog_kn: (11.7, 15.2, 16.7),
+    },
 ];
 
 /// Fishing vessels: sizes and speeds of the 53 fishing vessels of the Danish North Sea set
 /// (2022-11-01 09:35–10:35; 3,066 reports under way), LOA (16, 18, 22) m, beam (4, 6, 6) m,
 /// SOG (4.2, 6.7, 8.1) kn. They were 26 % of that set's vessels; offshore of the lanes here
 /// seaway uses 15 % of the vessels present.
-const FISHING: ClassFigures = ClassFigures { ais_code: 30, share: 0.15, loa_m: (16.0, 18.0, 22.0), beam_m: (4.0, 6.0, 6.0), sog_kn: (4.2, 6.7, 8.1) };
+const FISHING: ClassFigures = ClassFigures {
+    ais_code: 30,
+    share: 0.15,
+    loa_m: (16.0, 18.0, 22.0),
+    beam_m: (4.0, 6.0, 6.0),
+    sog_kn: (4.2, 6.7, 8.1),
+};
 
 /// Fishing grounds near the coasts (lat, lon): off Galle–Matara, Hambantota, Negombo, Batticaloa,
 /// Trincomalee, the Kerala and Tamil Nadu coasts.
-const GROUNDS: [(f64, f64); 7] = [(5.85, 80.45), (6.0, 81.2), (7.2, 79.65), (7.8, 81.85), (8.7, 81.35), (8.3, 76.75), (8.6, 78.4)];
+const GROUNDS: [(f64, f64); 7] = [
+    (5.85, 80.45),
+    (6.0, 81.2),
+    (7.2, 79.65),
+    (7.8, 81.85),
+    (8.7, 81.35),
+    (8.3, 76.75),
+    (8.6, 78.4),
+];
 
 /// Maritime Identification Digits of flags common in the region (ITU MID list).
 const MIDS: [u32; 10] = [417, 419, 477, 563, 636, 538, 355, 370, 248, 311];
@@ -179,7 +217,11 @@ impl Route {
             Some(i) => i - 1,
         };
         let seg = self.cum_nm[i + 1] - self.cum_nm[i];
-        let f = if seg > 0.0 { (s - self.cum_nm[i]) / seg } else { 0.0 };
+        let f = if seg > 0.0 {
+            (s - self.cum_nm[i]) / seg
+        } else {
+            0.0
+        };
         let (a, b) = (self.pts[i], self.pts[i + 1]);
         let p = a.interpolate(b, f.clamp(0.0, 1.0));
         (p, a.bearing_deg(b))
@@ -202,19 +244,29 @@ fn edge_polyline(e: usize) -> Vec<LatLon> {
 /// Shortest lane route between two nodes (Dijkstra over the small graph).
 fn shortest_route(from: usize, to: usize) -> Option<Vec<LatLon>> {
     let n = NODES.len();
-    let len: Vec<f64> = (0..EDGES.len()).map(|e| Route::new(edge_polyline(e)).length_nm()).collect();
+    let len: Vec<f64> = (0..EDGES.len())
+        .map(|e| Route::new(edge_polyline(e)).length_nm())
+        .collect();
     let mut dist = vec![f64::INFINITY; n];
     let mut prev: Vec<Option<(usize, usize)>> = vec![None; n];
     let mut done = vec![false; n];
     dist[from] = 0.0;
     loop {
-        let u = (0..n).filter(|&i| !done[i] && dist[i].is_finite()).min_by(|&a, &b| dist[a].total_cmp(&dist[b]))?;
+        let u = (0..n)
+            .filter(|&i| !done[i] && dist[i].is_finite())
+            .min_by(|&a, &b| dist[a].total_cmp(&dist[b]))?;
         if u == to {
             break;
         }
         done[u] = true;
         for (e, (a, b, _)) in EDGES.iter().enumerate() {
-            let v = if *a == u { *b } else if *b == u { *a } else { continue };
+            let v = if *a == u {
+                *b
+            } else if *b == u {
+                *a
+            } else {
+                continue;
+            };
             // Gates are ends of voyages, never waypoints of another voyage.
             if v != to && NODES[v].0.starts_with("gate_") {
                 continue;
@@ -263,7 +315,8 @@ struct Generator<'a> {
 impl Generator<'_> {
     fn mmsi(&mut self, rng: &mut StdRng) -> u32 {
         loop {
-            let m = MIDS[rng.random_range(0..MIDS.len())] * 1_000_000 + rng.random_range(0..1_000_000);
+            let m =
+                MIDS[rng.random_range(0..MIDS.len())] * 1_000_000 + rng.random_range(0..1_000_000);
             if self.used_mmsi.insert(m) {
                 return m;
             }
@@ -287,10 +340,21 @@ impl Generator<'_> {
         (st, cruise)
     }
 
-    fn push(&mut self, out: &mut Vec<Track>, mmsi: u32, vessel: VesselStatic, points: Vec<TrackPoint>) {
+    fn push(
+        &mut self,
+        out: &mut Vec<Track>,
+        mmsi: u32,
+        vessel: VesselStatic,
+        points: Vec<TrackPoint>,
+    ) {
         if points.len() >= 2 {
             self.next_track += 1;
-            out.push(Track { track_id: self.next_track, mmsi, vessel, points });
+            out.push(Track {
+                track_id: self.next_track,
+                mmsi,
+                vessel,
+                points,
+            });
         }
     }
 
@@ -305,7 +369,11 @@ impl Generator<'_> {
             let route = Route::new(shortest_route(from, to).expect("lane graph is connected"));
             let (st, cruise) = self.vessel(rng, fig);
             let mmsi = self.mmsi(rng);
-            let s0 = if first { rng.random_range(0.0..route.length_nm() * 0.95) } else { 0.0 };
+            let s0 = if first {
+                rng.random_range(0.0..route.length_nm() * 0.95)
+            } else {
+                0.0
+            };
             let (points, t_end) = self.sail(rng, &route, s0, cruise, t, end);
             self.push(out, mmsi, st, points);
             t = t_end + self.cfg.interval_ms;
@@ -314,12 +382,21 @@ impl Generator<'_> {
     }
 
     /// Sails a route from `s0` nm at minute steps; returns the points on the output grid.
-    fn sail(&self, rng: &mut StdRng, route: &Route, s0: f64, cruise_kn: f64, t0: UnixMs, end: UnixMs) -> (Vec<TrackPoint>, UnixMs) {
+    fn sail(
+        &self,
+        rng: &mut StdRng,
+        route: &Route,
+        s0: f64,
+        cruise_kn: f64,
+        t0: UnixMs,
+        end: UnixMs,
+    ) -> (Vec<TrackPoint>, UnixMs) {
         let n01 = Normal::new(0.0, 1.0).unwrap();
         let mut s = s0;
         let mut sog = cruise_kn;
-        // Starboard offset: traffic-separation lanes keep opposing flows ~1–3 nm apart.
-        let offset_mean = rng.random_range(0.8..2.5);
+        // Starboard offset: opposing flows keep apart, as in traffic-separation schemes, and the
+        // lane spreads over a few nautical miles.
+        let offset_mean = rng.random_range(0.5..4.0);
         let mut offset = offset_mean;
         let mut out = Vec::new();
         let mut t = t0;
@@ -347,13 +424,21 @@ impl Generator<'_> {
                     Some(q) if q.distance_nm(p) > 1e-4 => (sog, q.bearing_deg(p)),
                     _ => (sog, brg),
                 };
-                out.push(TrackPoint { time_ms: t, lat_deg: p.lat_deg, lon_deg: p.lon_deg, sog_kn: sog_obs, cog_deg: cog, heading_deg: Some(heading_from(cog, rng)) });
+                out.push(TrackPoint {
+                    time_ms: t,
+                    lat_deg: p.lat_deg,
+                    lon_deg: p.lon_deg,
+                    sog_kn: sog_obs,
+                    cog_deg: cog,
+                    heading_deg: Some(heading_from(cog, rng)),
+                });
                 next_emit += grid;
             }
             last = Some(p);
             // One minute of sailing.
             sog = (cruise_kn + 0.95 * (sog - cruise_kn) + 0.3 * n01.sample(rng)).clamp(2.0, 26.0);
-            offset = (offset_mean + 0.98 * (offset - offset_mean) + 0.15 * n01.sample(rng)).clamp(0.1, 4.0);
+            offset = (offset_mean + 0.98 * (offset - offset_mean) + 0.15 * n01.sample(rng))
+                .clamp(0.1, 4.0);
             s += sog / 60.0;
             t += MS_PER_MIN;
         }
@@ -367,8 +452,11 @@ impl Generator<'_> {
         let mmsi = self.mmsi(rng);
         let g = GROUNDS[rng.random_range(0..GROUNDS.len())];
         let home = loop {
-            let p = LatLon::new(g.0, g.1).destination(rng.random_range(0.0..360.0), rng.random_range(0.0..12.0));
-            if !self.mask.is_land(p) && !self.mask.leg_touches_land(p, p.destination(0.0, 0.5), 0.25) {
+            let p = LatLon::new(g.0, g.1)
+                .destination(rng.random_range(0.0..360.0), rng.random_range(0.0..12.0));
+            if !self.mask.is_land(p)
+                && !self.mask.leg_touches_land(p, p.destination(0.0, 0.5), 0.25)
+            {
                 break p;
             }
         };
@@ -386,13 +474,30 @@ impl Generator<'_> {
         let mut prev = p;
         while t <= end {
             if t >= next_emit {
-                let cog = if prev.distance_nm(p) > 1e-4 { prev.bearing_deg(p) } else { course };
-                points.push(TrackPoint { time_ms: t, lat_deg: p.lat_deg, lon_deg: p.lon_deg, sog_kn: sog, cog_deg: cog, heading_deg: Some(heading_from(cog, rng)) });
+                let cog = if prev.distance_nm(p) > 1e-4 {
+                    prev.bearing_deg(p)
+                } else {
+                    course
+                };
+                points.push(TrackPoint {
+                    time_ms: t,
+                    lat_deg: p.lat_deg,
+                    lon_deg: p.lon_deg,
+                    sog_kn: sog,
+                    cog_deg: cog,
+                    heading_deg: Some(heading_from(cog, rng)),
+                });
                 prev = p;
                 next_emit += grid;
             }
             // Alternate between working slowly and moving between spots; drift back home.
-            let target = if rng.random_bool(0.02) { cruise } else if rng.random_bool(0.02) { cruise * 0.45 } else { sog };
+            let target = if rng.random_bool(0.02) {
+                cruise
+            } else if rng.random_bool(0.02) {
+                cruise * 0.45
+            } else {
+                sog
+            };
             sog = (target + 0.8 * (sog - target) + 0.2 * n01.sample(rng)).clamp(1.0, 12.0);
             course += 4.0 * n01.sample(rng);
             if p.distance_nm(home) > 15.0 {
@@ -432,7 +537,11 @@ fn pick_class(rng: &mut StdRng) -> &'static ClassFigures {
 }
 
 fn pick_gate(rng: &mut StdRng, except: Option<usize>) -> usize {
-    let total: f64 = GATES.iter().filter(|g| Some(g.0) != except).map(|g| g.1).sum();
+    let total: f64 = GATES
+        .iter()
+        .filter(|g| Some(g.0) != except)
+        .map(|g| g.1)
+        .sum();
     let mut u = rng.random_range(0.0..total);
     for g in GATES.iter().filter(|g| Some(g.0) != except) {
         if u < g.1 {
@@ -463,16 +572,34 @@ pub fn generate(cfg: &SynthConfig) -> Result<(Vec<Track>, TracksMeta), SynthErro
         other => return Err(SynthError::UnknownRegion(other.to_string())),
     };
     if !(cfg.hours > 0.0 && cfg.hours <= 24.0 * 366.0) {
-        return Err(SynthError::Invalid(format!("hours must be in (0, 8784], got {}", cfg.hours)));
+        return Err(SynthError::Invalid(format!(
+            "hours must be in (0, 8784], got {}",
+            cfg.hours
+        )));
     }
     if cfg.vessels == 0 || cfg.vessels > 100_000 {
-        return Err(SynthError::Invalid(format!("vessels must be in 1..=100000, got {}", cfg.vessels)));
+        return Err(SynthError::Invalid(format!(
+            "vessels must be in 1..=100000, got {}",
+            cfg.vessels
+        )));
     }
     if cfg.interval_ms < MS_PER_MIN {
-        return Err(SynthError::Invalid("interval must be at least 1 minute".into()));
+        return Err(SynthError::Invalid(
+            "interval must be at least 1 minute".into(),
+        ));
     }
-    let margin = BBox::new(region.lat_min_deg - 1.0, region.lat_max_deg + 1.0, region.lon_min_deg - 1.0, region.lon_max_deg + 1.0);
-    let mut g = Generator { cfg, mask: Land::embedded().mask(margin, 0.02), used_mmsi: Default::default(), next_track: 0 };
+    let margin = BBox::new(
+        region.lat_min_deg - 1.0,
+        region.lat_max_deg + 1.0,
+        region.lon_min_deg - 1.0,
+        region.lon_max_deg + 1.0,
+    );
+    let mut g = Generator {
+        cfg,
+        mask: Land::embedded().mask(margin, 0.02),
+        used_mmsi: Default::default(),
+        next_track: 0,
+    };
     let mut rng = StdRng::seed_from_u64(cfg.seed);
     let fishing = ((cfg.vessels as f64) * FISHING.share).round() as usize;
     let mut tracks = Vec::new();
@@ -492,11 +619,17 @@ pub fn generate(cfg: &SynthConfig) -> Result<(Vec<Track>, TracksMeta), SynthErro
             if region.contains(LatLon::new(p.lat_deg, p.lon_deg)) {
                 cur.push(*p);
             } else if !cur.is_empty() {
-                clipped.push(Track { points: std::mem::take(&mut cur), ..t.clone() });
+                clipped.push(Track {
+                    points: std::mem::take(&mut cur),
+                    ..t.clone()
+                });
             }
         }
         if cur.len() >= 2 {
-            clipped.push(Track { points: cur, ..t.clone() });
+            clipped.push(Track {
+                points: cur,
+                ..t.clone()
+            });
         }
     }
     clipped.retain(|t| t.points.len() >= 2);
@@ -506,7 +639,10 @@ pub fn generate(cfg: &SynthConfig) -> Result<(Vec<Track>, TracksMeta), SynthErro
     }
     let meta = TracksMeta {
         interval_s: Some(cfg.interval_ms as f64 / 1000.0),
-        source: Some(format!("seaway ais synth (region {}, seed {})", cfg.region, cfg.seed)),
+        source: Some(format!(
+            "seaway ais synth (region {}, seed {})",
+            cfg.region, cfg.seed
+        )),
         ..Default::default()
     };
     Ok((clipped, meta))
@@ -522,7 +658,12 @@ mod tests {
         for e in 0..EDGES.len() {
             let poly = edge_polyline(e);
             for w in poly.windows(2) {
-                assert!(!mask.leg_touches_land(w[0], w[1], 0.2), "lane {} – {} crosses land", NODES[EDGES[e].0].0, NODES[EDGES[e].1].0);
+                assert!(
+                    !mask.leg_touches_land(w[0], w[1], 0.2),
+                    "lane {} – {} crosses land",
+                    NODES[EDGES[e].0].0,
+                    NODES[EDGES[e].1].0
+                );
             }
         }
     }
@@ -540,7 +681,12 @@ mod tests {
 
     #[test]
     fn traffic_is_deterministic_plausible_and_never_on_land() {
-        let cfg = SynthConfig { vessels: 60, hours: 12.0, seed: 7, ..Default::default() };
+        let cfg = SynthConfig {
+            vessels: 60,
+            hours: 12.0,
+            seed: 7,
+            ..Default::default()
+        };
         let (a, _) = generate(&cfg).unwrap();
         let (b, _) = generate(&cfg).unwrap();
         assert_eq!(a, b, "same seed, same traffic");
@@ -549,7 +695,8 @@ mod tests {
         let mut n = 0;
         for t in &a {
             for w in t.points.windows(2) {
-                let d = LatLon::new(w[0].lat_deg, w[0].lon_deg).distance_nm(LatLon::new(w[1].lat_deg, w[1].lon_deg));
+                let d = LatLon::new(w[0].lat_deg, w[0].lon_deg)
+                    .distance_nm(LatLon::new(w[1].lat_deg, w[1].lon_deg));
                 let kn = d / ((w[1].time_ms - w[0].time_ms) as f64 / 3.6e6);
                 assert!(kn < 30.0, "implied {kn} kn");
             }
@@ -562,9 +709,20 @@ mod tests {
         assert_eq!(on_land, 0, "{on_land} of {n} points on land");
         // About `vessels` present at any time.
         let t_mid = cfg.start_ms + 6 * MS_PER_H;
-        let present = a.iter().filter(|t| t.points[0].time_ms <= t_mid && t.points.last().unwrap().time_ms >= t_mid).count();
-        assert!((45..=62).contains(&present), "{present} present at mid-window");
-        let other = generate(&SynthConfig { seed: 8, ..cfg.clone() }).unwrap().0;
+        let present = a
+            .iter()
+            .filter(|t| t.points[0].time_ms <= t_mid && t.points.last().unwrap().time_ms >= t_mid)
+            .count();
+        assert!(
+            (45..=62).contains(&present),
+            "{present} present at mid-window"
+        );
+        let other = generate(&SynthConfig {
+            seed: 8,
+            ..cfg.clone()
+        })
+        .unwrap()
+        .0;
         assert_ne!(a, other);
     }
 }

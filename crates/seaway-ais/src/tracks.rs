@@ -55,11 +55,21 @@ message seaway_track_point {
 #[derive(Debug, thiserror::Error)]
 pub enum TracksError {
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}: not a readable Parquet file: {source}")]
-    Parquet { path: PathBuf, source: parquet::errors::ParquetError },
+    Parquet {
+        path: PathBuf,
+        source: parquet::errors::ParquetError,
+    },
     #[error("{path}: row {row}: {msg}")]
-    Row { path: PathBuf, row: usize, msg: String },
+    Row {
+        path: PathBuf,
+        row: usize,
+        msg: String,
+    },
 }
 
 /// File-level facts stored beside the rows.
@@ -76,10 +86,19 @@ const ROW_GROUP: usize = 1 << 20;
 
 /// Writes tracks atomically (temporary file, then rename).
 pub fn write_tracks(path: &Path, tracks: &[Track], meta: &TracksMeta) -> Result<(), TracksError> {
-    let io = |source| TracksError::Io { path: path.to_path_buf(), source };
-    let pq = |source| TracksError::Parquet { path: path.to_path_buf(), source };
+    let io = |source| TracksError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let pq = |source| TracksError::Parquet {
+        path: path.to_path_buf(),
+        source,
+    };
     let schema = Arc::new(parse_message_type(SCHEMA).expect("valid schema"));
-    let mut kv = vec![KeyValue::new("seaway.schema".into(), SCHEMA_TAG.to_string())];
+    let mut kv = vec![KeyValue::new(
+        "seaway.schema".into(),
+        SCHEMA_TAG.to_string(),
+    )];
     if let Some(i) = meta.interval_s {
         kv.push(KeyValue::new("seaway.interval_s".into(), format!("{i}")));
     }
@@ -98,7 +117,10 @@ pub fn write_tracks(path: &Path, tracks: &[Track], meta: &TracksMeta) -> Result<
     let mut out = AtomicFile::create(path).map_err(io)?;
     {
         let mut w = SerializedFileWriter::new(out.writer(), schema, props).map_err(pq)?;
-        let rows: Vec<(&Track, &TrackPoint)> = tracks.iter().flat_map(|t| t.points.iter().map(move |p| (t, p))).collect();
+        let rows: Vec<(&Track, &TrackPoint)> = tracks
+            .iter()
+            .flat_map(|t| t.points.iter().map(move |p| (t, p)))
+            .collect();
         for chunk in rows.chunks(ROW_GROUP) {
             write_group(&mut w, chunk).map_err(pq)?;
         }
@@ -117,10 +139,16 @@ fn write_group<W: std::io::Write + Send>(
     let mut rg = w.next_row_group()?;
     let mut col = 0;
     while let Some(mut c) = rg.next_column()? {
-        let req_i64 = |f: &dyn Fn(&Track, &TrackPoint) -> i64| rows.iter().map(|(t, p)| f(t, p)).collect::<Vec<i64>>();
-        let req_f64 = |f: &dyn Fn(&TrackPoint) -> f64| rows.iter().map(|(_, p)| f(p)).collect::<Vec<f64>>();
+        let req_i64 = |f: &dyn Fn(&Track, &TrackPoint) -> i64| {
+            rows.iter().map(|(t, p)| f(t, p)).collect::<Vec<i64>>()
+        };
+        let req_f64 =
+            |f: &dyn Fn(&TrackPoint) -> f64| rows.iter().map(|(_, p)| f(p)).collect::<Vec<f64>>();
         // Optional columns: values for present rows, definition level 1/0 per row.
-        fn opt<T: Copy>(rows: &[(&Track, &TrackPoint)], f: impl Fn(&Track, &TrackPoint) -> Option<T>) -> (Vec<T>, Vec<i16>) {
+        fn opt<T: Copy>(
+            rows: &[(&Track, &TrackPoint)],
+            f: impl Fn(&Track, &TrackPoint) -> Option<T>,
+        ) -> (Vec<T>, Vec<i16>) {
             let mut vals = Vec::new();
             let defs = rows
                 .iter()
@@ -135,24 +163,54 @@ fn write_group<W: std::io::Write + Send>(
             (vals, defs)
         }
         match col {
-            0 => c.typed::<Int64Type>().write_batch(&req_i64(&|t, _| t.track_id as i64), None, None).map(|_| ())?,
-            1 => c.typed::<Int64Type>().write_batch(&req_i64(&|t, _| i64::from(t.mmsi)), None, None).map(|_| ())?,
-            2 => c.typed::<Int64Type>().write_batch(&req_i64(&|_, p| p.time_ms), None, None).map(|_| ())?,
-            3 => c.typed::<DoubleType>().write_batch(&req_f64(&|p| p.lat_deg), None, None).map(|_| ())?,
-            4 => c.typed::<DoubleType>().write_batch(&req_f64(&|p| p.lon_deg), None, None).map(|_| ())?,
-            5 => c.typed::<DoubleType>().write_batch(&req_f64(&|p| p.sog_kn), None, None).map(|_| ())?,
-            6 => c.typed::<DoubleType>().write_batch(&req_f64(&|p| p.cog_deg), None, None).map(|_| ())?,
+            0 => c
+                .typed::<Int64Type>()
+                .write_batch(&req_i64(&|t, _| t.track_id as i64), None, None)
+                .map(|_| ())?,
+            1 => c
+                .typed::<Int64Type>()
+                .write_batch(&req_i64(&|t, _| i64::from(t.mmsi)), None, None)
+                .map(|_| ())?,
+            2 => c
+                .typed::<Int64Type>()
+                .write_batch(&req_i64(&|_, p| p.time_ms), None, None)
+                .map(|_| ())?,
+            3 => c
+                .typed::<DoubleType>()
+                .write_batch(&req_f64(&|p| p.lat_deg), None, None)
+                .map(|_| ())?,
+            4 => c
+                .typed::<DoubleType>()
+                .write_batch(&req_f64(&|p| p.lon_deg), None, None)
+                .map(|_| ())?,
+            5 => c
+                .typed::<DoubleType>()
+                .write_batch(&req_f64(&|p| p.sog_kn), None, None)
+                .map(|_| ())?,
+            6 => c
+                .typed::<DoubleType>()
+                .write_batch(&req_f64(&|p| p.cog_deg), None, None)
+                .map(|_| ())?,
             7 => {
                 let (v, d) = opt(rows, |_, p| p.heading_deg);
-                c.typed::<DoubleType>().write_batch(&v, Some(&d), None).map(|_| ())?
+                c.typed::<DoubleType>()
+                    .write_batch(&v, Some(&d), None)
+                    .map(|_| ())?
             }
             8 => {
                 let (v, d) = opt(rows, |t, _| t.vessel.ship_type.map(|x| x as i32));
-                c.typed::<Int32Type>().write_batch(&v, Some(&d), None).map(|_| ())?
+                c.typed::<Int32Type>()
+                    .write_batch(&v, Some(&d), None)
+                    .map(|_| ())?
             }
             9 => {
-                let v: Vec<ByteArray> = rows.iter().map(|(t, _)| ByteArray::from(t.vessel.ship_class().name())).collect();
-                c.typed::<ByteArrayType>().write_batch(&v, None, None).map(|_| ())?
+                let v: Vec<ByteArray> = rows
+                    .iter()
+                    .map(|(t, _)| ByteArray::from(t.vessel.ship_class().name()))
+                    .collect();
+                c.typed::<ByteArrayType>()
+                    .write_batch(&v, None, None)
+                    .map(|_| ())?
             }
             10 | 11 | 12 => {
                 let (v, d) = opt(rows, |t, _| match col {
@@ -160,7 +218,9 @@ fn write_group<W: std::io::Write + Send>(
                     11 => t.vessel.beam_m,
                     _ => t.vessel.draught_m,
                 });
-                c.typed::<DoubleType>().write_batch(&v, Some(&d), None).map(|_| ())?
+                c.typed::<DoubleType>()
+                    .write_batch(&v, Some(&d), None)
+                    .map(|_| ())?
             }
             13 => {
                 let mut vals = Vec::new();
@@ -174,11 +234,15 @@ fn write_group<W: std::io::Write + Send>(
                         None => 0,
                     })
                     .collect();
-                c.typed::<ByteArrayType>().write_batch(&vals, Some(&defs), None).map(|_| ())?
+                c.typed::<ByteArrayType>()
+                    .write_batch(&vals, Some(&defs), None)
+                    .map(|_| ())?
             }
             14 => {
                 let (v, d) = opt(rows, |t, _| t.vessel.imo.map(i64::from));
-                c.typed::<Int64Type>().write_batch(&v, Some(&d), None).map(|_| ())?
+                c.typed::<Int64Type>()
+                    .write_batch(&v, Some(&d), None)
+                    .map(|_| ())?
             }
             _ => unreachable!("schema has 15 columns"),
         }
@@ -191,8 +255,14 @@ fn write_group<W: std::io::Write + Send>(
 
 /// Reads tracks written by [`write_tracks`] (or by any tool that kept its column names).
 pub fn read_tracks(path: &Path) -> Result<(Vec<Track>, TracksMeta), TracksError> {
-    let file = std::fs::File::open(path).map_err(|source| TracksError::Io { path: path.to_path_buf(), source })?;
-    let pq = |source| TracksError::Parquet { path: path.to_path_buf(), source };
+    let file = std::fs::File::open(path).map_err(|source| TracksError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let pq = |source| TracksError::Parquet {
+        path: path.to_path_buf(),
+        source,
+    };
     let reader = SerializedFileReader::new(file).map_err(pq)?;
     let mut meta = TracksMeta::default();
     if let Some(kv) = reader.metadata().file_metadata().key_value_metadata() {
@@ -211,7 +281,11 @@ pub fn read_tracks(path: &Path) -> Result<(Vec<Track>, TracksMeta), TracksError>
     let mut tracks: Vec<Track> = Vec::new();
     for (row_no, row) in reader.get_row_iter(None).map_err(pq)?.enumerate() {
         let row = row.map_err(pq)?;
-        let bad = |msg: String| TracksError::Row { path: path.to_path_buf(), row: row_no + 1, msg };
+        let bad = |msg: String| TracksError::Row {
+            path: path.to_path_buf(),
+            row: row_no + 1,
+            msg,
+        };
         let mut track_id = None;
         let mut mmsi = None;
         let mut time = None;
@@ -245,12 +319,25 @@ pub fn read_tracks(path: &Path) -> Result<(Vec<Track>, TracksMeta), TracksError>
                 "beam_m" => st.beam_m = as_f64,
                 "draught_m" => st.draught_m = as_f64,
                 "imo" => st.imo = as_i64.map(|v| v as u32),
-                "name" => st.name = if let Field::Str(s) = f { Some(s.clone()) } else { None },
-                "ship_class" => class = if let Field::Str(s) = f { ShipClass::from_name(s) } else { None },
+                "name" => {
+                    st.name = if let Field::Str(s) = f {
+                        Some(s.clone())
+                    } else {
+                        None
+                    }
+                }
+                "ship_class" => {
+                    class = if let Field::Str(s) = f {
+                        ShipClass::from_name(s)
+                    } else {
+                        None
+                    }
+                }
                 _ => {}
             }
         }
-        let need = |v: Option<f64>, n: &str| v.ok_or_else(|| bad(format!("column `{n}` missing or null")));
+        let need =
+            |v: Option<f64>, n: &str| v.ok_or_else(|| bad(format!("column `{n}` missing or null")));
         let point = TrackPoint {
             time_ms: time.ok_or_else(|| bad("column `time` missing or null".into()))?,
             lat_deg: need(lat, "lat_deg")?,
@@ -260,7 +347,9 @@ pub fn read_tracks(path: &Path) -> Result<(Vec<Track>, TracksMeta), TracksError>
             heading_deg: heading,
         };
         if st.ship_type.is_none() {
-            st.ship_type = class.filter(|c| *c != ShipClass::Unknown).map(|c| c.ais_code());
+            st.ship_type = class
+                .filter(|c| *c != ShipClass::Unknown)
+                .map(|c| c.ais_code());
         }
         let id = track_id.ok_or_else(|| bad("column `track_id` missing or null".into()))? as u64;
         match tracks.last_mut() {
@@ -285,17 +374,46 @@ mod tests {
         let t = Track {
             track_id: 7,
             mmsi: 219_000_001,
-            vessel: VesselStatic { name: Some("TEST".into()), ship_type: Some(70), length_m: Some(120.0), ..Default::default() },
+            vessel: VesselStatic {
+                name: Some("TEST".into()),
+                ship_type: Some(70),
+                length_m: Some(120.0),
+                ..Default::default()
+            },
             points: vec![
-                TrackPoint { time_ms: 1_700_000_000_000, lat_deg: 5.5, lon_deg: 80.5, sog_kn: 12.0, cog_deg: 90.0, heading_deg: Some(91.0) },
-                TrackPoint { time_ms: 1_700_000_600_000, lat_deg: 5.5, lon_deg: 80.53, sog_kn: 12.1, cog_deg: 90.5, heading_deg: None },
+                TrackPoint {
+                    time_ms: 1_700_000_000_000,
+                    lat_deg: 5.5,
+                    lon_deg: 80.5,
+                    sog_kn: 12.0,
+                    cog_deg: 90.0,
+                    heading_deg: Some(91.0),
+                },
+                TrackPoint {
+                    time_ms: 1_700_000_600_000,
+                    lat_deg: 5.5,
+                    lon_deg: 80.53,
+                    sog_kn: 12.1,
+                    cog_deg: 90.5,
+                    heading_deg: None,
+                },
             ],
         };
-        let u = Track { track_id: 8, mmsi: 1, vessel: VesselStatic::default(), points: vec![t.points[0]] };
+        let u = Track {
+            track_id: 8,
+            mmsi: 1,
+            vessel: VesselStatic::default(),
+            points: vec![t.points[0]],
+        };
         let dir = std::env::temp_dir().join(format!("seaway-tracks-{}", std::process::id()));
         let path = dir.join("t.parquet");
-        let mut meta = TracksMeta { interval_s: Some(600.0), source: Some("test".into()), ..Default::default() };
-        meta.extra.insert("seaway.config".into(), "{\"a\":1}".into());
+        let mut meta = TracksMeta {
+            interval_s: Some(600.0),
+            source: Some("test".into()),
+            ..Default::default()
+        };
+        meta.extra
+            .insert("seaway.config".into(), "{\"a\":1}".into());
         write_tracks(&path, &[t.clone(), u.clone()], &meta).unwrap();
         let (back, m) = read_tracks(&path).unwrap();
         assert_eq!(back, vec![t, u]);

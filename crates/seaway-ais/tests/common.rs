@@ -8,7 +8,11 @@ pub fn shared_data() -> PathBuf {
     let dir = std::env::var_os("SEAWAY_SHARED_DATA")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    assert!(dir.is_dir(), "the real data set is missing: expected {} (or set SEAWAY_SHARED_DATA)", dir.display());
+    assert!(
+        dir.is_dir(),
+        "the real data set is missing: expected {} (or set SEAWAY_SHARED_DATA)",
+        dir.display()
+    );
     dir
 }
 

@@ -25,7 +25,9 @@ fn decoded_objects() -> Vec<Value> {
 /// Equal within the precision gpsd prints (7 decimals for positions, 1 for speeds).
 fn same(ours: &Value, theirs: &Value) -> bool {
     match (ours, theirs) {
-        (Value::Number(a), Value::Number(b)) => (a.as_f64().unwrap() - b.as_f64().unwrap()).abs() <= 0.5e-7 + 1e-9,
+        (Value::Number(a), Value::Number(b)) => {
+            (a.as_f64().unwrap() - b.as_f64().unwrap()).abs() <= 0.5e-7 + 1e-9
+        }
         _ => ours == theirs,
     }
 }
@@ -37,11 +39,12 @@ const NOT_PRINTED: [&str; 2] = ["device", "aid_type_text"];
 
 #[test]
 fn every_field_matches_gpsd() {
-    let expected: Vec<Value> = std::fs::read_to_string(common::ais("gpsd_sample.aivdm.expected.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let expected: Vec<Value> =
+        std::fs::read_to_string(common::ais("gpsd_sample.aivdm.expected.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
     let ours = decoded_objects();
     let key = |v: &Value| (v["type"].as_u64().unwrap(), v["mmsi"].as_u64().unwrap());
     // gpsd's decode-only fields that have no counterpart here, compared nowhere.
@@ -52,7 +55,9 @@ fn every_field_matches_gpsd() {
     for e in &expected {
         let k = key(e);
         // gpsd merges type 24 parts A and B into one report; merge ours the same way.
-        let found = ours[cursor..].iter().position(|o| key(o) == k && (k.0 != 24 || o.get("partno") == Some(&Value::from(1))));
+        let found = ours[cursor..]
+            .iter()
+            .position(|o| key(o) == k && (k.0 != 24 || o.get("partno") == Some(&Value::from(1))));
         let Some(pos) = found else {
             failures.push(format!("no decoded message for gpsd's {e}"));
             continue;
@@ -60,7 +65,11 @@ fn every_field_matches_gpsd() {
         let idx = cursor + pos;
         let mut o = ours[idx].clone();
         if k.0 == 24 {
-            if let Some(a) = ours[..idx].iter().rev().find(|a| key(a) == k && a.get("partno") == Some(&Value::from(0))) {
+            if let Some(a) = ours[..idx]
+                .iter()
+                .rev()
+                .find(|a| key(a) == k && a.get("partno") == Some(&Value::from(0)))
+            {
                 o["shipname"] = a["shipname"].clone();
             }
         }
@@ -68,19 +77,33 @@ fn every_field_matches_gpsd() {
         messages += 1;
         *by_type.entry(k.0).or_default() += 1;
         for (name, theirs) in e.as_object().unwrap() {
-            if SUPPORTED.contains(&k.0) && o.get(name).is_none() && !NOT_PRINTED.contains(&name.as_str()) {
-                failures.push(format!("type {} mmsi {}: gpsd prints {name}, seaway does not", k.0, k.1));
+            if SUPPORTED.contains(&k.0)
+                && o.get(name).is_none()
+                && !NOT_PRINTED.contains(&name.as_str())
+            {
+                failures.push(format!(
+                    "type {} mmsi {}: gpsd prints {name}, seaway does not",
+                    k.0, k.1
+                ));
             }
             if let Some(mine) = o.get(name) {
                 fields += 1;
                 if !same(mine, theirs) {
-                    failures.push(format!("type {} mmsi {} field {name}: seaway {mine} gpsd {theirs}", k.0, k.1));
+                    failures.push(format!(
+                        "type {} mmsi {} field {name}: seaway {mine} gpsd {theirs}",
+                        k.0, k.1
+                    ));
                 }
             }
         }
     }
     println!("compared {messages} messages and {fields} fields against gpsd; by type: {by_type:?}");
-    assert!(failures.is_empty(), "{} differences:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} differences:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
     assert_eq!(messages, expected.len(), "every gpsd message found");
     assert!(fields >= 800, "only {fields} fields compared");
 }

@@ -9,24 +9,55 @@ use seaway_core::geo::LatLon;
 use seaway_core::time::{parse_utc_ms, MS_PER_MIN, MS_PER_S};
 
 fn cfg(interval_ms: i64) -> ImportConfig {
-    ImportConfig::new(CleanConfig { interval_ms, ..Default::default() }, Default::default())
+    ImportConfig::new(
+        CleanConfig {
+            interval_ms,
+            ..Default::default()
+        },
+        Default::default(),
+    )
 }
 
 #[test]
 fn dma_nmea_stream_with_fragments_and_pghp_times() {
-    let (tracks, s) = import(&[common::ais("dma_stream_2010-06-11.nmea")], &cfg(10 * MS_PER_S)).unwrap();
+    let (tracks, s) = import(
+        &[common::ais("dma_stream_2010-06-11.nmea")],
+        &cfg(10 * MS_PER_S),
+    )
+    .unwrap();
     // `wc -l`: 8,551 lines; `grep -c '^!'`: 4,500 sentences; `cut -c2-3 | uniq -c` for talkers.
     assert_eq!(s.lines, 8551);
     assert_eq!(s.sentences, 4500);
-    let talkers: Vec<(&str, u64)> = s.sentences_by_talker.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-    assert_eq!(talkers, [("--", 18), ("AB", 276), ("AI", 1118), ("BS", 3065), ("BY", 13), ("SS", 10)]);
+    let talkers: Vec<(&str, u64)> = s
+        .sentences_by_talker
+        .iter()
+        .map(|(k, v)| (k.as_str(), *v))
+        .collect();
+    assert_eq!(
+        talkers,
+        [
+            ("--", 18),
+            ("AB", 276),
+            ("AI", 1118),
+            ("BS", 3065),
+            ("BY", 13),
+            ("SS", 10)
+        ]
+    );
     // Type 5 static reports span two fragments: they must reassemble.
     assert!(s.messages["5"] > 300, "{:?}", s.messages);
     assert!(s.tracks > 400 && s.vessels > 400, "{} tracks", s.tracks);
     // Hand-decoded: line 8, `!BSVDM,1,1,,A,13:WB@0vC2PmgjpP…`, PGHP time 11:46:12.470: MMSI
     // 212456000 at 57.033167 N 11.741167 E, 19.4 kn, COG 341.0.
-    let t = tracks.iter().find(|t| t.mmsi == 212_456_000).expect("track of 212456000");
-    let p = t.points.iter().find(|p| p.time_ms == parse_utc_ms("2010-06-11T11:46:20Z").unwrap()).expect("point at 11:46:20");
+    let t = tracks
+        .iter()
+        .find(|t| t.mmsi == 212_456_000)
+        .expect("track of 212456000");
+    let p = t
+        .points
+        .iter()
+        .find(|p| p.time_ms == parse_utc_ms("2010-06-11T11:46:20Z").unwrap())
+        .expect("point at 11:46:20");
     let d = LatLon::new(p.lat_deg, p.lon_deg).distance_nm(LatLon::new(57.033167, 11.741167));
     assert!(d < 0.1, "{d} nm from the hand-decoded fix");
     assert!((p.sog_kn - 19.4).abs() < 0.5, "sog {}", p.sog_kn);
@@ -35,7 +66,11 @@ fn dma_nmea_stream_with_fragments_and_pghp_times() {
 
 #[test]
 fn danish_north_sea_csv() {
-    let (tracks, s) = import(&[common::ais("northsea_2022-11-01_0935-1035.csv.gz")], &cfg(MS_PER_MIN)).unwrap();
+    let (tracks, s) = import(
+        &[common::ais("northsea_2022-11-01_0935-1035.csv.gz")],
+        &cfg(MS_PER_MIN),
+    )
+    .unwrap();
     assert_eq!(s.lines, 50_142);
     assert_eq!(s.files[0].format, "dma");
     assert!(s.tracks >= 80, "{} tracks", s.tracks);
@@ -56,12 +91,19 @@ fn danish_north_sea_csv() {
 
 #[test]
 fn marinecadastre_csv() {
-    let (tracks, s) = import(&[common::ais("marinecadastre_2022-01-03_first99999.csv.gz")], &cfg(MS_PER_MIN)).unwrap();
+    let (tracks, s) = import(
+        &[common::ais("marinecadastre_2022-01-03_first99999.csv.gz")],
+        &cfg(MS_PER_MIN),
+    )
+    .unwrap();
     assert_eq!(s.lines, 99_999);
     assert_eq!(s.files[0].format, "marinecadastre");
     // awk: five rows carry the 10-digit MMSI 1072211352.
     assert_eq!(s.rejected["csv_bad_mmsi"], 5);
-    let t = tracks.iter().find(|t| t.mmsi == 351_867_000).expect("PU LAN HAI");
+    let t = tracks
+        .iter()
+        .find(|t| t.mmsi == 351_867_000)
+        .expect("PU LAN HAI");
     assert_eq!(t.vessel.name.as_deref(), Some("PU LAN HAI"));
     assert_eq!(t.vessel.ship_type, Some(70));
     assert_eq!(t.vessel.length_m, Some(189.0));

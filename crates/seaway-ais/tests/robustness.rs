@@ -86,7 +86,11 @@ fn truncated_gzip_and_garbage_are_counted_not_fatal() {
     writeln!(garbage, "!AIVDM,1,1,,A,15RTgt0PAso;90TKcj").unwrap();
     garbage.write_all(&[0xff, 0xfe, 0x00, b'\n']).unwrap();
     std::fs::write(dir.join("wrong.csv"), "colour,size\nred,3\n").unwrap();
-    std::fs::write(dir.join("short_rows.csv"), "mmsi,time,lat,lon\n1,2024-02-08T00:00:00Z,5.5\n1,2024-02-08T00:01:00Z,5.5,80.0\n").unwrap();
+    std::fs::write(
+        dir.join("short_rows.csv"),
+        "mmsi,time,lat,lon\n1,2024-02-08T00:00:00Z,5.5\n1,2024-02-08T00:01:00Z,5.5,80.0\n",
+    )
+    .unwrap();
     let (_, s) = import(&[dir.clone()], &ImportConfig::default()).unwrap();
     assert_eq!(s.rejected["truncated_input"], 1, "{:?}", s.rejected);
     assert_eq!(s.rejected["csv_unmapped_file"], 1);
@@ -95,10 +99,22 @@ fn truncated_gzip_and_garbage_are_counted_not_fatal() {
     assert_eq!(s.rejected["missing_checksum"], 1);
     assert_eq!(s.rejected["no_timestamp"], 1);
     assert_eq!(s.rejected["csv_malformed"], 1);
-    let cut = s.files.iter().find(|f| f.path.ends_with("cut.csv.gz")).unwrap();
+    let cut = s
+        .files
+        .iter()
+        .find(|f| f.path.ends_with("cut.csv.gz"))
+        .unwrap();
     assert!(cut.lines > 10_000 && cut.error.is_some(), "{cut:?}");
-    let wrong = s.files.iter().find(|f| f.path.ends_with("wrong.csv")).unwrap();
-    assert!(wrong.error.as_deref().unwrap().contains("no column for time, mmsi, lat, lon"));
+    let wrong = s
+        .files
+        .iter()
+        .find(|f| f.path.ends_with("wrong.csv"))
+        .unwrap();
+    assert!(wrong
+        .error
+        .as_deref()
+        .unwrap()
+        .contains("no column for time, mmsi, lat, lon"));
     std::fs::remove_dir_all(dir).unwrap();
 }
 

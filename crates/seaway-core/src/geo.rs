@@ -91,7 +91,11 @@ impl LatLon {
             / (std::f64::consts::FRAC_PI_4 + p1 / 2.0).tan())
         .ln();
         // On an east-west course the stretched-latitude ratio degenerates: use cos(lat).
-        let q = if dpsi.abs() > 1e-12 { dp / dpsi } else { p1.cos() };
+        let q = if dpsi.abs() > 1e-12 {
+            dp / dpsi
+        } else {
+            p1.cos()
+        };
         let dl = d * th.sin() / q;
         LatLon::new(
             p2.to_degrees(),
@@ -135,13 +139,28 @@ pub struct BBox {
 }
 
 impl BBox {
-    pub const fn new(lat_min_deg: f64, lat_max_deg: f64, lon_min_deg: f64, lon_max_deg: f64) -> Self {
-        Self { lat_min_deg, lat_max_deg, lon_min_deg, lon_max_deg }
+    pub const fn new(
+        lat_min_deg: f64,
+        lat_max_deg: f64,
+        lon_min_deg: f64,
+        lon_max_deg: f64,
+    ) -> Self {
+        Self {
+            lat_min_deg,
+            lat_max_deg,
+            lon_min_deg,
+            lon_max_deg,
+        }
     }
 
     /// The empty box that any `extend` replaces.
     pub fn empty() -> Self {
-        Self::new(f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY)
+        Self::new(
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        )
     }
 
     pub fn is_empty(&self) -> bool {
@@ -194,7 +213,10 @@ mod tests {
     fn rhumb_east_along_the_equator() {
         let p = LatLon::new(0.0, 80.0).rhumb_destination(90.0, 60.0);
         assert!(p.lat_deg.abs() < 1e-9);
-        assert!((p.lon_deg - 80.0 - 60.0 / (EARTH_RADIUS_NM * std::f64::consts::PI / 180.0)).abs() < 1e-9);
+        assert!(
+            (p.lon_deg - 80.0 - 60.0 / (EARTH_RADIUS_NM * std::f64::consts::PI / 180.0)).abs()
+                < 1e-9
+        );
     }
 
     #[test]

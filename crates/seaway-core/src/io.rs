@@ -20,10 +20,17 @@ impl AtomicFile {
         if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir)?;
         }
-        let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = target
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let tmp = target.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
         let writer = Some(BufWriter::with_capacity(1 << 16, File::create(&tmp)?));
-        Ok(Self { target, tmp, writer })
+        Ok(Self {
+            target,
+            tmp,
+            writer,
+        })
     }
 
     pub fn target(&self) -> &Path {

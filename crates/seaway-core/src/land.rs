@@ -70,8 +70,12 @@ impl Land {
                 source: String,
                 rings: Vec<Vec<[f64; 2]>>,
             }
-            let doc: Doc = serde_json::from_str(EMBEDDED).expect("embedded land clip is valid JSON");
-            Land { rings: doc.rings.into_iter().map(Ring::new).collect(), source: doc.source }
+            let doc: Doc =
+                serde_json::from_str(EMBEDDED).expect("embedded land clip is valid JSON");
+            Land {
+                rings: doc.rings.into_iter().map(Ring::new).collect(),
+                source: doc.source,
+            }
         })
     }
 
@@ -83,7 +87,10 @@ impl Land {
         if rings.is_empty() {
             return Err(LandError::Shape("no Polygon or MultiPolygon found".into()));
         }
-        Ok(Land { rings, source: source.to_string() })
+        Ok(Land {
+            rings,
+            source: source.to_string(),
+        })
     }
 
     pub fn source(&self) -> &str {
@@ -129,7 +136,12 @@ fn collect_rings(v: &serde_json::Value, out: &mut Vec<Ring>) -> Result<(), LandE
     };
     match v.get("type").and_then(|t| t.as_str()) {
         Some("FeatureCollection") => {
-            for f in v.get("features").and_then(|f| f.as_array()).into_iter().flatten() {
+            for f in v
+                .get("features")
+                .and_then(|f| f.as_array())
+                .into_iter()
+                .flatten()
+            {
                 collect_rings(f, out)?;
             }
         }
@@ -139,17 +151,32 @@ fn collect_rings(v: &serde_json::Value, out: &mut Vec<Ring>) -> Result<(), LandE
             }
         }
         Some("GeometryCollection") => {
-            for g in v.get("geometries").and_then(|f| f.as_array()).into_iter().flatten() {
+            for g in v
+                .get("geometries")
+                .and_then(|f| f.as_array())
+                .into_iter()
+                .flatten()
+            {
                 collect_rings(g, out)?;
             }
         }
         Some("Polygon") => {
-            for r in v.get("coordinates").and_then(|c| c.as_array()).into_iter().flatten() {
+            for r in v
+                .get("coordinates")
+                .and_then(|c| c.as_array())
+                .into_iter()
+                .flatten()
+            {
                 out.push(ring_of(r)?);
             }
         }
         Some("MultiPolygon") => {
-            for poly in v.get("coordinates").and_then(|c| c.as_array()).into_iter().flatten() {
+            for poly in v
+                .get("coordinates")
+                .and_then(|c| c.as_array())
+                .into_iter()
+                .flatten()
+            {
                 for r in poly.as_array().into_iter().flatten() {
                     out.push(ring_of(r)?);
                 }
@@ -187,8 +214,16 @@ impl LandMask {
         let cols = (((bbox.lon_max_deg - bbox.lon_min_deg) / cell_deg).ceil() as usize).max(1);
         let mut cells = vec![Cell::Sea; rows * cols];
         // Keep only rings near the box, so exact tests stay cheap.
-        let rings: Vec<Ring> = land.rings.iter().filter(|r| r.bbox.intersects(&bbox)).cloned().collect();
-        let near = Land { rings, source: land.source.clone() };
+        let rings: Vec<Ring> = land
+            .rings
+            .iter()
+            .filter(|r| r.bbox.intersects(&bbox))
+            .cloned()
+            .collect();
+        let near = Land {
+            rings,
+            source: land.source.clone(),
+        };
         // Mark cells that an edge passes through (sampled at an eighth of a cell).
         for r in &near.rings {
             let n = r.points.len();
@@ -223,7 +258,14 @@ impl LandMask {
                 }
             }
         }
-        LandMask { bbox, cell_deg, rows, cols, cells, land: near }
+        LandMask {
+            bbox,
+            cell_deg,
+            rows,
+            cols,
+            cells,
+            land: near,
+        }
     }
 
     pub fn bbox(&self) -> BBox {
@@ -235,8 +277,10 @@ impl LandMask {
         if !self.bbox.contains(p) {
             return false;
         }
-        let row = (((p.lat_deg - self.bbox.lat_min_deg) / self.cell_deg) as usize).min(self.rows - 1);
-        let col = (((p.lon_deg - self.bbox.lon_min_deg) / self.cell_deg) as usize).min(self.cols - 1);
+        let row =
+            (((p.lat_deg - self.bbox.lat_min_deg) / self.cell_deg) as usize).min(self.rows - 1);
+        let col =
+            (((p.lon_deg - self.bbox.lon_min_deg) / self.cell_deg) as usize).min(self.cols - 1);
         match self.cells[row * self.cols + col] {
             Cell::Sea => false,
             Cell::Land => true,
@@ -260,7 +304,10 @@ mod tests {
         let land = Land::embedded();
         assert!(land.contains(LatLon::new(7.5, 80.7)), "Sri Lanka interior");
         assert!(land.contains(LatLon::new(9.0, 77.5)), "Tamil Nadu");
-        assert!(!land.contains(LatLon::new(5.5, 80.5)), "south of Dondra Head");
+        assert!(
+            !land.contains(LatLon::new(5.5, 80.5)),
+            "south of Dondra Head"
+        );
         assert!(!land.contains(LatLon::new(8.0, 84.0)), "Bay of Bengal");
         assert!(!land.contains(LatLon::new(7.0, 79.7)), "off Colombo");
     }

@@ -24,7 +24,10 @@ pub fn parse_utc_ms(s: &str) -> Option<UnixMs> {
     if let Ok(dt) = DateTime::parse_from_rfc3339(s) {
         return Some(dt.with_timezone(&Utc).timestamp_millis());
     }
-    let s = s.strip_suffix('Z').or_else(|| s.strip_suffix(" UTC")).unwrap_or(s);
+    let s = s
+        .strip_suffix('Z')
+        .or_else(|| s.strip_suffix(" UTC"))
+        .unwrap_or(s);
     const FORMATS: [&str; 6] = [
         "%Y-%m-%dT%H:%M:%S%.f",
         "%Y-%m-%d %H:%M:%S%.f",
@@ -45,7 +48,15 @@ pub fn parse_utc_ms(s: &str) -> Option<UnixMs> {
 }
 
 /// Builds a timestamp from calendar fields, `None` when they are not a real UTC instant.
-pub fn from_fields(year: i32, month: u32, day: u32, hour: u32, min: u32, sec: u32, ms: u32) -> Option<UnixMs> {
+pub fn from_fields(
+    year: i32,
+    month: u32,
+    day: u32,
+    hour: u32,
+    min: u32,
+    sec: u32,
+    ms: u32,
+) -> Option<UnixMs> {
     NaiveDate::from_ymd_opt(year, month, day)
         .and_then(|d| d.and_hms_milli_opt(hour, min, sec, ms))
         .map(|dt| dt.and_utc().timestamp_millis())
@@ -80,7 +91,9 @@ pub fn parse_duration_ms(s: &str) -> Result<i64, String> {
             'd' => 24 * MS_PER_H,
             _ => return Err(format!("`{s}`: unknown unit `{c}` (use s, m, h or d)")),
         };
-        let v: f64 = num.parse().map_err(|_| format!("`{s}`: a number must precede `{c}`"))?;
+        let v: f64 = num
+            .parse()
+            .map_err(|_| format!("`{s}`: a number must precede `{c}`"))?;
         total += (v * unit as f64).round() as i64;
         num.clear();
     }

@@ -73,15 +73,18 @@ impl ShipClass {
             return ShipClass::from_ais_code(code);
         }
         match l.as_str() {
-            "cargo" | "container" | "bulk" | "bulk carrier" | "general cargo" | "container ship" => ShipClass::Cargo,
-            "tanker" | "oil tanker" | "chemical tanker" | "lng carrier" | "gas carrier" => ShipClass::Tanker,
+            "cargo" | "container" | "bulk" | "bulk carrier" | "general cargo"
+            | "container ship" => ShipClass::Cargo,
+            "tanker" | "oil tanker" | "chemical tanker" | "lng carrier" | "gas carrier" => {
+                ShipClass::Tanker
+            }
             "passenger" | "ro-pax" | "cruise" | "ferry" => ShipClass::Passenger,
             "fishing" => ShipClass::Fishing,
             "tug" | "towing" | "towing long/wide" | "pushing" => ShipClass::Tug,
             "pleasure" | "sailing" | "yacht" => ShipClass::Pleasure,
             "hsc" | "high speed craft" | "wig" => ShipClass::HighSpeed,
-            "sar" | "pilot" | "port tender" | "dredging" | "military" | "law enforcement" | "medical"
-            | "diving" | "anti-pollution" | "spare 1" | "spare 2" => ShipClass::Service,
+            "sar" | "pilot" | "port tender" | "dredging" | "military" | "law enforcement"
+            | "medical" | "diving" | "anti-pollution" | "spare 1" | "spare 2" => ShipClass::Service,
             "" | "undefined" | "unknown" | "not available" => ShipClass::Unknown,
             _ => ShipClass::Other,
         }
@@ -138,7 +141,9 @@ impl VesselStatic {
     }
 
     pub fn ship_class(&self) -> ShipClass {
-        self.ship_type.map(ShipClass::from_ais_code).unwrap_or(ShipClass::Unknown)
+        self.ship_type
+            .map(ShipClass::from_ais_code)
+            .unwrap_or(ShipClass::Unknown)
     }
 }
 

@@ -136,8 +136,10 @@ fn duration(flag: &str, v: &str) -> Result<i64> {
 pub fn import_config(a: &ImportArgs) -> Result<ImportConfig> {
     let mut columns = ColumnMap::default();
     if let Some(f) = &a.columns_file {
-        let text = std::fs::read_to_string(f).with_context(|| format!("cannot read --columns-file {}", f.display()))?;
-        columns = ColumnMap::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {e}", f.display()))?;
+        let text = std::fs::read_to_string(f)
+            .with_context(|| format!("cannot read --columns-file {}", f.display()))?;
+        columns =
+            ColumnMap::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {e}", f.display()))?;
     }
     if let Some(s) = &a.columns {
         let extra = ColumnMap::parse_pairs(s).map_err(|e| anyhow::anyhow!("--columns: {e}"))?;
@@ -171,11 +173,19 @@ pub fn run_import(a: ImportArgs) -> Result<ImportSummary> {
     let (tracks, summary) = import(&a.inputs, &cfg)?;
     let mut meta = TracksMeta {
         interval_s: Some(cfg.clean.interval_ms as f64 / 1000.0),
-        source: Some(a.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" ")),
+        source: Some(
+            a.inputs
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(" "),
+        ),
         ..Default::default()
     };
-    meta.extra.insert("seaway.config".into(), serde_json::to_string(&cfg)?);
-    meta.extra.insert("seaway.summary".into(), serde_json::to_string(&summary)?);
+    meta.extra
+        .insert("seaway.config".into(), serde_json::to_string(&cfg)?);
+    meta.extra
+        .insert("seaway.summary".into(), serde_json::to_string(&summary)?);
     write_tracks(&a.out, &tracks, &meta)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -203,15 +213,21 @@ fn run_stats(a: StatsArgs) -> Result<()> {
     // Counters of the import that made the file, when it was an import; the track figures are
     // recomputed from the rows so the report holds for files written by other tools too.
     let mut summary: ImportSummary = match meta.extra.get("seaway.summary") {
-        Some(s) => serde_json::from_str(s).with_context(|| format!("{}: unreadable seaway.summary metadata", a.file.display()))?,
+        Some(s) => serde_json::from_str(s)
+            .with_context(|| format!("{}: unreadable seaway.summary metadata", a.file.display()))?,
         None => ImportSummary::default(),
     };
     summary.describe_tracks(&tracks);
     let mut by_class = BTreeMap::new();
     for t in &tracks {
-        *by_class.entry(t.vessel.ship_class().name().to_string()).or_default() += 1;
+        *by_class
+            .entry(t.vessel.ship_class().name().to_string())
+            .or_default() += 1;
     }
-    let mut sog: Vec<f64> = tracks.iter().flat_map(|t| t.points.iter().map(|p| p.sog_kn)).collect();
+    let mut sog: Vec<f64> = tracks
+        .iter()
+        .flat_map(|t| t.points.iter().map(|p| p.sog_kn))
+        .collect();
     sog.sort_by(f64::total_cmp);
     let q = |f: f64| sog[((sog.len() - 1) as f64 * f).round() as usize];
     let report = StatsReport {
@@ -232,7 +248,15 @@ fn run_stats(a: StatsArgs) -> Result<()> {
         if let Some(i) = report.interval_s {
             println!("interval          {i} s");
         }
-        println!("tracks by class   {}", report.by_class.iter().map(|(k, v)| format!("{k}: {v}")).collect::<Vec<_>>().join(", "));
+        println!(
+            "tracks by class   {}",
+            report
+                .by_class
+                .iter()
+                .map(|(k, v)| format!("{k}: {v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
         if let Some([a, b, c]) = report.sog_kn_p10_p50_p90 {
             println!("SOG p10/p50/p90   {a:.1} / {b:.1} / {c:.1} kn");
         }
@@ -276,7 +300,15 @@ fn run_decode(a: DecodeArgs) -> Result<()> {
             s.messages_total,
             s.sentences,
             s.lines,
-            if s.rejected.is_empty() { "none".into() } else { s.rejected.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ") }
+            if s.rejected.is_empty() {
+                "none".into()
+            } else {
+                s.rejected
+                    .iter()
+                    .map(|(k, v)| format!("{k} {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
         );
     }
     Ok(())
@@ -285,7 +317,12 @@ fn run_decode(a: DecodeArgs) -> Result<()> {
 pub fn run_synth(a: SynthArgs) -> Result<ImportSummary> {
     let cfg = SynthConfig {
         region: a.region.clone(),
-        start_ms: parse_utc_ms(&a.start).with_context(|| format!("--start: `{}` is not a UTC time such as 2024-02-08T00:00:00Z", a.start))?,
+        start_ms: parse_utc_ms(&a.start).with_context(|| {
+            format!(
+                "--start: `{}` is not a UTC time such as 2024-02-08T00:00:00Z",
+                a.start
+            )
+        })?,
         hours: a.hours,
         vessels: a.vessels,
         seed: a.seed,
@@ -294,13 +331,18 @@ pub fn run_synth(a: SynthArgs) -> Result<ImportSummary> {
     let (tracks, mut meta) = generate(&cfg)?;
     let mut summary = ImportSummary::default();
     summary.describe_tracks(&tracks);
-    meta.extra.insert("seaway.config".into(), serde_json::to_string(&cfg)?);
-    meta.extra.insert("seaway.summary".into(), serde_json::to_string(&summary)?);
+    meta.extra
+        .insert("seaway.config".into(), serde_json::to_string(&cfg)?);
+    meta.extra
+        .insert("seaway.summary".into(), serde_json::to_string(&summary)?);
     write_tracks(&a.out, &tracks, &meta)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
-        println!("generated         {} vessels present at a time, seed {}", cfg.vessels, cfg.seed);
+        println!(
+            "generated         {} vessels present at a time, seed {}",
+            cfg.vessels, cfg.seed
+        );
         print!("{}", summary.to_text());
         println!("wrote             {}", a.out.display());
     }
@@ -309,13 +351,25 @@ pub fn run_synth(a: SynthArgs) -> Result<ImportSummary> {
 
 fn run_bench(a: BenchArgs) -> Result<()> {
     let mut data = Vec::new();
-    open_input(&a.file)?.read_to_end(&mut data).with_context(|| format!("cannot read {}", a.file.display()))?;
+    open_input(&a.file)?
+        .read_to_end(&mut data)
+        .with_context(|| format!("cannot read {}", a.file.display()))?;
     let b = bench_decode(&data, a.seconds);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&b)?);
     } else {
-        println!("file              {} ({} bytes, {} lines, {} sentences, {} messages)", a.file.display(), b.file_bytes, b.lines, b.sentences, b.messages);
-        println!("passes            {} in {:.2} s, one thread", b.passes, b.seconds);
+        println!(
+            "file              {} ({} bytes, {} lines, {} sentences, {} messages)",
+            a.file.display(),
+            b.file_bytes,
+            b.lines,
+            b.sentences,
+            b.messages
+        );
+        println!(
+            "passes            {} in {:.2} s, one thread",
+            b.passes, b.seconds
+        );
         println!("sentences/s       {:.0}", b.sentences_per_s);
         println!("messages/s        {:.0}", b.messages_per_s);
         println!("throughput        {:.1} MB/s", b.mb_per_s);

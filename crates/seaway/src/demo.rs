@@ -18,7 +18,10 @@ pub fn run(a: DemoArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out)?;
     let tracks = a.out.join("traffic.parquet");
     println!("seaway demo: step 1/1, the AIS pipeline on the embedded default traffic");
-    println!("  generating 24 h of traffic south of Sri Lanka (300 vessels at a time, seed {})", a.seed);
+    println!(
+        "  generating 24 h of traffic south of Sri Lanka (300 vessels at a time, seed {})",
+        a.seed
+    );
     run_synth(SynthArgs {
         region: "default".into(),
         start: "2024-02-08T00:00:00Z".into(),

@@ -1,0 +1,236 @@
+//! The commands as a user runs them: flags, `--json` keys, exit codes, files.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn seaway(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_seaway"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn data(name: &str) -> String {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/ais")
+        .join(name);
+    assert!(p.exists(), "missing real data {}", p.display());
+    p.display().to_string()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("seaway-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn json(o: &Output) -> Value {
+    assert!(
+        o.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).expect("stdout is JSON")
+}
+
+#[test]
+fn import_json_summary_and_stats_agree() {
+    let d = tmp("import");
+    let out = d.join("tracks.parquet");
+    let s = json(&seaway(&[
+        "ais",
+        "import",
+        &data("dma_stream_2010-06-11.nmea"),
+        "--out",
+        out.to_str().unwrap(),
+        "--interval",
+        "10s",
+        "--json",
+    ]));
+    for k in [
+        "lines",
+        "sentences",
+        "messages",
+        "rejected",
+        "vessels",
+        "tracks",
+        "points",
+    ] {
+        assert!(s.get(k).is_some(), "key {k} missing from {s}");
+    }
+    assert!(s["messages"].is_object() && s["rejected"].is_object());
+    assert_eq!(s["lines"], 8551);
+    assert_eq!(s["sentences"], 4500);
+    let st = json(&seaway(&["ais", "stats", out.to_str().unwrap(), "--json"]));
+    for k in [
+        "lines",
+        "sentences",
+        "messages",
+        "rejected",
+        "vessels",
+        "tracks",
+        "points",
+        "time_start",
+        "bbox_deg",
+    ] {
+        assert_eq!(st[k], s[k], "stats and import disagree on {k}");
+    }
+    let text = seaway(&["ais", "stats", out.to_str().unwrap()]);
+    let text = String::from_utf8(text.stdout).unwrap();
+    assert!(text.contains("sentences         4500"), "{text}");
+    std::fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn decode_prints_gpsd_json_lines() {
+    let o = seaway(&["ais", "decode", &data("gpsd_sample.aivdm"), "--quiet"]);
+    assert!(o.status.success());
+    let lines: Vec<Value> = String::from_utf8(o.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    // gpsd prints 97 objects; seaway prints type 24 parts A and B separately (two pairs plus
+    // three unpaired parts gpsd swallows).
+    assert!(lines.len() >= 97, "{}", lines.len());
+    let first = &lines[0];
+    assert_eq!(first["type"], 1);
+    assert_eq!(first["mmsi"], 371_798_000);
+    assert_eq!(first["speed"], 12.3);
+    assert_eq!(first["course"], 224.0);
+}
+
+#[test]
+fn a_missing_file_is_a_clear_error() {
+    let o = seaway(&[
+        "ais",
+        "import",
+        "/no/such/file.nmea",
+        "--out",
+        "/tmp/never.parquet",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(err.contains("/no/such/file.nmea"), "{err}");
+    assert!(!err.contains("panicked"));
+    let o = seaway(&[
+        "ais",
+        "import",
+        &data("dma_ais250.nmea"),
+        "--out",
+        "/tmp/x.parquet",
+        "--interval",
+        "ten",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8(o.stderr).unwrap().contains("--interval"));
+}
+
+#[test]
+fn custom_csv_through_a_column_map_file() {
+    let d = tmp("colmap");
+    let csv = d.join("mine.csv");
+    let mut rows = String::from("ts;id;y;x;knots\n");
+    for m in 0..30 {
+        rows.push_str(&format!(
+            "2024-02-08T00:{m:02}:00Z;417000001;5.6;{:.5};12.0\n",
+            80.0 + m as f64 * 0.00335
+        ));
+    }
+    std::fs::write(&csv, rows.replace(';', ",")).unwrap();
+    std::fs::write(
+        d.join("map.toml"),
+        "time = \"ts\"\nmmsi = \"id\"\nlat = \"y\"\nlon = \"x\"\nsog = \"knots\"\n",
+    )
+    .unwrap();
+    let out = d.join("t.parquet");
+    let s = json(&seaway(&[
+        "ais",
+        "import",
+        csv.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--interval",
+        "5m",
+        "--columns-file",
+        d.join("map.toml").to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(s["tracks"], 1);
+    assert_eq!(s["points"], 6);
+    assert_eq!(s["files"][0]["format"], "mapped");
+    let (tracks, _) = seaway_ais::tracks::read_tracks(&out).unwrap();
+    assert!((tracks[0].points[1].sog_kn - 12.0).abs() < 1e-9);
+    std::fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn synth_is_deterministic_and_demo_runs() {
+    let d = tmp("synth");
+    let a = d.join("a.parquet");
+    let b = d.join("b.parquet");
+    for p in [&a, &b] {
+        let s = json(&seaway(&[
+            "ais",
+            "synth",
+            "--vessels",
+            "40",
+            "--hours",
+            "6",
+            "--seed",
+            "3",
+            "--out",
+            p.to_str().unwrap(),
+            "--json",
+        ]));
+        assert!(s["tracks"].as_u64().unwrap() >= 40);
+    }
+    assert_eq!(
+        std::fs::read(&a).unwrap(),
+        std::fs::read(&b).unwrap(),
+        "same seed, same bytes"
+    );
+    let o = seaway(&["demo", "--out", d.join("demo").to_str().unwrap()]);
+    assert!(o.status.success());
+    assert!(d.join("demo/traffic.parquet").exists());
+    std::fs::remove_dir_all(d).unwrap();
+}
+
+/// Kills an import part-way: the output must be absent or complete, never half-written.
+#[test]
+fn an_interrupted_import_leaves_no_half_written_output() {
+    let d = tmp("kill");
+    let big = d.join("big.nmea");
+    let one = std::fs::read(data("dma_stream_2010-06-11.nmea")).unwrap();
+    std::fs::write(&big, one.repeat(150)).unwrap();
+    let out = d.join("out.parquet");
+    for delay_ms in [30u64, 120, 300] {
+        let _ = std::fs::remove_file(&out);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_seaway"))
+            .args([
+                "ais",
+                "import",
+                big.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--interval",
+                "10s",
+            ])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let _ = child.kill();
+        let _ = child.wait();
+        assert_complete_or_absent(&out);
+    }
+    std::fs::remove_dir_all(d).unwrap();
+}
+
+fn assert_complete_or_absent(p: &Path) {
+    if p.exists() {
+        seaway_ais::tracks::read_tracks(p).expect("a file that exists is complete");
+    }
+}
