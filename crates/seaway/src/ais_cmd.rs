@@ -171,7 +171,7 @@ pub fn import_config(a: &ImportArgs) -> Result<ImportConfig> {
 pub fn run_import(a: ImportArgs) -> Result<ImportSummary> {
     let cfg = import_config(&a)?;
     let (tracks, summary) = import(&a.inputs, &cfg)?;
-    let mut meta = TracksMeta {
+    let meta = TracksMeta {
         interval_s: Some(cfg.clean.interval_ms as f64 / 1000.0),
         source: Some(
             a.inputs
@@ -182,17 +182,7 @@ pub fn run_import(a: ImportArgs) -> Result<ImportSummary> {
         ),
         ..Default::default()
     };
-    meta.extra
-        .insert("seaway.config".into(), serde_json::to_string(&cfg)?);
-    meta.extra
-        .insert("seaway.summary".into(), serde_json::to_string(&summary)?);
-    write_tracks(&a.out, &tracks, &meta)?;
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        print!("{}", summary.to_text());
-        println!("wrote             {}", a.out.display());
-    }
+    save_tracks(&a.out, &tracks, meta, &cfg, &summary, a.json, None)?;
     Ok(summary)
 }
 
@@ -328,25 +318,43 @@ pub fn run_synth(a: SynthArgs) -> Result<ImportSummary> {
         seed: a.seed,
         interval_ms: duration("interval", &a.interval)?,
     };
-    let (tracks, mut meta) = generate(&cfg)?;
+    let (tracks, meta) = generate(&cfg)?;
     let mut summary = ImportSummary::default();
     summary.describe_tracks(&tracks);
-    meta.extra
-        .insert("seaway.config".into(), serde_json::to_string(&cfg)?);
-    meta.extra
-        .insert("seaway.summary".into(), serde_json::to_string(&summary)?);
-    write_tracks(&a.out, &tracks, &meta)?;
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        println!(
-            "generated         {} vessels present at a time, seed {}",
-            cfg.vessels, cfg.seed
-        );
-        print!("{}", summary.to_text());
-        println!("wrote             {}", a.out.display());
-    }
+    let header = format!(
+        "generated         {} vessels present at a time, seed {}",
+        cfg.vessels, cfg.seed
+    );
+    save_tracks(&a.out, &tracks, meta, &cfg, &summary, a.json, Some(header))?;
     Ok(summary)
+}
+
+/// Writes tracks with the resolved config and the summary in their metadata, then prints the
+/// summary (JSON, or text with an optional first line).
+fn save_tracks(
+    out: &std::path::Path,
+    tracks: &[seaway_core::track::Track],
+    mut meta: TracksMeta,
+    cfg: &impl Serialize,
+    summary: &ImportSummary,
+    json: bool,
+    header: Option<String>,
+) -> Result<()> {
+    meta.extra
+        .insert("seaway.config".into(), serde_json::to_string(cfg)?);
+    meta.extra
+        .insert("seaway.summary".into(), serde_json::to_string(summary)?);
+    write_tracks(out, tracks, &meta)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(summary)?);
+    } else {
+        if let Some(h) = header {
+            println!("{h}");
+        }
+        print!("{}", summary.to_text());
+        println!("wrote             {}", out.display());
+    }
+    Ok(())
 }
 
 fn run_bench(a: BenchArgs) -> Result<()> {
