@@ -1,0 +1,335 @@
+//! Realistic generated operational records for a fleet (SPEC.md section 3).
+//!
+//! Each vessel sails great-circle legs between major ports, waits at anchor, and lies in port.
+//! Every hour at sea its fuel rate follows from physics:
+//!
+//! - main engine: an admiralty (cubic) law on speed through water, scaled by displacement^(2/3)
+//!   (taken as GT^(2/3)), times added resistance from hull fouling and waves, times the SFOC
+//!   curve of the engine load (lowest near 75 % MCR);
+//! - auxiliary engines: a hotel and cargo load by ship type;
+//! - sea state: significant wave height by month and latitude (the Indian Ocean's south-west
+//!   monsoon June–September, its north-east monsoon December–February, winter storms north of
+//!   35° N, the Southern Ocean's westerlies south of 35° S), wandering hour to hour;
+//! - currents: a wandering along-track component, so SOG differs from STW;
+//! - hull fouling: added resistance growing month by month until a cleaning;
+//! - port and anchor hours burn auxiliary fuel only; the four fuels are split as operated
+//!   (HFO with a scrubber or LSFO on the main engine, DO at sea and LSGO in port on the
+//!   auxiliaries); readings carry measurement noise.
+//!
+//! Calibration: each type's fuel per hour at sea and per nautical mile match the medians of
+//! the EU MRV 2018 reports ([`crate::ship::TYPES`]); a test holds the generated medians within
+//! 25 % of MRV's, computed afresh from `../shared/data/fuel`.
+
+use crate::records::{Mode, Record};
+use crate::ship::{FuelShipType, TypeFigures, TYPES};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, Normal};
+use rayon::prelude::*;
+use seaway_core::geo::LatLon;
+use seaway_core::time::{UnixMs, MS_PER_H};
+use serde::{Deserialize, Serialize};
+
+/// Major ports (lat, lon) between which legs run.
+const PORTS: [(&str, f64, f64); 28] = [
+    ("Colombo", 6.95, 79.84),
+    ("Singapore", 1.26, 103.82),
+    ("Port Klang", 3.0, 101.39),
+    ("Chennai", 13.1, 80.3),
+    ("Mumbai", 18.94, 72.84),
+    ("Karachi", 24.84, 66.98),
+    ("Jebel Ali", 25.01, 55.06),
+    ("Jeddah", 21.48, 39.17),
+    ("Port Said", 31.26, 32.3),
+    ("Piraeus", 37.94, 23.63),
+    ("Algeciras", 36.13, -5.44),
+    ("Rotterdam", 51.95, 4.05),
+    ("Hamburg", 53.54, 9.97),
+    ("Durban", -29.87, 31.04),
+    ("Lagos", 6.43, 3.4),
+    ("Santos", -23.98, -46.3),
+    ("Houston", 29.73, -95.27),
+    ("New York", 40.67, -74.04),
+    ("Los Angeles", 33.73, -118.26),
+    ("Shanghai", 31.23, 121.5),
+    ("Hong Kong", 22.3, 114.17),
+    ("Busan", 35.1, 129.04),
+    ("Tokyo", 35.62, 139.78),
+    ("Sydney", -33.97, 151.22),
+    ("Chittagong", 22.31, 91.8),
+    ("Port Hedland", -20.31, 118.58),
+    ("Richards Bay", -28.8, 32.08),
+    ("Ras Tanura", 26.64, 50.16),
+];
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FleetConfig {
+    pub vessels: usize,
+    pub days: f64,
+    pub seed: u64,
+    /// First record time (UTC).
+    pub start_ms: UnixMs,
+}
+
+impl Default for FleetConfig {
+    fn default() -> Self {
+        Self { vessels: 300, days: 730.0, seed: 0, start_ms: seaway_core::time::parse_utc_ms("2023-01-01T00:00:00Z").unwrap() }
+    }
+}
+
+/// Mean significant wave height (m) by month (1–12) and position.
+pub fn mean_wave_height_m(month: u32, lat: f64, lon: f64) -> f64 {
+    let mut hs: f64 = 1.4;
+    let north_indian = (0.0..=25.0).contains(&lat) && (40.0..=100.0).contains(&lon);
+    if north_indian {
+        hs += match month {
+            6..=9 => 1.6,       // south-west monsoon
+            12 | 1 | 2 => 0.5,  // north-east monsoon
+            5 | 10 => 0.5,
+            _ => 0.0,
+        };
+    }
+    if lat > 35.0 && matches!(month, 11 | 12 | 1 | 2 | 3) {
+        hs += 1.2;
+    }
+    if lat < -35.0 {
+        hs += 1.6;
+    } else if lat < -25.0 {
+        hs += 0.6;
+    }
+    hs
+}
+
+/// Expected added resistance from waves and fouling over a fleet's life, used to centre the
+/// calibration: the median ship in median conditions burns MRV's median.
+const MEAN_ADDED: f64 = 0.03;
+/// Share of time in port in the voyage model, and at anchor (counted as time at sea by MRV).
+const PORT_DAYS: (f64, f64) = (0.6, 2.5);
+const ANCHOR_P: f64 = 0.4;
+
+struct Vessel {
+    id: u32,
+    fig: &'static TypeFigures,
+    gt: f64,
+    loa: f64,
+    beam: f64,
+    v_ref: f64,
+    scrubber: bool,
+    fouling_rate: f64,
+}
+
+/// Generates the fleet's records, vessel by vessel in parallel; same config, same records.
+pub fn generate_fleet(cfg: &FleetConfig) -> Vec<Record> {
+    let total: f64 = TYPES.iter().map(|t| f64::from(t.mrv_ships)).sum();
+    let per_vessel: Vec<Vec<Record>> = (0..cfg.vessels)
+        .into_par_iter()
+        .map(|i| {
+            let mut rng = StdRng::seed_from_u64(cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (i as u64 + 1));
+            // Ship types in the proportions of the MRV fleet.
+            let mut u = rng.random_range(0.0..total);
+            let mut ty = TYPES[0].ship_type;
+            for t in &TYPES {
+                if u < f64::from(t.mrv_ships) {
+                    ty = t.ship_type;
+                    break;
+                }
+                u -= f64::from(t.mrv_ships);
+            }
+            generate_vessel(ty, i as u32 + 1, cfg, &mut rng)
+        })
+        .collect();
+    per_vessel.into_iter().flatten().collect()
+}
+
+/// One vessel's records for the configured window.
+pub fn generate_vessel(ty: FuelShipType, id: u32, cfg: &FleetConfig, rng: &mut StdRng) -> Vec<Record> {
+    let fig = ty.figures();
+    let n01: Normal<f64> = Normal::new(0.0, 1.0).unwrap();
+    let size = (0.45 * n01.sample(rng) as f64).exp();
+    let gt = (fig.gt * size).round().max(500.0);
+    let v = Vessel {
+        id,
+        fig,
+        gt,
+        loa: fig.loa_m * (gt / fig.gt).powf(1.0 / 3.0) * (1.0 + 0.03 * n01.sample(rng)),
+        beam: fig.beam_m * (gt / fig.gt).powf(1.0 / 3.0) * (1.0 + 0.03 * n01.sample(rng)),
+        v_ref: fig.mrv_speed_kn * (0.08 * n01.sample(rng)).exp(),
+        scrubber: rng.random_bool(0.3),
+        fouling_rate: rng.random_range(0.3..1.0),
+    };
+    let hours = (cfg.days * 24.0).round() as i64;
+    let mut out = Vec::with_capacity(hours as usize);
+    let short_sea = matches!(ty, FuelShipType::RoPax | FuelShipType::Passenger);
+    let mut port = rng.random_range(0..PORTS.len());
+    let mut h = 0i64;
+    let mut months_since_clean = rng.random_range(0.0..24.0);
+    let mut hs_noise = 0.0f64;
+    let mut current = 0.0f64;
+    // Start part-way through a port stay, so fleets do not all sail at hour 0.
+    let mut port_hours_left = rng.random_range(0.0..48.0) as i64;
+    while h < hours {
+        // In port (and perhaps waiting at anchor first).
+        while port_hours_left > 0 && h < hours {
+            out.push(idle_record(&v, cfg, h, PORTS[port].1, PORTS[port].2, Mode::Port, months_since_clean, rng));
+            h += 1;
+            port_hours_left -= 1;
+        }
+        if h >= hours {
+            break;
+        }
+        // Next port: ferries and cruise ships shuttle between near neighbours.
+        let here = LatLon::new(PORTS[port].1, PORTS[port].2);
+        let next = if short_sea {
+            let mut near: Vec<(f64, usize)> =
+                (0..PORTS.len()).filter(|&j| j != port).map(|j| (here.distance_nm(LatLon::new(PORTS[j].1, PORTS[j].2)), j)).collect();
+            near.sort_by(|a, b| a.0.total_cmp(&b.0));
+            near[rng.random_range(0..3)].1
+        } else {
+            loop {
+                let j = rng.random_range(0..PORTS.len());
+                if j != port {
+                    break j;
+                }
+            }
+        };
+        let dest = LatLon::new(PORTS[next].1, PORTS[next].2);
+        let leg_nm = here.distance_nm(dest);
+        let leg_speed = v.v_ref * (1.0 + 0.07 * n01.sample(rng));
+        let mut done_nm = 0.0;
+        while done_nm < leg_nm && h < hours {
+            let pos = here.interpolate(dest, done_nm / leg_nm);
+            let t = cfg.start_ms + h * MS_PER_H;
+            let month = month_of(t);
+            // Log wave height wanders: AR(1), stationary σ 0.3.
+            hs_noise = 0.9 * hs_noise + 0.3 * (1.0f64 - 0.81).sqrt() * n01.sample(rng);
+            let hs = (mean_wave_height_m(month, pos.lat_deg, pos.lon_deg) * hs_noise.exp()).clamp(0.2, 12.0);
+            // Along-track current: AR(1), stationary σ 0.4 kn.
+            current = 0.95 * current + 0.4 * (1.0f64 - 0.9025).sqrt() * n01.sample(rng);
+            // Voluntary speed loss in heavy weather.
+            let stw = (leg_speed + 0.15 * n01.sample(rng) - 0.35 * (hs - 3.0).max(0.0)).max(3.0);
+            let sog = (stw + current).max(0.5);
+            let step_nm = sog.min(leg_nm - done_nm);
+            let fouling = months_since_clean * v.fouling_rate / 100.0;
+            let added = 0.015 * hs * hs + fouling;
+            let fcr_true = sea_fcr(&v, stw, added);
+            let aux = aux_fcr(&v);
+            let main = (fcr_true - aux).max(0.0);
+            let noise = 1.0 + 0.05 * n01.sample(rng);
+            let (hfo, lsfo) = if v.scrubber { (main * noise, 0.0) } else { (0.0, main * noise) };
+            out.push(Record {
+                vessel_id: v.id,
+                time_ms: t,
+                lat_deg: pos.lat_deg,
+                lon_deg: pos.lon_deg,
+                distance_nm: step_nm,
+                sog_kn: sog + 0.1 * n01.sample(rng),
+                stw_kn: Some(stw + 0.1 * n01.sample(rng)),
+                current_kn: Some(current),
+                loa_m: v.loa,
+                beam_m: v.beam,
+                gt: v.gt,
+                ship_type: ty,
+                mode: Some(Mode::Sea),
+                wave_height_m: Some(hs),
+                fouling_pct: Some(fouling * 100.0),
+                hfo_t: Some(hfo),
+                lsfo_t: Some(lsfo),
+                do_t: Some(aux * noise),
+                lsgo_t: Some(0.0),
+                fcr_mt_per_h: fcr_true * noise,
+            });
+            done_nm += step_nm;
+            h += 1;
+            months_since_clean += 1.0 / 730.0;
+        }
+        // Cleaning at dry dock every 1–2.5 years.
+        if months_since_clean > rng.random_range(12.0..30.0) {
+            months_since_clean = 0.5;
+        }
+        port = next;
+        // Ferries and cruise ships keep schedules; cargo ships often wait for a berth.
+        if !short_sea && rng.random_bool(ANCHOR_P) {
+            let wait = rng.random_range(4..48);
+            for _ in 0..wait {
+                if h >= hours {
+                    break;
+                }
+                out.push(idle_record(&v, cfg, h, dest.lat_deg - 0.05, dest.lon_deg + 0.05, Mode::Anchor, months_since_clean, rng));
+                h += 1;
+            }
+        }
+        let days = if short_sea { rng.random_range(0.2..0.8) } else { rng.random_range(PORT_DAYS.0..PORT_DAYS.1) };
+        port_hours_left = (days * 24.0) as i64;
+    }
+    out
+}
+
+fn month_of(t: UnixMs) -> u32 {
+    use chrono::Datelike;
+    chrono::DateTime::from_timestamp_millis(t).map(|d| d.month()).unwrap_or(1)
+}
+
+/// Fuel at sea before noise, t/h.
+fn sea_fcr(v: &Vessel, stw: f64, added: f64) -> f64 {
+    let fig = v.fig;
+    let at_sea_ref = fig.mrv_fuel_t_per_h_at_sea * (1.0 - fig.mrv_berth_share);
+    let scale = (v.gt / fig.gt).powf(2.0 / 3.0);
+    let main_ref = at_sea_ref * (1.0 - fig.aux_share) * scale;
+    // Engine load relative to MCR: the design speed is 25 % above the operating speed.
+    let v_design = v.v_ref * 1.25;
+    let load = ((stw / v_design).powi(3) * (1.0 + added)).min(1.1);
+    let load_ref = (1.0f64 / 1.25).powi(3) * (1.0 + MEAN_ADDED);
+    let sfoc = |l: f64| 1.0 + 0.3 * (l - 0.75).powi(2);
+    main_ref * (stw / v.v_ref).powi(3) * (1.0 + added) / (1.0 + MEAN_ADDED) * sfoc(load) / sfoc(load_ref) + aux_fcr(v)
+}
+
+fn aux_fcr(v: &Vessel) -> f64 {
+    let fig = v.fig;
+    fig.mrv_fuel_t_per_h_at_sea * (1.0 - fig.mrv_berth_share) * fig.aux_share * (v.gt / fig.gt).powf(0.7)
+}
+
+/// Fuel in port so that the berth share of the fleet's fuel matches MRV: per port hour, the
+/// berth fuel MRV reports per sea hour times the model's sea hours per port hour.
+fn port_fcr(v: &Vessel) -> f64 {
+    let fig = v.fig;
+    let b = fig.mrv_berth_share;
+    let mean_port_h = if matches!(fig.ship_type, FuelShipType::RoPax | FuelShipType::Passenger) { 12.0 } else { 24.0 * (PORT_DAYS.0 + PORT_DAYS.1) / 2.0 };
+    // Sea hours per port stay: a mean leg plus anchorage.
+    let mean_leg_h = if matches!(fig.ship_type, FuelShipType::RoPax | FuelShipType::Passenger) { 30.0 } else { 5_400.0 / fig.mrv_speed_kn };
+    let anchor_h = if mean_port_h < 24.0 { 0.0 } else { ANCHOR_P * 26.0 };
+    let sea_per_port = (mean_leg_h + anchor_h) / mean_port_h;
+    let at_sea_ref = fig.mrv_fuel_t_per_h_at_sea * (1.0 - b) * (v.gt / fig.gt).powf(2.0 / 3.0);
+    at_sea_ref * b / (1.0 - b) * sea_per_port
+}
+
+#[allow(clippy::too_many_arguments)]
+fn idle_record(v: &Vessel, cfg: &FleetConfig, h: i64, lat: f64, lon: f64, mode: Mode, months: f64, rng: &mut StdRng) -> Record {
+    let n = 1.0 + 0.05 * Normal::new(0.0, 1.0).unwrap().sample(rng);
+    let fcr = match mode {
+        Mode::Port => port_fcr(v),
+        _ => aux_fcr(v) * 1.1,
+    } * n;
+    let t = cfg.start_ms + h * MS_PER_H;
+    Record {
+        vessel_id: v.id,
+        time_ms: t,
+        lat_deg: lat,
+        lon_deg: lon,
+        distance_nm: 0.0,
+        sog_kn: 0.0,
+        stw_kn: Some(0.0),
+        current_kn: Some(0.0),
+        loa_m: v.loa,
+        beam_m: v.beam,
+        gt: v.gt,
+        ship_type: v.fig.ship_type,
+        mode: Some(mode),
+        wave_height_m: Some(mean_wave_height_m(month_of(t), lat, lon)),
+        fouling_pct: Some(months * v.fouling_rate),
+        hfo_t: Some(0.0),
+        lsfo_t: Some(0.0),
+        do_t: Some(if mode == Mode::Anchor { fcr } else { 0.0 }),
+        lsgo_t: Some(if mode == Mode::Port { fcr } else { 0.0 }),
+        fcr_mt_per_h: fcr,
+    }
+}
