@@ -19,7 +19,11 @@ pub fn metrics(pred: &[f64], truth: &[f64]) -> Metrics {
         se += (p - t).powi(2);
         tot += (t - mean).powi(2);
     }
-    Metrics { mae: ae / n, rmse: (se / n).sqrt(), r2: if tot > 0.0 { 1.0 - se / tot } else { 0.0 } }
+    Metrics {
+        mae: ae / n,
+        rmse: (se / n).sqrt(),
+        r2: if tot > 0.0 { 1.0 - se / tot } else { 0.0 },
+    }
 }
 
 /// Train, validation and test rows.
@@ -45,14 +49,19 @@ pub fn split_by_vessel_and_time(records: &[Record], seed: u64) -> Split {
     let n_test = (vessels.len() / 5).max(1);
     let n_valid = ((vessels.len() - n_test) / 10).max(usize::from(vessels.len() > n_test + 1));
     let test: std::collections::HashSet<u32> = vessels[..n_test].iter().copied().collect();
-    let valid: std::collections::HashSet<u32> = vessels[n_test..n_test + n_valid].iter().copied().collect();
+    let valid: std::collections::HashSet<u32> =
+        vessels[n_test..n_test + n_valid].iter().copied().collect();
     let t0 = records.iter().map(|r| r.time_ms).min().unwrap_or(0);
     let t1 = records.iter().map(|r| r.time_ms).max().unwrap_or(0);
     let cut = t0 + ((t1 - t0) as f64 * 0.7) as i64;
     let mut s = Split::default();
     for (i, r) in records.iter().enumerate() {
         let late = r.time_ms >= cut;
-        match (test.contains(&r.vessel_id), valid.contains(&r.vessel_id), late) {
+        match (
+            test.contains(&r.vessel_id),
+            valid.contains(&r.vessel_id),
+            late,
+        ) {
             (true, _, true) => s.test.push(i),
             (false, true, false) => s.valid.push(i),
             (false, false, false) => s.train.push(i),

@@ -91,12 +91,35 @@ impl FeatureEncoder {
 
     pub fn names(&self) -> Vec<String> {
         let mut v: Vec<String> = match self.mode {
-            FeatureMode::Paper => ["distance_nm", "lat", "lon", "sog_kn", "loa_m", "beam_m", "gt"].map(String::from).to_vec(),
-            FeatureMode::Physics => {
-                ["distance_nm", "lat", "lon", "stw_kn", "current_along_kn", "loa_m", "beam_m", "gt"].map(String::from).to_vec()
-            }
+            FeatureMode::Paper => [
+                "distance_nm",
+                "lat",
+                "lon",
+                "sog_kn",
+                "loa_m",
+                "beam_m",
+                "gt",
+            ]
+            .map(String::from)
+            .to_vec(),
+            FeatureMode::Physics => [
+                "distance_nm",
+                "lat",
+                "lon",
+                "stw_kn",
+                "current_along_kn",
+                "loa_m",
+                "beam_m",
+                "gt",
+            ]
+            .map(String::from)
+            .to_vec(),
         };
-        v.extend(FuelShipType::ALL.iter().map(|t| format!("type_{}", t.name())));
+        v.extend(
+            FuelShipType::ALL
+                .iter()
+                .map(|t| format!("type_{}", t.name())),
+        );
         v.extend((1..=12).map(|m| format!("month_{m}")));
         v.extend((1..=31).map(|d| format!("day_{d}")));
         v.extend((0..24).map(|h| format!("hour_{h}")));
@@ -108,8 +131,26 @@ impl FeatureEncoder {
         debug_assert_eq!(out.len(), self.dim());
         out.fill(0.0);
         let num: [f64; 8] = match self.mode {
-            FeatureMode::Paper => [x.distance_nm, x.lat_deg, x.lon_deg, x.sog_kn, x.loa_m, x.beam_m, x.gt, 0.0],
-            FeatureMode::Physics => [x.distance_nm, x.lat_deg, x.lon_deg, x.stw_kn, x.current_along_kn, x.loa_m, x.beam_m, x.gt],
+            FeatureMode::Paper => [
+                x.distance_nm,
+                x.lat_deg,
+                x.lon_deg,
+                x.sog_kn,
+                x.loa_m,
+                x.beam_m,
+                x.gt,
+                0.0,
+            ],
+            FeatureMode::Physics => [
+                x.distance_nm,
+                x.lat_deg,
+                x.lon_deg,
+                x.stw_kn,
+                x.current_along_kn,
+                x.loa_m,
+                x.beam_m,
+                x.gt,
+            ],
         };
         let k = self.numeric();
         for i in 0..k {
@@ -130,7 +171,9 @@ impl FeatureEncoder {
         let d = self.dim();
         let mut m = vec![0.0f32; records.len() * d];
         use rayon::prelude::*;
-        m.par_chunks_mut(d).zip(records.par_iter()).for_each(|(row, r)| self.encode_into(&FuelInput::from(r), row));
+        m.par_chunks_mut(d)
+            .zip(records.par_iter())
+            .for_each(|(row, r)| self.encode_into(&FuelInput::from(r), row));
         m
     }
 }
@@ -162,10 +205,18 @@ mod tests {
         let mut out = vec![9.0; 86];
         p.encode_into(&x, &mut out);
         let names = p.names();
-        let hot: Vec<&str> = out.iter().zip(&names).filter(|(v, _)| **v == 1.0).map(|(_, n)| n.as_str()).collect();
+        let hot: Vec<&str> = out
+            .iter()
+            .zip(&names)
+            .filter(|(v, _)| **v == 1.0)
+            .map(|(_, n)| n.as_str())
+            .collect();
         assert_eq!(hot, ["type_bulk_carrier", "month_2", "day_8", "hour_13"]);
         assert_eq!(out[3], 12.0);
-        assert_eq!(out.iter().sum::<f32>(), 12.0 + 5.5 + 80.0 + 12.0 + 190.0 + 32.0 + 32_000.0 + 4.0);
+        assert_eq!(
+            out.iter().sum::<f32>(),
+            12.0 + 5.5 + 80.0 + 12.0 + 190.0 + 32.0 + 32_000.0 + 4.0
+        );
         let mut o2 = vec![0.0; 87];
         q.encode_into(&x, &mut o2);
         assert_eq!((o2[3], o2[4]), (13.0, -1.0));

@@ -38,7 +38,14 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
-    pub const ALL: [ModelKind; 6] = [ModelKind::Svr, ModelKind::Mlp, ModelKind::Et, ModelKind::Lgbm, ModelKind::Rf, ModelKind::Gbdt];
+    pub const ALL: [ModelKind; 6] = [
+        ModelKind::Svr,
+        ModelKind::Mlp,
+        ModelKind::Et,
+        ModelKind::Lgbm,
+        ModelKind::Rf,
+        ModelKind::Gbdt,
+    ];
     pub fn name(self) -> &'static str {
         match self {
             ModelKind::Gbdt => "gbdt",
@@ -57,8 +64,10 @@ impl ModelKind {
 /// Hyperparameters of every kind; each kind reads the fields it uses.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelParams {
-    /// Boosting rounds (gbdt, lgbm) or trees in the forest (rf, et).
+    /// Boosting rounds (gbdt, lgbm).
     pub trees: usize,
+    /// Trees of the forests (rf, et).
+    pub forest_trees: usize,
     /// Maximum depth (gbdt; rf and et use `forest_depth`).
     pub depth: usize,
     pub learning_rate: f64,
@@ -69,6 +78,10 @@ pub struct ModelParams {
     /// Leaf budget of the leaf-wise GBDT.
     pub leaves: usize,
     pub forest_depth: usize,
+    /// Row and column (per tree) sampling of the GBDTs, and the minimum hessian sum of a leaf.
+    pub subsample: f64,
+    pub colsample: f64,
+    pub min_child_weight: f64,
     /// Stop boosting when the validation RMSE has not improved for this many rounds (0: never).
     pub early_stopping_rounds: usize,
     /// Random Fourier features of the SVR's RBF kernel, its width γ (on standardised inputs)
@@ -89,12 +102,16 @@ impl Default for ModelParams {
     fn default() -> Self {
         Self {
             trees: 300,
-            depth: 8,
+            forest_trees: 100,
+            depth: 6,
             learning_rate: 0.1,
             lambda: 1.0,
             bins: 256,
             leaves: 255,
             forest_depth: 14,
+            subsample: 1.0,
+            colsample: 1.0,
+            min_child_weight: 1.0,
             early_stopping_rounds: 20,
             svr_features: 512,
             svr_gamma: 0.02,
@@ -113,10 +130,15 @@ pub enum ModelError {
     #[error("training: {0}")]
     Boost(#[from] HessboostError),
     #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{path}: not a seaway fuel model, or truncated: {msg}")]
     Format { path: String, msg: String },
-    #[error("{path}: model file version {found} is not supported; this seaway reads version {VERSION}")]
+    #[error(
+        "{path}: model file version {found} is not supported; this seaway reads version {VERSION}"
+    )]
     Version { path: String, found: u64 },
     #[error("{0}")]
     Invalid(String),
@@ -150,9 +172,16 @@ impl Standardizer {
         let mean: Vec<f64> = mean.iter().map(|m| m / n).collect();
         let inv_std = (0..d).map(|j| {
             let var = sq[j] / n - mean[j] * mean[j];
-            if var > 1e-12 { (1.0 / var.sqrt()) as f32 } else { 1.0 }
+            if var > 1e-12 {
+                (1.0 / var.sqrt()) as f32
+            } else {
+                1.0
+            }
         });
-        Standardizer { mean: mean.iter().map(|m| *m as f32).collect(), inv_std: inv_std.collect() }
+        Standardizer {
+            mean: mean.iter().map(|m| *m as f32).collect(),
+            inv_std: inv_std.collect(),
+        }
     }
     fn apply(&self, row: &[f32], out: &mut [f32]) {
         for j in 0..row.len() {
@@ -197,11 +226,25 @@ impl SvrModel {
         let scaler = Standardizer::fit(x, d);
         let dd = p.svr_features;
         let normal = Normal::new(0.0, (2.0 * p.svr_gamma).sqrt()).unwrap();
-        let w_rff: Vec<f32> = (0..dd * d).map(|_| normal.sample(&mut rng) as f32).collect();
-        let b_rff: Vec<f32> = (0..dd).map(|_| rng.random_range(0.0..std::f32::consts::TAU)).collect();
+        let w_rff: Vec<f32> = (0..dd * d)
+            .map(|_| normal.sample(&mut rng) as f32)
+            .collect();
+        let b_rff: Vec<f32> = (0..dd)
+            .map(|_| rng.random_range(0.0..std::f32::consts::TAU))
+            .collect();
         let y_mean = y.iter().sum::<f64>() / y.len() as f64;
-        let y_std = (y.iter().map(|v| (v - y_mean).powi(2)).sum::<f64>() / y.len() as f64).sqrt().max(1e-9);
-        let mut m = SvrModel { scaler, w_rff, b_rff, coef: vec![0.0; dd], intercept: 0.0, y_mean, y_std };
+        let y_std = (y.iter().map(|v| (v - y_mean).powi(2)).sum::<f64>() / y.len() as f64)
+            .sqrt()
+            .max(1e-9);
+        let mut m = SvrModel {
+            scaler,
+            w_rff,
+            b_rff,
+            coef: vec![0.0; dd],
+            intercept: 0.0,
+            y_mean,
+            y_std,
+        };
         // Features once (rows × D), then SGD on the ε-insensitive loss with L2 (Pegasos-style
         // step sizes, averaged iterates for stability).
         let n = y.len();
@@ -234,7 +277,13 @@ impl SvrModel {
                 let target = ((y[i] - y_mean) / y_std) as f32;
                 let pred: f32 = zi.iter().zip(&w).map(|(a, b)| a * b).sum::<f32>() + b;
                 let r = pred - target;
-                let g = if r > eps { 1.0 } else if r < -eps { -1.0 } else { 0.0 };
+                let g = if r > eps {
+                    1.0
+                } else if r < -eps {
+                    -1.0
+                } else {
+                    0.0
+                };
                 let shrink = 1.0 - eta * lambda;
                 for (wj, zj) in w.iter_mut().zip(zi) {
                     *wj = *wj * shrink - eta * g * zj;
@@ -293,21 +342,30 @@ impl MlpModel {
             (0..i * o).map(|_| n.sample(rng) as f32).collect()
         };
         let y_mean = y.iter().sum::<f64>() / y.len() as f64;
-        let y_std = (y.iter().map(|v| (v - y_mean).powi(2)).sum::<f64>() / y.len() as f64).sqrt().max(1e-9);
+        let y_std = (y.iter().map(|v| (v - y_mean).powi(2)).sum::<f64>() / y.len() as f64)
+            .sqrt()
+            .max(1e-9);
         let mut m = MlpModel {
             scaler,
-            w: [init(&mut rng, dims[0], dims[1]), init(&mut rng, dims[1], dims[2]), init(&mut rng, dims[2], 1)],
+            w: [
+                init(&mut rng, dims[0], dims[1]),
+                init(&mut rng, dims[1], dims[2]),
+                init(&mut rng, dims[2], 1),
+            ],
             b: [vec![0.0; dims[1]], vec![0.0; dims[2]], vec![0.0; 1]],
             dims,
             y_mean,
             y_std,
         };
         let n = y.len();
-        let xs: Vec<f32> = x.chunks(d).flat_map(|r| {
-            let mut o = vec![0f32; d];
-            m.scaler.apply(r, &mut o);
-            o
-        }).collect();
+        let xs: Vec<f32> = x
+            .chunks(d)
+            .flat_map(|r| {
+                let mut o = vec![0f32; d];
+                m.scaler.apply(r, &mut o);
+                o
+            })
+            .collect();
         let ys: Vec<f32> = y.iter().map(|v| ((v - y_mean) / y_std) as f32).collect();
         // Hold out 10 % for early stopping.
         let mut order: Vec<usize> = (0..n).collect();
@@ -334,7 +392,11 @@ impl MlpModel {
             }
             let mut h1 = vec![0f32; dims[1]];
             let mut h2 = vec![0f32; dims[2]];
-            let mse: f32 = val.iter().map(|&i| (m.forward(&xs[i * d..(i + 1) * d], &mut h1, &mut h2) - ys[i]).powi(2)).sum::<f32>() / val.len() as f32;
+            let mse: f32 = val
+                .iter()
+                .map(|&i| (m.forward(&xs[i * d..(i + 1) * d], &mut h1, &mut h2) - ys[i]).powi(2))
+                .sum::<f32>()
+                / val.len() as f32;
             if mse < best.0 - 1e-5 {
                 best = (mse, m.clone());
                 bad_epochs = 0;
@@ -411,8 +473,16 @@ struct Grads {
 impl Grads {
     fn zeros(m: &MlpModel) -> Grads {
         Grads {
-            w: [vec![0.0; m.w[0].len()], vec![0.0; m.w[1].len()], vec![0.0; m.w[2].len()]],
-            b: [vec![0.0; m.b[0].len()], vec![0.0; m.b[1].len()], vec![0.0; m.b[2].len()]],
+            w: [
+                vec![0.0; m.w[0].len()],
+                vec![0.0; m.w[1].len()],
+                vec![0.0; m.w[2].len()],
+            ],
+            b: [
+                vec![0.0; m.b[0].len()],
+                vec![0.0; m.b[1].len()],
+                vec![0.0; m.b[2].len()],
+            ],
         }
     }
     fn add(mut self, o: Grads) -> Grads {
@@ -432,7 +502,11 @@ struct Adam {
 
 impl Adam {
     fn new(model: &MlpModel) -> Adam {
-        Adam { m: Grads::zeros(model), v: Grads::zeros(model), t: 0 }
+        Adam {
+            m: Grads::zeros(model),
+            v: Grads::zeros(model),
+            t: 0,
+        }
     }
     fn step(&mut self, model: &mut MlpModel, g: &Grads, n: f32) {
         let (lr, b1, b2, eps) = (1e-3f32, 0.9f32, 0.999f32, 1e-8f32);
@@ -489,7 +563,9 @@ impl TrainedModel {
     /// One encoded row. Tree models never return a negative rate.
     pub fn predict_row(&self, row: &[f32]) -> f64 {
         let v = match &self.payload {
-            Payload::Boost(b) => f64::from(b.predict_row(row, Iterations::Best).unwrap_or(f32::NAN)),
+            Payload::Boost(b) => {
+                f64::from(b.predict_row(row, Iterations::Best).unwrap_or(f32::NAN))
+            }
             Payload::Svr(s) => s.predict_row(row),
             Payload::Mlp(m) => m.predict_row(row),
         };
@@ -508,7 +584,12 @@ impl TrainedModel {
     ) -> Result<TrainedModel, ModelError> {
         let d = encoder.dim();
         if x.len() != y.len() * d || y.is_empty() {
-            return Err(ModelError::Invalid(format!("{} rows of {} features expected, got {} values", y.len(), d, x.len())));
+            return Err(ModelError::Invalid(format!(
+                "{} rows of {} features expected, got {} values",
+                y.len(),
+                d,
+                x.len()
+            )));
         }
         if y.iter().any(|v| !v.is_finite()) {
             return Err(ModelError::Invalid("targets must be finite".into()));
@@ -529,7 +610,13 @@ impl TrainedModel {
             Payload::Boost(b) => Some(b.num_boost_rounds()),
             _ => None,
         };
-        Ok(TrainedModel { kind, encoder, params: p.clone(), payload, rounds })
+        Ok(TrainedModel {
+            kind,
+            encoder,
+            params: p.clone(),
+            payload,
+            rounds,
+        })
     }
 
     /// Saves as a versioned JSON file, atomically.
@@ -553,29 +640,55 @@ impl TrainedModel {
             "payload": payload,
         });
         let text = serde_json::to_vec(&doc).map_err(|e| ModelError::Invalid(e.to_string()))?;
-        seaway_core::io::write_atomic(path, &text).map_err(|source| ModelError::Io { path: path.display().to_string(), source })
+        seaway_core::io::write_atomic(path, &text).map_err(|source| ModelError::Io {
+            path: path.display().to_string(),
+            source,
+        })
     }
 
     pub fn load(path: &Path) -> Result<TrainedModel, ModelError> {
         let p = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| ModelError::Io { path: p.clone(), source })?;
-        let fmt = |msg: String| ModelError::Format { path: p.clone(), msg };
-        let doc: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| fmt(e.to_string()))?;
+        let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        let fmt = |msg: String| ModelError::Format {
+            path: p.clone(),
+            msg,
+        };
+        let doc: serde_json::Value =
+            serde_json::from_slice(&bytes).map_err(|e| fmt(e.to_string()))?;
         if doc.get("format").and_then(|f| f.as_str()) != Some(FORMAT) {
             return Err(fmt(format!("no \"format\": \"{FORMAT}\" field")));
         }
         let version = doc.get("version").and_then(|v| v.as_u64()).unwrap_or(0);
         if version != u64::from(VERSION) {
-            return Err(ModelError::Version { path: p, found: version });
+            return Err(ModelError::Version {
+                path: p,
+                found: version,
+            });
         }
-        let field = |k: &str| doc.get(k).cloned().ok_or_else(|| fmt(format!("missing field `{k}`")));
-        let kind: ModelKind = serde_json::from_value(field("kind")?).map_err(|e| fmt(e.to_string()))?;
-        let encoder: FeatureEncoder = serde_json::from_value(field("encoder")?).map_err(|e| fmt(e.to_string()))?;
-        let params: ModelParams = serde_json::from_value(field("params")?).map_err(|e| fmt(e.to_string()))?;
-        let rounds = doc.get("rounds").and_then(|r| r.as_u64()).map(|r| r as usize);
+        let field = |k: &str| {
+            doc.get(k)
+                .cloned()
+                .ok_or_else(|| fmt(format!("missing field `{k}`")))
+        };
+        let kind: ModelKind =
+            serde_json::from_value(field("kind")?).map_err(|e| fmt(e.to_string()))?;
+        let encoder: FeatureEncoder =
+            serde_json::from_value(field("encoder")?).map_err(|e| fmt(e.to_string()))?;
+        let params: ModelParams =
+            serde_json::from_value(field("params")?).map_err(|e| fmt(e.to_string()))?;
+        let rounds = doc
+            .get("rounds")
+            .and_then(|r| r.as_u64())
+            .map(|r| r as usize);
         let pl = field("payload")?;
         let payload = if let Some(s) = pl.get("hessboost_json").and_then(|s| s.as_str()) {
-            Payload::Boost(Box::new(BoostedModel::decode(s.as_bytes(), ModelFormat::Json).map_err(|e| fmt(e.to_string()))?))
+            Payload::Boost(Box::new(
+                BoostedModel::decode(s.as_bytes(), ModelFormat::Json)
+                    .map_err(|e| fmt(e.to_string()))?,
+            ))
         } else if let Some(s) = pl.get("svr") {
             Payload::Svr(serde_json::from_value(s.clone()).map_err(|e| fmt(e.to_string()))?)
         } else if let Some(m) = pl.get("mlp") {
@@ -583,20 +696,80 @@ impl TrainedModel {
         } else {
             return Err(fmt("unknown payload".into()));
         };
-        Ok(TrainedModel { kind, encoder, params, payload, rounds })
+        Ok(TrainedModel {
+            kind,
+            encoder,
+            params,
+            payload,
+            rounds,
+        })
     }
 
     /// Loads an XGBoost JSON model (`booster.save_model("m.json")`) for prediction. Its
     /// features must be the encoder's, in the encoder's order.
-    pub fn from_xgboost_json(path: &Path, encoder: FeatureEncoder) -> Result<TrainedModel, ModelError> {
+    pub fn from_xgboost_json(
+        path: &Path,
+        encoder: FeatureEncoder,
+    ) -> Result<TrainedModel, ModelError> {
         let p = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| ModelError::Io { path: p.clone(), source })?;
-        let b = BoostedModel::decode(&bytes, ModelFormat::XgboostJson).map_err(|e| ModelError::Format { path: p.clone(), msg: e.to_string() })?;
+        let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        let b = BoostedModel::decode(&bytes, ModelFormat::XgboostJson).map_err(|e| {
+            ModelError::Format {
+                path: p.clone(),
+                msg: e.to_string(),
+            }
+        })?;
         if b.n_features() != encoder.dim() {
-            return Err(ModelError::Invalid(format!("{p}: the model has {} features; the {:?} encoder has {}", b.n_features(), encoder.mode, encoder.dim())));
+            return Err(ModelError::Invalid(format!(
+                "{p}: the model has {} features; the {:?} encoder has {}",
+                b.n_features(),
+                encoder.mode,
+                encoder.dim()
+            )));
         }
         let rounds = Some(b.num_boost_rounds());
-        Ok(TrainedModel { kind: ModelKind::Gbdt, encoder, params: ModelParams::default(), payload: Payload::Boost(Box::new(b)), rounds })
+        Ok(TrainedModel {
+            kind: ModelKind::Gbdt,
+            encoder,
+            params: ModelParams::default(),
+            payload: Payload::Boost(Box::new(b)),
+            rounds,
+        })
+    }
+}
+
+/// The small grid `fuel compare` searches for each kind on the validation split: the one
+/// capacity knob that matters most, three settings each, so every model gets the same effort.
+pub fn tuning_grid(kind: ModelKind, base: &ModelParams) -> Vec<(String, ModelParams)> {
+    let with = |f: &dyn Fn(&mut ModelParams)| {
+        let mut p = base.clone();
+        f(&mut p);
+        p
+    };
+    match kind {
+        ModelKind::Gbdt => [4, 6, 8]
+            .map(|d| (format!("depth={d}"), with(&|p| p.depth = d)))
+            .to_vec(),
+        ModelKind::Lgbm => [15, 63, 255]
+            .map(|l| (format!("leaves={l}"), with(&|p| p.leaves = l)))
+            .to_vec(),
+        ModelKind::Rf | ModelKind::Et => [8, 12, 16]
+            .map(|d| (format!("depth={d}"), with(&|p| p.forest_depth = d)))
+            .to_vec(),
+        ModelKind::Mlp => [[32, 16], [64, 32], [128, 64]]
+            .map(|h| {
+                (
+                    format!("hidden={}x{}", h[0], h[1]),
+                    with(&|p| p.mlp_hidden = h),
+                )
+            })
+            .to_vec(),
+        ModelKind::Svr => [0.005, 0.02, 0.08]
+            .map(|g| (format!("gamma={g}"), with(&|p| p.svr_gamma = g)))
+            .to_vec(),
     }
 }
 
@@ -613,37 +786,78 @@ fn sample_rows(x: &[f32], y: &[f64], d: usize, max: usize, seed: u64) -> (Vec<f3
     }
     let mut keep = idx[..max].to_vec();
     keep.sort_unstable();
-    (keep.iter().flat_map(|&i| x[i * d..(i + 1) * d].iter().copied()).collect(), keep.iter().map(|&i| y[i]).collect())
+    (
+        keep.iter()
+            .flat_map(|&i| x[i * d..(i + 1) * d].iter().copied())
+            .collect(),
+        keep.iter().map(|&i| y[i]).collect(),
+    )
 }
 
-fn fit_boost(kind: ModelKind, p: &ModelParams, x: &[f32], y: &[f64], d: usize, valid: Option<(&[f32], &[f64])>) -> Result<BoostedModel, ModelError> {
+fn fit_boost(
+    kind: ModelKind,
+    p: &ModelParams,
+    x: &[f32],
+    y: &[f64],
+    d: usize,
+    valid: Option<(&[f32], &[f64])>,
+) -> Result<BoostedModel, ModelError> {
     let yf: Vec<f32> = y.iter().map(|v| *v as f32).collect();
     let dtrain = DMatrix::from_dense(x, y.len(), d)?.with_labels(&yf)?;
     let mut b = TrainingParams::builder()
         .objective(Objective::SquaredError(RegLoss::default()))
         .tree_method(TreeMethod::Hist)
         .max_bin(p.bins)
-        .seed(p.seed)
-        .nthread(p.threads);
+        .seed(p.seed);
+    b = if p.threads == 0 {
+        b.global_pool()
+    } else {
+        b.nthread(p.threads)
+    };
     let rounds;
     match kind {
         ModelKind::Gbdt => {
-            b = b.max_depth(p.depth).eta(p.learning_rate).lambda(p.lambda).grow_policy(GrowPolicy::DepthWise);
+            b = b
+                .max_depth(p.depth)
+                .eta(p.learning_rate)
+                .lambda(p.lambda)
+                .grow_policy(GrowPolicy::DepthWise)
+                .subsample(p.subsample)
+                .colsample_bytree(p.colsample)
+                .min_child_weight(p.min_child_weight);
             rounds = p.trees;
         }
         ModelKind::Lgbm => {
-            b = b.grow_policy(GrowPolicy::LossGuide).max_leaves(p.leaves).unlimited_depth().eta(p.learning_rate).lambda(p.lambda);
+            b = b
+                .grow_policy(GrowPolicy::LossGuide)
+                .max_leaves(p.leaves)
+                .unlimited_depth()
+                .eta(p.learning_rate)
+                .lambda(p.lambda)
+                .subsample(p.subsample)
+                .colsample_bytree(p.colsample)
+                .min_child_weight(p.min_child_weight);
             rounds = p.trees;
         }
         ModelKind::Rf | ModelKind::Et => {
             b = b
-                .num_parallel_tree(p.trees)
+                .num_parallel_tree(p.forest_trees)
                 .max_depth(p.forest_depth)
                 .eta(1.0)
                 .lambda(1e-5)
-                .colsample_bynode(0.5)
+                // Breiman's (and R randomForest's) p/3 features per split for regression; extra
+                // trees draw their thresholds at random over all features, as scikit-learn does.
+                .colsample_bynode(if kind == ModelKind::Rf {
+                    1.0 / 3.0
+                } else {
+                    1.0
+                })
                 .min_child_weight(2.0);
-            b = if kind == ModelKind::Rf { b.subsample(0.632) } else { b.extra_trees(ExtraTrees::with_seed(p.seed)) };
+            b = if kind == ModelKind::Rf {
+                b.subsample(0.632)
+            } else {
+                b.extra_trees(ExtraTrees::with_seed(p.seed))
+            };
             rounds = 1;
         }
         _ => unreachable!("not a tree model"),
@@ -654,7 +868,11 @@ fn fit_boost(kind: ModelKind, p: &ModelParams, x: &[f32], y: &[f64], d: usize, v
         (Some((vx, vy)), Some(s)) if !vy.is_empty() => {
             let vyf: Vec<f32> = vy.iter().map(|v| *v as f32).collect();
             let dvalid = DMatrix::from_dense(vx, vy.len(), d)?.with_labels(&vyf)?;
-            Ok(Trainer::new(&params, &dtrain, rounds).eval(&dvalid, "valid").early_stopping_rounds(s).train()?.model)
+            Ok(Trainer::new(&params, &dtrain, rounds)
+                .eval(&dvalid, "valid")
+                .early_stopping_rounds(s)
+                .train()?
+                .model)
         }
         _ => Ok(train(&params, &dtrain, rounds)?),
     }

@@ -67,10 +67,12 @@ pub struct Record {
 impl Record {
     /// Speed through water: the reported one, or SOG minus the current along track, or SOG.
     pub fn stw(&self) -> f64 {
-        self.stw_kn.unwrap_or_else(|| self.sog_kn - self.current_kn.unwrap_or(0.0))
+        self.stw_kn
+            .unwrap_or_else(|| self.sog_kn - self.current_kn.unwrap_or(0.0))
     }
     pub fn current_along(&self) -> f64 {
-        self.current_kn.unwrap_or_else(|| self.stw_kn.map(|s| self.sog_kn - s).unwrap_or(0.0))
+        self.current_kn
+            .unwrap_or_else(|| self.stw_kn.map(|s| self.sog_kn - s).unwrap_or(0.0))
     }
     /// CO2 of the record's hour, t, with the IMO factors (HFO; LSFO as LFO; DO and LSGO as MGO).
     /// Without the fuel split, all fuel counts as HFO.
@@ -79,27 +81,71 @@ impl Record {
         match (self.hfo_t, self.lsfo_t, self.do_t, self.lsgo_t) {
             (None, None, None, None) => self.fcr_mt_per_h * CO2_PER_T_HFO,
             (h, l, d, g) => {
-                h.unwrap_or(0.0) * CO2_PER_T_HFO + l.unwrap_or(0.0) * CO2_PER_T_LFO + (d.unwrap_or(0.0) + g.unwrap_or(0.0)) * CO2_PER_T_MGO
+                h.unwrap_or(0.0) * CO2_PER_T_HFO
+                    + l.unwrap_or(0.0) * CO2_PER_T_LFO
+                    + (d.unwrap_or(0.0) + g.unwrap_or(0.0)) * CO2_PER_T_MGO
             }
         }
     }
 }
 
 pub const COLUMNS: [&str; 21] = [
-    "vessel_id", "timestamp", "lat", "lon", "distance_nm", "sog_kn", "stw_kn", "current_kn", "loa_m", "beam_m", "gt",
-    "ship_type", "mode", "wave_height_m", "fouling_pct", "hfo_t", "lsfo_t", "do_t", "lsgo_t", "fcr_mt_per_h", "co2_t",
+    "vessel_id",
+    "timestamp",
+    "lat",
+    "lon",
+    "distance_nm",
+    "sog_kn",
+    "stw_kn",
+    "current_kn",
+    "loa_m",
+    "beam_m",
+    "gt",
+    "ship_type",
+    "mode",
+    "wave_height_m",
+    "fouling_pct",
+    "hfo_t",
+    "lsfo_t",
+    "do_t",
+    "lsgo_t",
+    "fcr_mt_per_h",
+    "co2_t",
 ];
-const REQUIRED: [&str; 11] =
-    ["vessel_id", "timestamp", "lat", "lon", "distance_nm", "sog_kn", "loa_m", "beam_m", "gt", "ship_type", "fcr_mt_per_h"];
+const REQUIRED: [&str; 11] = [
+    "vessel_id",
+    "timestamp",
+    "lat",
+    "lon",
+    "distance_nm",
+    "sog_kn",
+    "loa_m",
+    "beam_m",
+    "gt",
+    "ship_type",
+    "fcr_mt_per_h",
+];
 
 #[derive(Debug, thiserror::Error)]
 pub enum RecordsError {
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}: line {line}: {msg}")]
-    Line { path: PathBuf, line: u64, msg: String },
+    Line {
+        path: PathBuf,
+        line: u64,
+        msg: String,
+    },
     #[error("{path}: line {line}, column `{column}`: {msg}")]
-    Cell { path: PathBuf, line: u64, column: String, msg: String },
+    Cell {
+        path: PathBuf,
+        line: u64,
+        column: String,
+        msg: String,
+    },
     #[error("{path}: no records")]
     Empty { path: PathBuf },
 }
@@ -110,11 +156,17 @@ fn opt(v: Option<f64>) -> String {
 
 /// Writes records as CSV, atomically.
 pub fn write_records(path: &Path, records: &[Record]) -> Result<(), RecordsError> {
-    let io = |source| RecordsError::Io { path: path.to_path_buf(), source };
+    let io = |source| RecordsError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     let mut f = AtomicFile::create(path).map_err(io)?;
     {
         let mut w = csv::Writer::from_writer(f.writer());
-        let err = |e: csv::Error| RecordsError::Io { path: path.to_path_buf(), source: std::io::Error::other(e) };
+        let err = |e: csv::Error| RecordsError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(e),
+        };
         w.write_record(COLUMNS).map_err(err)?;
         for r in records {
             w.write_record([
@@ -150,33 +202,56 @@ pub fn write_records(path: &Path, records: &[Record]) -> Result<(), RecordsError
 /// Reads records from a CSV file (optionally gzipped). Any bad cell is an error that names the
 /// file, the line and the column.
 pub fn read_records(path: &Path) -> Result<Vec<Record>, RecordsError> {
-    let io = |source| RecordsError::Io { path: path.to_path_buf(), source };
+    let io = |source| RecordsError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     let file = std::fs::File::open(path).map_err(io)?;
     let mut head = [0u8; 2];
     let gz = {
         let mut f = std::fs::File::open(path).map_err(io)?;
         f.read(&mut head).map_err(io)? == 2 && head == [0x1f, 0x8b]
     };
-    let reader: Box<dyn Read> = if gz { Box::new(flate2::read::MultiGzDecoder::new(file)) } else { Box::new(file) };
+    let reader: Box<dyn Read> = if gz {
+        Box::new(flate2::read::MultiGzDecoder::new(file))
+    } else {
+        Box::new(file)
+    };
     read_records_from(reader, path)
 }
 
 pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, RecordsError> {
     let p = || path.to_path_buf();
-    let mut rdr = csv::ReaderBuilder::new().has_headers(true).from_reader(reader);
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(reader);
     let header: Vec<String> = match rdr.headers() {
         Ok(h) => h.iter().map(|s| s.trim().to_string()).collect(),
-        Err(e) => return Err(RecordsError::Line { path: p(), line: 1, msg: format!("unreadable header: {e}") }),
+        Err(e) => {
+            return Err(RecordsError::Line {
+                path: p(),
+                line: 1,
+                msg: format!("unreadable header: {e}"),
+            })
+        }
     };
     if header.iter().all(|h| h.is_empty()) {
         return Err(RecordsError::Empty { path: p() });
     }
-    let missing: Vec<&str> = REQUIRED.iter().filter(|c| !header.iter().any(|h| h == *c)).copied().collect();
+    let missing: Vec<&str> = REQUIRED
+        .iter()
+        .filter(|c| !header.iter().any(|h| h == *c))
+        .copied()
+        .collect();
     if !missing.is_empty() {
         return Err(RecordsError::Line {
             path: p(),
             line: 1,
-            msg: format!("missing column(s) {}; the header has [{}]", missing.join(", "), header.join(",")),
+            msg: format!(
+                "missing column(s) {}; the header has [{}]",
+                missing.join(", "),
+                header.join(",")
+            ),
         });
     }
     let idx = |c: &str| header.iter().position(|h| h == c);
@@ -190,28 +265,63 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
             Ok(true) => line += 1,
             Err(e) => {
                 let l = e.position().map(|p| p.line()).unwrap_or(line + 1);
-                return Err(RecordsError::Line { path: p(), line: l, msg: e.to_string() });
+                return Err(RecordsError::Line {
+                    path: p(),
+                    line: l,
+                    msg: e.to_string(),
+                });
             }
         }
-        let cell = |i: usize| cols[i].and_then(|j| rec.get(j)).map(str::trim).unwrap_or("");
-        let bad = |i: usize, msg: String| RecordsError::Cell { path: p(), line, column: COLUMNS[i].to_string(), msg };
+        let cell = |i: usize| {
+            cols[i]
+                .and_then(|j| rec.get(j))
+                .map(str::trim)
+                .unwrap_or("")
+        };
+        let bad = |i: usize, msg: String| RecordsError::Cell {
+            path: p(),
+            line,
+            column: COLUMNS[i].to_string(),
+            msg,
+        };
         let num = |i: usize| -> Result<f64, RecordsError> {
             let s = cell(i);
-            let v: f64 = s.parse().map_err(|_| bad(i, format!("`{s}` is not a number")))?;
+            let v: f64 = s
+                .parse()
+                .map_err(|_| bad(i, format!("`{s}` is not a number")))?;
             if !v.is_finite() {
                 return Err(bad(i, format!("`{s}` is not a finite number")));
             }
             Ok(v)
         };
-        let onum = |i: usize| -> Result<Option<f64>, RecordsError> { if cell(i).is_empty() { Ok(None) } else { num(i).map(Some) } };
-        let vessel_id = cell(0).parse::<u32>().map_err(|_| bad(0, format!("`{}` is not a vessel id (an integer)", cell(0))))?;
-        let time_ms = parse_utc_ms(cell(1)).ok_or_else(|| bad(1, format!("`{}` is not an ISO 8601 UTC time", cell(1))))?;
+        let onum = |i: usize| -> Result<Option<f64>, RecordsError> {
+            if cell(i).is_empty() {
+                Ok(None)
+            } else {
+                num(i).map(Some)
+            }
+        };
+        let vessel_id = cell(0)
+            .parse::<u32>()
+            .map_err(|_| bad(0, format!("`{}` is not a vessel id (an integer)", cell(0))))?;
+        let time_ms = parse_utc_ms(cell(1))
+            .ok_or_else(|| bad(1, format!("`{}` is not an ISO 8601 UTC time", cell(1))))?;
         let ship_type = FuelShipType::parse(cell(11)).ok_or_else(|| {
-            bad(11, format!("`{}` is not one of {}", cell(11), FuelShipType::ALL.map(|t| t.name()).join(", ")))
+            bad(
+                11,
+                format!(
+                    "`{}` is not one of {}",
+                    cell(11),
+                    FuelShipType::ALL.map(|t| t.name()).join(", ")
+                ),
+            )
         })?;
         let mode = match cell(12) {
             "" => None,
-            s => Some(Mode::parse(s).ok_or_else(|| bad(12, format!("`{s}` is not sea, port or anchor")))?),
+            s => Some(
+                Mode::parse(s)
+                    .ok_or_else(|| bad(12, format!("`{s}` is not sea, port or anchor")))?,
+            ),
         };
         let r = Record {
             vessel_id,
@@ -236,10 +346,16 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
             fcr_mt_per_h: num(19)?,
         };
         if !(-90.0..=90.0).contains(&r.lat_deg) {
-            return Err(bad(2, format!("latitude {} is outside [-90, 90]", r.lat_deg)));
+            return Err(bad(
+                2,
+                format!("latitude {} is outside [-90, 90]", r.lat_deg),
+            ));
         }
         if !(-180.0..=180.0).contains(&r.lon_deg) {
-            return Err(bad(3, format!("longitude {} is outside [-180, 180]", r.lon_deg)));
+            return Err(bad(
+                3,
+                format!("longitude {} is outside [-180, 180]", r.lon_deg),
+            ));
         }
         if r.fcr_mt_per_h < 0.0 {
             return Err(bad(19, format!("negative fuel rate {}", r.fcr_mt_per_h)));
@@ -260,21 +376,50 @@ mod tests {
         read_records_from(text.as_bytes(), Path::new("mine.csv"))
     }
 
-    const HEAD: &str = "vessel_id,timestamp,lat,lon,distance_nm,sog_kn,loa_m,beam_m,gt,ship_type,fcr_mt_per_h\n";
+    const HEAD: &str =
+        "vessel_id,timestamp,lat,lon,distance_nm,sog_kn,loa_m,beam_m,gt,ship_type,fcr_mt_per_h\n";
 
     #[test]
     fn bad_cells_name_file_line_and_column() {
-        let ok = format!("{HEAD}1,2024-02-08T00:00:00Z,5.5,80.0,12.0,12.0,190,32,32000,bulk_carrier,1.1\n");
+        let ok = format!(
+            "{HEAD}1,2024-02-08T00:00:00Z,5.5,80.0,12.0,12.0,190,32,32000,bulk_carrier,1.1\n"
+        );
         assert_eq!(read(&ok).unwrap().len(), 1);
-        let e = read(&format!("{HEAD}1,2024-02-08T00:00:00Z,5.5,80.0,twelve,12.0,190,32,32000,bulk_carrier,1.1\n")).unwrap_err();
-        assert_eq!(e.to_string(), "mine.csv: line 2, column `distance_nm`: `twelve` is not a number");
-        let e = read(&format!("{HEAD}1,2024-02-08T00:00:00Z,5.5,80.0,12,12.0,190,32,32000,bulk_carrier,NaN\n")).unwrap_err();
-        assert!(e.to_string().contains("line 2, column `fcr_mt_per_h`"), "{e}");
+        let e = read(&format!(
+            "{HEAD}1,2024-02-08T00:00:00Z,5.5,80.0,twelve,12.0,190,32,32000,bulk_carrier,1.1\n"
+        ))
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "mine.csv: line 2, column `distance_nm`: `twelve` is not a number"
+        );
+        let e = read(&format!(
+            "{HEAD}1,2024-02-08T00:00:00Z,5.5,80.0,12,12.0,190,32,32000,bulk_carrier,NaN\n"
+        ))
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("line 2, column `fcr_mt_per_h`"),
+            "{e}"
+        );
         let e = read("vessel_id,timestamp\n1,2024-02-08T00:00:00Z\n").unwrap_err();
-        assert!(e.to_string().starts_with("mine.csv: line 1: missing column(s) lat, lon"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("mine.csv: line 1: missing column(s) lat, lon"),
+            "{e}"
+        );
         assert!(matches!(read("").unwrap_err(), RecordsError::Empty { .. }));
-        assert!(matches!(read(HEAD).unwrap_err(), RecordsError::Empty { .. }));
-        let e = read(&format!("{HEAD}1,2024-02-08T00:00:00Z,5.5,80.0,12,12.0,190,32,32000,yacht,1.1\n")).unwrap_err();
-        assert!(e.to_string().contains("column `ship_type`: `yacht` is not one of"), "{e}");
+        assert!(matches!(
+            read(HEAD).unwrap_err(),
+            RecordsError::Empty { .. }
+        ));
+        let e = read(&format!(
+            "{HEAD}1,2024-02-08T00:00:00Z,5.5,80.0,12,12.0,190,32,32000,yacht,1.1\n"
+        ))
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("column `ship_type`: `yacht` is not one of"),
+            "{e}"
+        );
     }
 }

@@ -71,18 +71,114 @@ use FuelShipType::*;
 
 /// The table, in one-hot order.
 pub const TYPES: [TypeFigures; 12] = [
-    fig(BulkCarrier, "Bulk carrier", (3460, 92.3, 0.940, 10.41, 0.038), 32_000.0, 190.0, 32.0, 0.08),
-    fig(OilTanker, "Oil tanker", (1811, 139.5, 1.255, 9.74, 0.082), 42_000.0, 228.0, 32.0, 0.10),
-    fig(ContainerShip, "Container ship", (1727, 180.4, 2.467, 13.74, 0.035), 40_000.0, 240.0, 32.0, 0.12),
-    fig(ChemicalTanker, "Chemical tanker", (1318, 90.1, 0.873, 10.08, 0.078), 12_000.0, 145.0, 23.0, 0.10),
-    fig(GeneralCargo, "General cargo ship", (1150, 59.0, 0.546, 9.83, 0.041), 5_000.0, 110.0, 17.0, 0.08),
-    fig(VehicleCarrier, "Vehicle carrier", (441, 104.2, 1.531, 14.67, 0.034), 55_000.0, 200.0, 32.0, 0.10),
-    fig(RoPax, "Ro-pax ship", (374, 158.3, 2.727, 16.01, 0.075), 30_000.0, 190.0, 28.0, 0.18),
-    fig(GasCarrier, "Gas carrier", (305, 87.4, 0.948, 10.47, 0.053), 20_000.0, 170.0, 28.0, 0.12),
-    fig(RoRo, "Ro-ro ship", (271, 107.2, 1.556, 14.62, 0.048), 25_000.0, 190.0, 27.0, 0.10),
-    fig(LngCarrier, "LNG carrier", (209, 315.9, 4.353, 13.71, 0.019), 100_000.0, 290.0, 46.0, 0.10),
-    fig(Passenger, "Passenger ship", (154, 261.1, 2.653, 11.65, 0.111), 60_000.0, 250.0, 32.0, 0.35),
-    fig(RefrigeratedCargo, "Refrigerated cargo carrier", (140, 86.7, 1.232, 15.32, 0.027), 8_000.0, 140.0, 21.0, 0.25),
+    fig(
+        BulkCarrier,
+        "Bulk carrier",
+        (3460, 92.3, 0.940, 10.41, 0.038),
+        32_000.0,
+        190.0,
+        32.0,
+        0.08,
+    ),
+    fig(
+        OilTanker,
+        "Oil tanker",
+        (1811, 139.5, 1.255, 9.74, 0.082),
+        42_000.0,
+        228.0,
+        32.0,
+        0.10,
+    ),
+    fig(
+        ContainerShip,
+        "Container ship",
+        (1727, 180.4, 2.467, 13.74, 0.035),
+        40_000.0,
+        240.0,
+        32.0,
+        0.12,
+    ),
+    fig(
+        ChemicalTanker,
+        "Chemical tanker",
+        (1318, 90.1, 0.873, 10.08, 0.078),
+        12_000.0,
+        145.0,
+        23.0,
+        0.10,
+    ),
+    fig(
+        GeneralCargo,
+        "General cargo ship",
+        (1150, 59.0, 0.546, 9.83, 0.041),
+        5_000.0,
+        110.0,
+        17.0,
+        0.08,
+    ),
+    fig(
+        VehicleCarrier,
+        "Vehicle carrier",
+        (441, 104.2, 1.531, 14.67, 0.034),
+        55_000.0,
+        200.0,
+        32.0,
+        0.10,
+    ),
+    fig(
+        RoPax,
+        "Ro-pax ship",
+        (374, 158.3, 2.727, 16.01, 0.075),
+        30_000.0,
+        190.0,
+        28.0,
+        0.18,
+    ),
+    fig(
+        GasCarrier,
+        "Gas carrier",
+        (305, 87.4, 0.948, 10.47, 0.053),
+        20_000.0,
+        170.0,
+        28.0,
+        0.12,
+    ),
+    fig(
+        RoRo,
+        "Ro-ro ship",
+        (271, 107.2, 1.556, 14.62, 0.048),
+        25_000.0,
+        190.0,
+        27.0,
+        0.10,
+    ),
+    fig(
+        LngCarrier,
+        "LNG carrier",
+        (209, 315.9, 4.353, 13.71, 0.019),
+        100_000.0,
+        290.0,
+        46.0,
+        0.10,
+    ),
+    fig(
+        Passenger,
+        "Passenger ship",
+        (154, 261.1, 2.653, 11.65, 0.111),
+        60_000.0,
+        250.0,
+        32.0,
+        0.35,
+    ),
+    fig(
+        RefrigeratedCargo,
+        "Refrigerated cargo carrier",
+        (140, 86.7, 1.232, 15.32, 0.027),
+        8_000.0,
+        140.0,
+        21.0,
+        0.25,
+    ),
 ];
 
 impl FuelShipType {
@@ -130,9 +226,9 @@ impl FuelShipType {
     /// From the CSV name or the EU MRV label (case-insensitive).
     pub fn parse(s: &str) -> Option<FuelShipType> {
         let s = s.trim();
-        FuelShipType::ALL
-            .into_iter()
-            .find(|t| t.name().eq_ignore_ascii_case(s) || t.figures().mrv_label.eq_ignore_ascii_case(s))
+        FuelShipType::ALL.into_iter().find(|t| {
+            t.name().eq_ignore_ascii_case(s) || t.figures().mrv_label.eq_ignore_ascii_case(s)
+        })
     }
 }
 

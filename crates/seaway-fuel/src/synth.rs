@@ -6,7 +6,9 @@
 //! - main engine: an admiralty (cubic) law on speed through water, scaled by displacement^(2/3)
 //!   (taken as GT^(2/3)), times added resistance from hull fouling and waves, times the SFOC
 //!   curve of the engine load (lowest near 75 % MCR);
-//! - auxiliary engines: a hotel and cargo load by ship type;
+//! - auxiliary engines: a hotel and cargo load by ship type, carried by a shaft generator on
+//!   some ships above 45 % MCR; an oil-fired boiler below 35 % MCR;
+//! - manoeuvring at half speed in the first and last two hours of a leg;
 //! - sea state: significant wave height by month and latitude (the Indian Ocean's south-west
 //!   monsoon June–September, its north-east monsoon December–February, winter storms north of
 //!   35° N, the Southern Ocean's westerlies south of 35° S), wandering hour to hour;
@@ -73,7 +75,12 @@ pub struct FleetConfig {
 
 impl Default for FleetConfig {
     fn default() -> Self {
-        Self { vessels: 300, days: 730.0, seed: 0, start_ms: seaway_core::time::parse_utc_ms("2023-01-01T00:00:00Z").unwrap() }
+        Self {
+            vessels: 300,
+            days: 730.0,
+            seed: 0,
+            start_ms: seaway_core::time::parse_utc_ms("2023-01-01T00:00:00Z").unwrap(),
+        }
     }
 }
 
@@ -83,8 +90,8 @@ pub fn mean_wave_height_m(month: u32, lat: f64, lon: f64) -> f64 {
     let north_indian = (0.0..=25.0).contains(&lat) && (40.0..=100.0).contains(&lon);
     if north_indian {
         hs += match month {
-            6..=9 => 1.6,       // south-west monsoon
-            12 | 1 | 2 => 0.5,  // north-east monsoon
+            6..=9 => 1.6,      // south-west monsoon
+            12 | 1 | 2 => 0.5, // north-east monsoon
             5 | 10 => 0.5,
             _ => 0.0,
         };
@@ -104,8 +111,10 @@ pub fn mean_wave_height_m(month: u32, lat: f64, lon: f64) -> f64 {
 /// calibration: the median ship in median conditions burns MRV's median.
 const MEAN_ADDED: f64 = 0.03;
 /// Share of time in port in the voyage model, and at anchor (counted as time at sea by MRV).
-const PORT_DAYS: (f64, f64) = (0.6, 2.5);
-const ANCHOR_P: f64 = 0.4;
+const PORT_DAYS: (f64, f64) = (1.0, 5.0);
+const ANCHOR_P: f64 = 0.5;
+/// Hours waiting at anchor when a ship waits.
+const ANCHOR_H: (i64, i64) = (12, 96);
 
 struct Vessel {
     id: u32,
@@ -115,6 +124,8 @@ struct Vessel {
     beam: f64,
     v_ref: f64,
     scrubber: bool,
+    /// A shaft generator supplies the electrical load when the main engine runs above 45 % MCR.
+    shaft_generator: bool,
     fouling_rate: f64,
 }
 
@@ -124,7 +135,9 @@ pub fn generate_fleet(cfg: &FleetConfig) -> Vec<Record> {
     let per_vessel: Vec<Vec<Record>> = (0..cfg.vessels)
         .into_par_iter()
         .map(|i| {
-            let mut rng = StdRng::seed_from_u64(cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (i as u64 + 1));
+            let mut rng = StdRng::seed_from_u64(
+                cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (i as u64 + 1),
+            );
             // Ship types in the proportions of the MRV fleet.
             let mut u = rng.random_range(0.0..total);
             let mut ty = TYPES[0].ship_type;
@@ -142,7 +155,12 @@ pub fn generate_fleet(cfg: &FleetConfig) -> Vec<Record> {
 }
 
 /// One vessel's records for the configured window.
-pub fn generate_vessel(ty: FuelShipType, id: u32, cfg: &FleetConfig, rng: &mut StdRng) -> Vec<Record> {
+pub fn generate_vessel(
+    ty: FuelShipType,
+    id: u32,
+    cfg: &FleetConfig,
+    rng: &mut StdRng,
+) -> Vec<Record> {
     let fig = ty.figures();
     let n01: Normal<f64> = Normal::new(0.0, 1.0).unwrap();
     let size = (0.45 * n01.sample(rng) as f64).exp();
@@ -153,8 +171,13 @@ pub fn generate_vessel(ty: FuelShipType, id: u32, cfg: &FleetConfig, rng: &mut S
         gt,
         loa: fig.loa_m * (gt / fig.gt).powf(1.0 / 3.0) * (1.0 + 0.03 * n01.sample(rng)),
         beam: fig.beam_m * (gt / fig.gt).powf(1.0 / 3.0) * (1.0 + 0.03 * n01.sample(rng)),
-        v_ref: fig.mrv_speed_kn * (0.08 * n01.sample(rng)).exp(),
+        // Operating speed: between MRV's average speed and the speed its medians imply (fuel per
+        // hour over fuel per mile), so both calibration targets are met evenly.
+        v_ref: (fig.mrv_speed_kn * fig.mrv_fuel_t_per_h_at_sea * 1000.0 / fig.mrv_fuel_kg_per_nm)
+            .sqrt()
+            * (0.08 * n01.sample(rng)).exp(),
         scrubber: rng.random_bool(0.3),
+        shaft_generator: rng.random_bool(0.4),
         fouling_rate: rng.random_range(0.3..1.0),
     };
     let hours = (cfg.days * 24.0).round() as i64;
@@ -170,7 +193,16 @@ pub fn generate_vessel(ty: FuelShipType, id: u32, cfg: &FleetConfig, rng: &mut S
     while h < hours {
         // In port (and perhaps waiting at anchor first).
         while port_hours_left > 0 && h < hours {
-            out.push(idle_record(&v, cfg, h, PORTS[port].1, PORTS[port].2, Mode::Port, months_since_clean, rng));
+            out.push(idle_record(
+                &v,
+                cfg,
+                h,
+                PORTS[port].1,
+                PORTS[port].2,
+                Mode::Port,
+                months_since_clean,
+                rng,
+            ));
             h += 1;
             port_hours_left -= 1;
         }
@@ -180,8 +212,10 @@ pub fn generate_vessel(ty: FuelShipType, id: u32, cfg: &FleetConfig, rng: &mut S
         // Next port: ferries and cruise ships shuttle between near neighbours.
         let here = LatLon::new(PORTS[port].1, PORTS[port].2);
         let next = if short_sea {
-            let mut near: Vec<(f64, usize)> =
-                (0..PORTS.len()).filter(|&j| j != port).map(|j| (here.distance_nm(LatLon::new(PORTS[j].1, PORTS[j].2)), j)).collect();
+            let mut near: Vec<(f64, usize)> = (0..PORTS.len())
+                .filter(|&j| j != port)
+                .map(|j| (here.distance_nm(LatLon::new(PORTS[j].1, PORTS[j].2)), j))
+                .collect();
             near.sort_by(|a, b| a.0.total_cmp(&b.0));
             near[rng.random_range(0..3)].1
         } else {
@@ -196,17 +230,25 @@ pub fn generate_vessel(ty: FuelShipType, id: u32, cfg: &FleetConfig, rng: &mut S
         let leg_nm = here.distance_nm(dest);
         let leg_speed = v.v_ref * (1.0 + 0.07 * n01.sample(rng));
         let mut done_nm = 0.0;
+        let mut leg_hour = 0;
         while done_nm < leg_nm && h < hours {
             let pos = here.interpolate(dest, done_nm / leg_nm);
             let t = cfg.start_ms + h * MS_PER_H;
             let month = month_of(t);
             // Log wave height wanders: AR(1), stationary σ 0.3.
             hs_noise = 0.9 * hs_noise + 0.3 * (1.0f64 - 0.81).sqrt() * n01.sample(rng);
-            let hs = (mean_wave_height_m(month, pos.lat_deg, pos.lon_deg) * hs_noise.exp()).clamp(0.2, 12.0);
+            let hs = (mean_wave_height_m(month, pos.lat_deg, pos.lon_deg) * hs_noise.exp())
+                .clamp(0.2, 12.0);
             // Along-track current: AR(1), stationary σ 0.4 kn.
             current = 0.95 * current + 0.4 * (1.0f64 - 0.9025).sqrt() * n01.sample(rng);
             // Voluntary speed loss in heavy weather.
-            let stw = (leg_speed + 0.15 * n01.sample(rng) - 0.35 * (hs - 3.0).max(0.0)).max(3.0);
+            let mut stw =
+                (leg_speed + 0.15 * n01.sample(rng) - 0.35 * (hs - 3.0).max(0.0)).max(3.0);
+            // Manoeuvring out of and into port: the first and last two hours at half speed.
+            if leg_hour < 2 || leg_nm - done_nm < 2.0 * leg_speed {
+                stw *= 0.5;
+            }
+            leg_hour += 1;
             let sog = (stw + current).max(0.5);
             let step_nm = sog.min(leg_nm - done_nm);
             let fouling = months_since_clean * v.fouling_rate / 100.0;
@@ -215,7 +257,11 @@ pub fn generate_vessel(ty: FuelShipType, id: u32, cfg: &FleetConfig, rng: &mut S
             let aux = aux_fcr(&v);
             let main = (fcr_true - aux).max(0.0);
             let noise = 1.0 + 0.05 * n01.sample(rng);
-            let (hfo, lsfo) = if v.scrubber { (main * noise, 0.0) } else { (0.0, main * noise) };
+            let (hfo, lsfo) = if v.scrubber {
+                (main * noise, 0.0)
+            } else {
+                (0.0, main * noise)
+            };
             out.push(Record {
                 vessel_id: v.id,
                 time_ms: t,
@@ -249,16 +295,29 @@ pub fn generate_vessel(ty: FuelShipType, id: u32, cfg: &FleetConfig, rng: &mut S
         port = next;
         // Ferries and cruise ships keep schedules; cargo ships often wait for a berth.
         if !short_sea && rng.random_bool(ANCHOR_P) {
-            let wait = rng.random_range(4..48);
+            let wait = rng.random_range(ANCHOR_H.0..ANCHOR_H.1);
             for _ in 0..wait {
                 if h >= hours {
                     break;
                 }
-                out.push(idle_record(&v, cfg, h, dest.lat_deg - 0.05, dest.lon_deg + 0.05, Mode::Anchor, months_since_clean, rng));
+                out.push(idle_record(
+                    &v,
+                    cfg,
+                    h,
+                    dest.lat_deg - 0.05,
+                    dest.lon_deg + 0.05,
+                    Mode::Anchor,
+                    months_since_clean,
+                    rng,
+                ));
                 h += 1;
             }
         }
-        let days = if short_sea { rng.random_range(0.2..0.8) } else { rng.random_range(PORT_DAYS.0..PORT_DAYS.1) };
+        let days = if short_sea {
+            rng.random_range(0.2..0.8)
+        } else {
+            rng.random_range(PORT_DAYS.0..PORT_DAYS.1)
+        };
         port_hours_left = (days * 24.0) as i64;
     }
     out
@@ -266,7 +325,9 @@ pub fn generate_vessel(ty: FuelShipType, id: u32, cfg: &FleetConfig, rng: &mut S
 
 fn month_of(t: UnixMs) -> u32 {
     use chrono::Datelike;
-    chrono::DateTime::from_timestamp_millis(t).map(|d| d.month()).unwrap_or(1)
+    chrono::DateTime::from_timestamp_millis(t)
+        .map(|d| d.month())
+        .unwrap_or(1)
 }
 
 /// Fuel at sea before noise, t/h.
@@ -280,12 +341,36 @@ fn sea_fcr(v: &Vessel, stw: f64, added: f64) -> f64 {
     let load = ((stw / v_design).powi(3) * (1.0 + added)).min(1.1);
     let load_ref = (1.0f64 / 1.25).powi(3) * (1.0 + MEAN_ADDED);
     let sfoc = |l: f64| 1.0 + 0.3 * (l - 0.75).powi(2);
-    main_ref * (stw / v.v_ref).powi(3) * (1.0 + added) / (1.0 + MEAN_ADDED) * sfoc(load) / sfoc(load_ref) + aux_fcr(v)
+    let main = main_ref * (stw / v.v_ref).powi(3) * (1.0 + added) / (1.0 + MEAN_ADDED) * sfoc(load)
+        / sfoc(load_ref);
+    // Machinery regimes: with a shaft generator above 45 % MCR the main engine carries the
+    // electrical load at its lower SFOC; below 35 % MCR the exhaust-gas boiler gives too little
+    // steam and an oil-fired boiler burns (cargo heating makes tankers' larger).
+    let aux = aux_fcr(v);
+    let aux = if v.shaft_generator && load >= 0.45 {
+        aux * (0.3 + 0.7 * 0.85)
+    } else {
+        aux
+    };
+    let boiler = if load < 0.35 { boiler_fcr(v) } else { 0.0 };
+    main + aux + boiler
+}
+
+fn boiler_fcr(v: &Vessel) -> f64 {
+    let per_h = match v.fig.ship_type {
+        FuelShipType::OilTanker | FuelShipType::ChemicalTanker => 0.08,
+        FuelShipType::Passenger | FuelShipType::RoPax => 0.06,
+        _ => 0.03,
+    };
+    per_h * (v.gt / v.fig.gt).powf(0.7)
 }
 
 fn aux_fcr(v: &Vessel) -> f64 {
     let fig = v.fig;
-    fig.mrv_fuel_t_per_h_at_sea * (1.0 - fig.mrv_berth_share) * fig.aux_share * (v.gt / fig.gt).powf(0.7)
+    fig.mrv_fuel_t_per_h_at_sea
+        * (1.0 - fig.mrv_berth_share)
+        * fig.aux_share
+        * (v.gt / fig.gt).powf(0.7)
 }
 
 /// Fuel in port so that the berth share of the fleet's fuel matches MRV: per port hour, the
@@ -293,17 +378,38 @@ fn aux_fcr(v: &Vessel) -> f64 {
 fn port_fcr(v: &Vessel) -> f64 {
     let fig = v.fig;
     let b = fig.mrv_berth_share;
-    let mean_port_h = if matches!(fig.ship_type, FuelShipType::RoPax | FuelShipType::Passenger) { 12.0 } else { 24.0 * (PORT_DAYS.0 + PORT_DAYS.1) / 2.0 };
+    let mean_port_h = if matches!(fig.ship_type, FuelShipType::RoPax | FuelShipType::Passenger) {
+        12.0
+    } else {
+        24.0 * (PORT_DAYS.0 + PORT_DAYS.1) / 2.0
+    };
     // Sea hours per port stay: a mean leg plus anchorage.
-    let mean_leg_h = if matches!(fig.ship_type, FuelShipType::RoPax | FuelShipType::Passenger) { 30.0 } else { 5_400.0 / fig.mrv_speed_kn };
-    let anchor_h = if mean_port_h < 24.0 { 0.0 } else { ANCHOR_P * 26.0 };
+    let mean_leg_h = if matches!(fig.ship_type, FuelShipType::RoPax | FuelShipType::Passenger) {
+        30.0
+    } else {
+        5_400.0 / fig.mrv_speed_kn
+    };
+    let anchor_h = if mean_port_h < 24.0 {
+        0.0
+    } else {
+        ANCHOR_P * (ANCHOR_H.0 + ANCHOR_H.1) as f64 / 2.0
+    };
     let sea_per_port = (mean_leg_h + anchor_h) / mean_port_h;
     let at_sea_ref = fig.mrv_fuel_t_per_h_at_sea * (1.0 - b) * (v.gt / fig.gt).powf(2.0 / 3.0);
     at_sea_ref * b / (1.0 - b) * sea_per_port
 }
 
 #[allow(clippy::too_many_arguments)]
-fn idle_record(v: &Vessel, cfg: &FleetConfig, h: i64, lat: f64, lon: f64, mode: Mode, months: f64, rng: &mut StdRng) -> Record {
+fn idle_record(
+    v: &Vessel,
+    cfg: &FleetConfig,
+    h: i64,
+    lat: f64,
+    lon: f64,
+    mode: Mode,
+    months: f64,
+    rng: &mut StdRng,
+) -> Record {
     let n = 1.0 + 0.05 * Normal::new(0.0, 1.0).unwrap().sample(rng);
     let fcr = match mode {
         Mode::Port => port_fcr(v),

@@ -11,16 +11,27 @@ use std::path::PathBuf;
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
 }
 
 /// (fuel t per hour at sea, fuel kg per nm) medians by MRV label, ships with > 100 h at sea.
 fn mrv_medians() -> std::collections::HashMap<String, (f64, f64)> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/fuel/eu_mrv_2018_per_ship.csv");
-    let mut rdr = csv::Reader::from_path(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/fuel/eu_mrv_2018_per_ship.csv");
+    let mut rdr =
+        csv::Reader::from_path(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let h = rdr.headers().unwrap().clone();
     let col = |n: &str| h.iter().position(|c| c == n).unwrap();
-    let (ty, fuel, sea_h, per_nm) = (col("ship_type"), col("fuel_t"), col("time_at_sea_h"), col("fuel_kg_per_nm"));
+    let (ty, fuel, sea_h, per_nm) = (
+        col("ship_type"),
+        col("fuel_t"),
+        col("time_at_sea_h"),
+        col("fuel_kg_per_nm"),
+    );
     let mut by: std::collections::HashMap<String, (Vec<f64>, Vec<f64>)> = Default::default();
     for r in rdr.records() {
         let r = r.unwrap();
@@ -33,13 +44,20 @@ fn mrv_medians() -> std::collections::HashMap<String, (f64, f64)> {
             }
         }
     }
-    by.into_iter().map(|(k, (a, b))| (k, (median(a), median(b)))).collect()
+    by.into_iter()
+        .map(|(k, (a, b))| (k, (median(a), median(b))))
+        .collect()
 }
 
 #[test]
 fn generated_medians_within_25_percent_of_mrv() {
     let mrv = mrv_medians();
-    let cfg = FleetConfig { vessels: 0, days: 365.0, seed: 11, ..Default::default() };
+    let cfg = FleetConfig {
+        vessels: 0,
+        days: 365.0,
+        seed: 11,
+        ..Default::default()
+    };
     let mut report = Vec::new();
     let mut worst: f64 = 0.0;
     for (k, ty) in FuelShipType::ALL.into_iter().enumerate() {
@@ -66,5 +84,10 @@ fn generated_medians_within_25_percent_of_mrv() {
         ));
     }
     println!("{}", report.join("\n"));
-    assert!(worst <= 0.25, "a median is {:.1} % off MRV:\n{}", worst * 100.0, report.join("\n"));
+    assert!(
+        worst <= 0.25,
+        "a median is {:.1} % off MRV:\n{}",
+        worst * 100.0,
+        report.join("\n")
+    );
 }

@@ -3,6 +3,7 @@
 
 mod ais_cmd;
 mod demo;
+mod fuel_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,6 +20,9 @@ enum Command {
     /// AIS data: decode NMEA, import CSV/NMEA into clean tracks, summarise, generate default traffic.
     #[command(subcommand)]
     Ais(ais_cmd::AisCommand),
+    /// Fuel consumption: generate operational records, train, evaluate, compare the paper's models.
+    #[command(subcommand)]
+    Fuel(fuel_cmd::FuelCommand),
     /// Run the whole pipeline on the embedded defaults and say what it did.
     Demo(demo::DemoArgs),
 }
@@ -34,6 +38,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match cli.command {
         Command::Ais(c) => ais_cmd::run(c),
+        Command::Fuel(c) => fuel_cmd::run(c),
         Command::Demo(a) => demo::run(a),
     };
     match res {

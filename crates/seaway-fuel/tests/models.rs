@@ -1,0 +1,180 @@
+//! Saved models predict the same values bit for bit; foreign or truncated files are refused;
+//! every kind learns the generated records far better than the mean.
+
+use seaway_fuel::eval::{metrics, split_by_vessel_and_time};
+use seaway_fuel::features::{FeatureEncoder, FeatureMode, FuelInput};
+use seaway_fuel::models::{FuelModel, ModelError, ModelKind, ModelParams, TrainedModel};
+use seaway_fuel::synth::{generate_fleet, FleetConfig};
+use seaway_fuel::Record;
+
+fn fleet() -> Vec<Record> {
+    generate_fleet(&FleetConfig {
+        vessels: 150,
+        days: 6.0,
+        seed: 5,
+        ..Default::default()
+    })
+}
+
+fn small_params() -> ModelParams {
+    ModelParams {
+        trees: 60,
+        early_stopping_rounds: 0,
+        epochs: 5,
+        max_rows_dense: 8_000,
+        svr_features: 128,
+        svr_gamma: 0.005,
+        ..ModelParams::default()
+    }
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("seaway-fuel-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn every_kind_learns_and_round_trips_bit_for_bit() {
+    let recs = fleet();
+    let split = split_by_vessel_and_time(&recs, 0);
+    let enc = FeatureEncoder::new(FeatureMode::Paper);
+    let pick = |idx: &[usize]| -> (Vec<f32>, Vec<f64>) {
+        let rows: Vec<Record> = idx.iter().map(|&i| recs[i].clone()).collect();
+        (
+            enc.encode_records(&rows),
+            rows.iter().map(|r| r.fcr_mt_per_h).collect(),
+        )
+    };
+    let (x, y) = pick(&split.train);
+    let (vx, vy) = pick(&split.valid);
+    let (tx, ty) = pick(&split.test);
+    let dir = tmp("roundtrip");
+    for kind in ModelKind::ALL {
+        let m = TrainedModel::fit(kind, enc, &small_params(), &x, &y, Some((&vx, &vy))).unwrap();
+        let pred = m.predict_matrix(&tx);
+        let r2 = metrics(&pred, &ty).r2;
+        println!("{}: R² {r2:.3}", kind.name());
+        let floor = if kind == ModelKind::Svr { 0.3 } else { 0.5 };
+        assert!(r2 > floor, "{} reaches only R² {r2:.3}", kind.name());
+        let path = dir.join(format!("{}.json", kind.name()));
+        m.save(&path).unwrap();
+        let back = TrainedModel::load(&path).unwrap();
+        let again = back.predict_matrix(&tx);
+        assert!(
+            pred.iter()
+                .zip(&again)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{} changed on reload",
+            kind.name()
+        );
+        // The environment's path: one input, encoded on the spot.
+        let one = FuelInput::from(&recs[split.test[0]]);
+        assert_eq!(back.predict_one(&one).to_bits(), pred[0].to_bits());
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn foreign_truncated_and_future_files_are_refused() {
+    let recs = fleet();
+    let enc = FeatureEncoder::new(FeatureMode::Physics);
+    let x = enc.encode_records(&recs);
+    let y: Vec<f64> = recs.iter().map(|r| r.fcr_mt_per_h).collect();
+    let m = TrainedModel::fit(
+        ModelKind::Gbdt,
+        enc,
+        &ModelParams {
+            trees: 10,
+            ..ModelParams::default()
+        },
+        &x,
+        &y,
+        None,
+    )
+    .unwrap();
+    let dir = tmp("refuse");
+    let path = dir.join("m.json");
+    m.save(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(dir.join("cut.json"), &text[..text.len() / 2]).unwrap();
+    let e = TrainedModel::load(&dir.join("cut.json")).err().unwrap();
+    assert!(
+        matches!(e, ModelError::Format { .. }) && e.to_string().contains("cut.json"),
+        "{e}"
+    );
+    std::fs::write(
+        dir.join("v9.json"),
+        text.replacen("\"version\":1", "\"version\":9", 1),
+    )
+    .unwrap();
+    let e = TrainedModel::load(&dir.join("v9.json")).err().unwrap();
+    assert!(e.to_string().contains("version 9 is not supported"), "{e}");
+    std::fs::write(dir.join("other.json"), "{\"hello\": 1}").unwrap();
+    assert!(matches!(
+        TrainedModel::load(&dir.join("other.json")).err().unwrap(),
+        ModelError::Format { .. }
+    ));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn generation_is_deterministic_and_split_has_no_shared_vessel() {
+    let a = fleet();
+    assert_eq!(a, fleet());
+    let s = split_by_vessel_and_time(&a, 3);
+    let train: std::collections::HashSet<u32> = s
+        .train
+        .iter()
+        .chain(&s.valid)
+        .map(|&i| a[i].vessel_id)
+        .collect();
+    assert!(s.test.iter().all(|&i| !train.contains(&a[i].vessel_id)));
+    let cut = s.test.iter().map(|&i| a[i].time_ms).min().unwrap();
+    assert!(s.train.iter().all(|&i| a[i].time_ms < cut));
+    // The four fuels add up to the rate.
+    let r = a
+        .iter()
+        .find(|r| r.mode == Some(seaway_fuel::records::Mode::Sea))
+        .unwrap();
+    let sum = r.hfo_t.unwrap() + r.lsfo_t.unwrap() + r.do_t.unwrap() + r.lsgo_t.unwrap();
+    assert!((sum - r.fcr_mt_per_h).abs() < 1e-9 * r.fcr_mt_per_h.max(1.0));
+}
+
+/// A model trained by XGBoost 3.2 (8 trees of depth 3 on the paper's 86 features, saved with
+/// `booster.save_model`) predicts here what XGBoost predicted for the same 20 rows.
+#[test]
+fn xgboost_json_models_predict_as_xgboost_does() {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let m = TrainedModel::from_xgboost_json(
+        &dir.join("xgboost_8x3.json"),
+        FeatureEncoder::new(FeatureMode::Paper),
+    )
+    .unwrap();
+    let expected: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("xgboost_8x3_expected.json")).unwrap(),
+    )
+    .unwrap();
+    let rows: Vec<f32> = expected["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|r| {
+            r.as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap() as f32)
+        })
+        .collect();
+    let got = m.predict_matrix(&rows);
+    let want: Vec<f64> = expected["predictions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(got.len(), 20);
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).abs() < 1e-5, "seaway {g} xgboost {w}");
+    }
+}

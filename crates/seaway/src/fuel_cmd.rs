@@ -1,0 +1,620 @@
+//! `seaway fuel …`
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use seaway_core::time::parse_utc_ms;
+use seaway_fuel::eval::{metrics, split_by_vessel_and_time, Metrics, Split};
+use seaway_fuel::features::{FeatureEncoder, FeatureMode, FuelInput};
+use seaway_fuel::models::{tuning_grid, FuelModel, ModelKind, ModelParams, TrainedModel};
+use seaway_fuel::records::{read_records, write_records, Mode, Record};
+use seaway_fuel::synth::{generate_fleet, FleetConfig};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Subcommand)]
+pub enum FuelCommand {
+    /// Generate realistic hourly operational records for a fleet (CSV).
+    Synth(SynthArgs),
+    /// Train one model on records and save it (JSON).
+    Train(TrainArgs),
+    /// Evaluate a saved model on records: MAE, RMSE, R².
+    Eval(EvalArgs),
+    /// Predict the fuel rate of every record (CSV on standard output or --out).
+    Predict(PredictArgs),
+    /// The paper's Table 1: every model on a split by vessel and by time.
+    Compare(CompareArgs),
+    /// Benchmark: single-row and batch prediction speed of a saved model.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+pub struct SynthArgs {
+    #[arg(long, default_value_t = 300)]
+    pub vessels: usize,
+    #[arg(long, default_value_t = 730.0)]
+    pub days: f64,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// First record (UTC).
+    #[arg(long, default_value = "2023-01-01T00:00:00Z")]
+    pub start: String,
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Model hyperparameters as flags (defaults: the paper's XGBoost set-up).
+#[derive(Args, Clone)]
+pub struct ParamArgs {
+    /// Boosting rounds (gbdt, lgbm).
+    #[arg(long, default_value_t = 300)]
+    pub trees: usize,
+    /// Trees of the forests (rf, et).
+    #[arg(long, default_value_t = 100)]
+    pub forest_trees: usize,
+    /// Maximum tree depth (gbdt; XGBoost's default).
+    #[arg(long, default_value_t = 6)]
+    pub depth: usize,
+    #[arg(long, default_value_t = 0.1)]
+    pub learning_rate: f64,
+    /// L2 regularisation of leaf weights.
+    #[arg(long, default_value_t = 1.0)]
+    pub lambda: f64,
+    /// Histogram bins per feature.
+    #[arg(long, default_value_t = 256)]
+    pub bins: usize,
+    /// Leaf budget of the leaf-wise GBDT (lgbm).
+    #[arg(long, default_value_t = 255)]
+    pub leaves: usize,
+    /// Maximum depth of forest trees (rf, et).
+    #[arg(long, default_value_t = 14)]
+    pub forest_depth: usize,
+    /// Row sampling per boosting round (gbdt, lgbm).
+    #[arg(long, default_value_t = 1.0)]
+    pub subsample: f64,
+    /// Column sampling per tree (gbdt, lgbm).
+    #[arg(long, default_value_t = 1.0)]
+    pub colsample: f64,
+    /// Minimum hessian sum (rows, for squared error) in a leaf (gbdt, lgbm).
+    #[arg(long, default_value_t = 1.0)]
+    pub min_child_weight: f64,
+    /// Stop boosting after this many rounds without validation improvement (0: never).
+    #[arg(long, default_value_t = 20)]
+    pub early_stopping: usize,
+    /// Epochs of SVR and MLP training.
+    #[arg(long, default_value_t = 20)]
+    pub epochs: usize,
+    /// Training rows at most for SVR and MLP (a seeded sample).
+    #[arg(long, default_value_t = 100_000)]
+    pub max_rows_dense: usize,
+    /// Features: `paper` (86, with SOG) or `physics` (87, STW and current along track).
+    #[arg(long, default_value = "paper")]
+    pub features: String,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+impl ParamArgs {
+    fn params(&self) -> ModelParams {
+        ModelParams {
+            trees: self.trees,
+            forest_trees: self.forest_trees,
+            depth: self.depth,
+            learning_rate: self.learning_rate,
+            lambda: self.lambda,
+            bins: self.bins,
+            leaves: self.leaves,
+            forest_depth: self.forest_depth,
+            subsample: self.subsample,
+            colsample: self.colsample,
+            min_child_weight: self.min_child_weight,
+            early_stopping_rounds: self.early_stopping,
+            epochs: self.epochs,
+            max_rows_dense: self.max_rows_dense,
+            seed: self.seed,
+            threads: self.threads,
+            ..ModelParams::default()
+        }
+    }
+    fn modes(&self) -> Result<Vec<FeatureMode>> {
+        match self.features.as_str() {
+            "both" => Ok(vec![FeatureMode::Paper, FeatureMode::Physics]),
+            s => Ok(vec![FeatureMode::parse(s).with_context(|| {
+                format!("--features: `{s}` is not paper, physics or both")
+            })?]),
+        }
+    }
+}
+
+#[derive(Args)]
+pub struct TrainArgs {
+    #[arg(long)]
+    pub data: PathBuf,
+    /// gbdt, lgbm, rf, et, svr or mlp.
+    #[arg(long, default_value = "gbdt")]
+    pub model: String,
+    #[arg(long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub p: ParamArgs,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// A model saved by `fuel train`, or an XGBoost JSON model with --xgboost.
+    #[arg(long)]
+    pub model: PathBuf,
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The model file is XGBoost's JSON (`booster.save_model`), trained on the paper's 86 features.
+    #[arg(long)]
+    pub xgboost: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct PredictArgs {
+    #[arg(long)]
+    pub model: PathBuf,
+    #[arg(long)]
+    pub data: PathBuf,
+    #[arg(long)]
+    pub xgboost: bool,
+    /// Output CSV (written atomically); standard output when absent.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct CompareArgs {
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Models to compare, comma-separated.
+    #[arg(long, default_value = "svr,mlp,et,lgbm,rf,gbdt")]
+    pub models: String,
+    #[command(flatten)]
+    pub p: ParamArgs,
+    /// Use the given hyperparameters as they are, instead of choosing each model's capacity
+    /// (depth, leaves, hidden sizes or kernel width; three settings each) on the validation split.
+    #[arg(long)]
+    pub no_tune: bool,
+    /// Write the encoded train/valid/test matrices as CSV here (for side-by-side benchmarks).
+    #[arg(long)]
+    pub export_split: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    #[arg(long)]
+    pub model: PathBuf,
+    #[arg(long)]
+    pub data: PathBuf,
+    #[arg(long)]
+    pub xgboost: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(c: FuelCommand) -> Result<()> {
+    match c {
+        FuelCommand::Synth(a) => synth(a),
+        FuelCommand::Train(a) => train(a),
+        FuelCommand::Eval(a) => eval(a),
+        FuelCommand::Predict(a) => predict(a),
+        FuelCommand::Compare(a) => compare(a),
+        FuelCommand::Bench(a) => bench(a),
+    }
+}
+
+#[derive(Serialize)]
+struct SynthSummary {
+    rows: usize,
+    vessels: usize,
+    hours_at_sea: usize,
+    hours_in_port: usize,
+    hours_at_anchor: usize,
+    /// Vessels by ship type.
+    by_type: BTreeMap<String, usize>,
+    fcr_mt_per_h_median_at_sea: f64,
+    out: String,
+}
+
+fn synth(a: SynthArgs) -> Result<()> {
+    let cfg = FleetConfig {
+        vessels: a.vessels,
+        days: a.days,
+        seed: a.seed,
+        start_ms: parse_utc_ms(&a.start)
+            .with_context(|| format!("--start: `{}` is not a UTC time", a.start))?,
+    };
+    if cfg.vessels == 0 || !(cfg.days > 0.0) {
+        bail!("--vessels and --days must be positive");
+    }
+    let recs = generate_fleet(&cfg);
+    write_records(&a.out, &recs)?;
+    let config_path = sidecar(&a.out, "config.json");
+    seaway_core::io::write_atomic(&config_path, serde_json::to_string_pretty(&cfg)?.as_bytes())?;
+    let mut by_type = BTreeMap::new();
+    let mut seen = std::collections::HashSet::new();
+    for r in &recs {
+        if seen.insert(r.vessel_id) {
+            *by_type.entry(r.ship_type.name().to_string()).or_default() += 1;
+        }
+    }
+    let mut sea: Vec<f64> = recs
+        .iter()
+        .filter(|r| r.mode == Some(Mode::Sea))
+        .map(|r| r.fcr_mt_per_h)
+        .collect();
+    sea.sort_by(f64::total_cmp);
+    let s = SynthSummary {
+        rows: recs.len(),
+        vessels: seen.len(),
+        hours_at_sea: sea.len(),
+        hours_in_port: recs.iter().filter(|r| r.mode == Some(Mode::Port)).count(),
+        hours_at_anchor: recs.iter().filter(|r| r.mode == Some(Mode::Anchor)).count(),
+        by_type,
+        fcr_mt_per_h_median_at_sea: sea.get(sea.len() / 2).copied().unwrap_or(0.0),
+        out: a.out.display().to_string(),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+    } else {
+        println!(
+            "records           {} hourly rows, {} vessels",
+            s.rows, s.vessels
+        );
+        println!(
+            "hours             {} at sea, {} in port, {} at anchor",
+            s.hours_at_sea, s.hours_in_port, s.hours_at_anchor
+        );
+        println!(
+            "vessels by type   {}",
+            s.by_type
+                .iter()
+                .map(|(k, v)| format!("{k}: {v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        println!("median FCR at sea {:.3} t/h", s.fcr_mt_per_h_median_at_sea);
+        println!(
+            "wrote             {} (config: {})",
+            s.out,
+            config_path.display()
+        );
+    }
+    Ok(())
+}
+
+/// `records.csv` → `records.config.json` beside it.
+fn sidecar(p: &Path, suffix: &str) -> PathBuf {
+    let stem = p
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    p.with_file_name(format!("{stem}.{suffix}"))
+}
+
+fn targets(recs: &[Record], idx: &[usize]) -> Vec<f64> {
+    idx.iter().map(|&i| recs[i].fcr_mt_per_h).collect()
+}
+
+fn matrix(enc: &FeatureEncoder, recs: &[Record], idx: &[usize]) -> Vec<f32> {
+    let rows: Vec<Record> = idx.iter().map(|&i| recs[i].clone()).collect();
+    enc.encode_records(&rows)
+}
+
+fn kind(s: &str) -> Result<ModelKind> {
+    ModelKind::parse(s.trim())
+        .with_context(|| format!("--model: `{s}` is not one of gbdt, lgbm, rf, et, svr, mlp"))
+}
+
+#[derive(Serialize)]
+struct TrainReport {
+    model: String,
+    features: FeatureMode,
+    rows_train: usize,
+    rows_valid: usize,
+    rounds: Option<usize>,
+    fit_s: f64,
+    valid: Option<Metrics>,
+    out: String,
+}
+
+fn train(a: TrainArgs) -> Result<()> {
+    let k = kind(&a.model)?;
+    let modes = a.p.modes()?;
+    if modes.len() != 1 {
+        bail!("--features: train takes paper or physics");
+    }
+    let enc = FeatureEncoder::new(modes[0]);
+    let recs = read_records(&a.data)?;
+    // Every tenth vessel validates (early stopping); no vessel is on both sides.
+    let (tr, va): (Vec<usize>, Vec<usize>) =
+        (0..recs.len()).partition(|&i| recs[i].vessel_id % 10 != 7);
+    let (tr, va) = if va.is_empty() || tr.is_empty() {
+        ((0..recs.len()).collect(), Vec::new())
+    } else {
+        (tr, va)
+    };
+    let (x, y) = (matrix(&enc, &recs, &tr), targets(&recs, &tr));
+    let (vx, vy) = (matrix(&enc, &recs, &va), targets(&recs, &va));
+    let t = Instant::now();
+    let m = TrainedModel::fit(k, enc, &a.p.params(), &x, &y, Some((&vx, &vy)))?;
+    let fit_s = t.elapsed().as_secs_f64();
+    m.save(&a.out)?;
+    let valid = (!vy.is_empty()).then(|| metrics(&m.predict_matrix(&vx), &vy));
+    let r = TrainReport {
+        model: k.name().into(),
+        features: enc.mode,
+        rows_train: y.len(),
+        rows_valid: vy.len(),
+        rounds: m.rounds,
+        fit_s,
+        valid,
+        out: a.out.display().to_string(),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "model             {} ({:?} features, {})",
+            r.model,
+            r.features,
+            enc.dim()
+        );
+        println!(
+            "rows              {} train, {} validation (every tenth vessel)",
+            r.rows_train, r.rows_valid
+        );
+        if let Some(n) = r.rounds {
+            println!("rounds            {n}");
+        }
+        println!("fit               {:.2} s", r.fit_s);
+        if let Some(v) = r.valid {
+            println!(
+                "validation        MAE {:.4}  RMSE {:.4}  R² {:.4}",
+                v.mae, v.rmse, v.r2
+            );
+        }
+        println!("wrote             {}", r.out);
+    }
+    Ok(())
+}
+
+fn load_model(path: &Path, xgboost: bool) -> Result<TrainedModel> {
+    Ok(if xgboost {
+        TrainedModel::from_xgboost_json(path, FeatureEncoder::new(FeatureMode::Paper))?
+    } else {
+        TrainedModel::load(path)?
+    })
+}
+
+fn eval(a: EvalArgs) -> Result<()> {
+    let m = load_model(&a.model, a.xgboost)?;
+    let recs = read_records(&a.data)?;
+    let all: Vec<usize> = (0..recs.len()).collect();
+    let pred = m.predict_matrix(&matrix(&m.encoder, &recs, &all));
+    let mt = metrics(&pred, &targets(&recs, &all));
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({"model": m.kind.name(), "rows": recs.len(), "mae": mt.mae, "rmse": mt.rmse, "r2": mt.r2})
+        );
+    } else {
+        println!(
+            "{} on {} rows: MAE {:.4}  RMSE {:.4}  R² {:.4}",
+            m.kind.name(),
+            recs.len(),
+            mt.mae,
+            mt.rmse,
+            mt.r2
+        );
+    }
+    Ok(())
+}
+
+fn predict(a: PredictArgs) -> Result<()> {
+    let m = load_model(&a.model, a.xgboost)?;
+    let recs = read_records(&a.data)?;
+    let all: Vec<usize> = (0..recs.len()).collect();
+    let pred = m.predict_matrix(&matrix(&m.encoder, &recs, &all));
+    let mut text = String::from("vessel_id,timestamp,fcr_mt_per_h,fcr_pred_mt_per_h\n");
+    for (r, p) in recs.iter().zip(&pred) {
+        text.push_str(&format!(
+            "{},{},{:.6},{:.6}\n",
+            r.vessel_id,
+            seaway_core::time::format_utc(r.time_ms),
+            r.fcr_mt_per_h,
+            p
+        ));
+    }
+    match a.out {
+        Some(p) => seaway_core::io::write_atomic(&p, text.as_bytes())?,
+        None => std::io::stdout().lock().write_all(text.as_bytes())?,
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct CompareRow {
+    name: String,
+    mae: f64,
+    rmse: f64,
+    r2: f64,
+    fit_s: f64,
+    predict_s: f64,
+    /// The setting chosen on the validation split (`given` with --no-tune).
+    setting: String,
+}
+
+fn compare(a: CompareArgs) -> Result<()> {
+    let recs = read_records(&a.data)?;
+    let split: Split = split_by_vessel_and_time(&recs, a.p.seed);
+    if split.train.is_empty() || split.test.is_empty() {
+        bail!(
+            "{}: too few vessels or too short a span to split by vessel and time",
+            a.data.display()
+        );
+    }
+    let kinds: Vec<ModelKind> = a.models.split(',').map(kind).collect::<Result<_>>()?;
+    let params = a.p.params();
+    let mut out = serde_json::Map::new();
+    for mode in a.p.modes()? {
+        let enc = FeatureEncoder::new(mode);
+        let (x, y) = (
+            matrix(&enc, &recs, &split.train),
+            targets(&recs, &split.train),
+        );
+        let (vx, vy) = (
+            matrix(&enc, &recs, &split.valid),
+            targets(&recs, &split.valid),
+        );
+        let (tx, ty) = (
+            matrix(&enc, &recs, &split.test),
+            targets(&recs, &split.test),
+        );
+        if let Some(dir) = &a.export_split {
+            let sub = dir.join(match mode {
+                FeatureMode::Paper => "paper",
+                FeatureMode::Physics => "physics",
+            });
+            for (name, m, t) in [("train", &x, &y), ("valid", &vx, &vy), ("test", &tx, &ty)] {
+                export_csv(&sub.join(format!("{name}.csv")), &enc, m, t)?;
+            }
+        }
+        let mut rows = Vec::new();
+        for k in &kinds {
+            let grid = if a.no_tune {
+                vec![("given".to_string(), params.clone())]
+            } else {
+                tuning_grid(*k, &params)
+            };
+            let mut best: Option<(f64, String, TrainedModel, f64)> = None;
+            for (setting, p) in grid {
+                let t = Instant::now();
+                let m = TrainedModel::fit(*k, enc, &p, &x, &y, Some((&vx, &vy)))?;
+                let fit_s = t.elapsed().as_secs_f64();
+                let v_rmse = if vy.is_empty() {
+                    0.0
+                } else {
+                    metrics(&m.predict_matrix(&vx), &vy).rmse
+                };
+                if best.as_ref().is_none_or(|b| v_rmse < b.0) {
+                    best = Some((v_rmse, setting, m, fit_s));
+                }
+            }
+            let (_, setting, m, fit_s) = best.expect("a grid has at least one setting");
+            let t = Instant::now();
+            let pred = m.predict_matrix(&tx);
+            let predict_s = t.elapsed().as_secs_f64();
+            let mt = metrics(&pred, &ty);
+            if !a.json {
+                eprintln!(
+                    "  {:<5} {:?}: R² {:.4} with {setting} ({:.1} s)",
+                    k.name(),
+                    mode,
+                    mt.r2,
+                    fit_s
+                );
+            }
+            rows.push(CompareRow {
+                name: k.name().into(),
+                mae: mt.mae,
+                rmse: mt.rmse,
+                r2: mt.r2,
+                fit_s,
+                predict_s,
+                setting,
+            });
+        }
+        if !a.json {
+            println!("Fuel models, {:?} features ({}); train {} rows, validation {}, test {} (split by vessel and by time)", mode, enc.dim(), y.len(), vy.len(), ty.len());
+            println!("| model | MAE (t/h) | RMSE (t/h) | R² | fit (s) | predict (s) | setting |");
+            println!("|---|---|---|---|---|---|---|");
+            for r in &rows {
+                println!(
+                    "| {} | {:.4} | {:.4} | {:.4} | {:.2} | {:.3} | {} |",
+                    r.name, r.mae, r.rmse, r.r2, r.fit_s, r.predict_s, r.setting
+                );
+            }
+        }
+        let key = match mode {
+            FeatureMode::Paper => "models",
+            FeatureMode::Physics => "models_physics",
+        };
+        out.insert(key.into(), serde_json::to_value(&rows)?);
+    }
+    out.insert("split".into(), serde_json::json!({"train": split.train.len(), "valid": split.valid.len(), "test": split.test.len(), "by": "vessel and time"}));
+    out.insert("params".into(), serde_json::to_value(&params)?);
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::Value::Object(out))?
+        );
+    }
+    Ok(())
+}
+
+fn export_csv(path: &Path, enc: &FeatureEncoder, x: &[f32], y: &[f64]) -> Result<()> {
+    let mut s = enc.names().join(",");
+    s.push_str(",fcr_mt_per_h\n");
+    for (row, t) in x.chunks(enc.dim()).zip(y) {
+        for v in row {
+            s.push_str(&format!("{v},"));
+        }
+        s.push_str(&format!("{t}\n"));
+    }
+    seaway_core::io::write_atomic(path, s.as_bytes())?;
+    Ok(())
+}
+
+fn bench(a: BenchArgs) -> Result<()> {
+    let m = load_model(&a.model, a.xgboost)?;
+    let recs = read_records(&a.data)?;
+    let inputs: Vec<FuelInput> = recs.iter().take(10_000).map(FuelInput::from).collect();
+    // Single rows, one after another on one thread: the environment's case.
+    let mut sink = 0.0;
+    let t = Instant::now();
+    let mut n = 0usize;
+    while t.elapsed().as_secs_f64() < 2.0 {
+        for x in &inputs {
+            sink += m.predict_one(x);
+        }
+        n += inputs.len();
+    }
+    let one_us = t.elapsed().as_secs_f64() * 1e6 / n as f64;
+    std::hint::black_box(sink);
+    let all: Vec<usize> = (0..recs.len()).collect();
+    let x = matrix(&m.encoder, &recs, &all);
+    let t = Instant::now();
+    let pred = m.predict_matrix(&x);
+    let batch_s = t.elapsed().as_secs_f64();
+    std::hint::black_box(pred);
+    let r = serde_json::json!({
+        "model": m.kind.name(),
+        "predict_one_us": one_us,
+        "predict_one_calls": n,
+        "batch_rows": recs.len(),
+        "batch_rows_per_s": recs.len() as f64 / batch_s,
+        "threads": rayon::current_num_threads(),
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!("{}: one row {:.2} µs (encode + predict, one thread, {} calls); batch {:.0} rows/s on {} threads", m.kind.name(), one_us, n, r["batch_rows_per_s"].as_f64().unwrap_or(0.0), r["threads"]);
+    }
+    Ok(())
+}

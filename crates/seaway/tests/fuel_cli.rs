@@ -1,0 +1,158 @@
+//! `seaway fuel …` as a user runs it.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn seaway(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_seaway"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn ok_json(o: &Output) -> Value {
+    assert!(
+        o.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+#[test]
+fn synth_train_eval_predict_compare() {
+    let d = std::env::temp_dir().join(format!("seaway-fuel-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let p = |n: &str| d.join(n).display().to_string();
+    let s = ok_json(&seaway(&[
+        "fuel",
+        "synth",
+        "--vessels",
+        "60",
+        "--days",
+        "4",
+        "--seed",
+        "2",
+        "--out",
+        &p("r.csv"),
+        "--json",
+    ]));
+    assert_eq!(s["rows"], 60 * 4 * 24);
+    assert!(
+        d.join("r.config.json").exists(),
+        "the resolved config lies beside the records"
+    );
+    let header = std::fs::read_to_string(d.join("r.csv"))
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
+    for c in [
+        "vessel_id",
+        "timestamp",
+        "lat",
+        "lon",
+        "distance_nm",
+        "sog_kn",
+        "stw_kn",
+        "loa_m",
+        "beam_m",
+        "gt",
+        "ship_type",
+        "fcr_mt_per_h",
+    ] {
+        assert!(
+            header.split(',').any(|h| h == c),
+            "column {c} missing from {header}"
+        );
+    }
+    let t = ok_json(&seaway(&[
+        "fuel",
+        "train",
+        "--data",
+        &p("r.csv"),
+        "--model",
+        "gbdt",
+        "--trees",
+        "40",
+        "--out",
+        &p("m.json"),
+        "--json",
+    ]));
+    assert_eq!(t["model"], "gbdt");
+    let e = ok_json(&seaway(&[
+        "fuel",
+        "eval",
+        "--model",
+        &p("m.json"),
+        "--data",
+        &p("r.csv"),
+        "--json",
+    ]));
+    for k in ["mae", "rmse", "r2"] {
+        assert!(e[k].is_number(), "{k} in {e}");
+    }
+    assert!(e["r2"].as_f64().unwrap() > 0.5);
+    let o = seaway(&[
+        "fuel",
+        "predict",
+        "--model",
+        &p("m.json"),
+        "--data",
+        &p("r.csv"),
+    ]);
+    assert!(o.status.success());
+    assert_eq!(
+        String::from_utf8(o.stdout).unwrap().lines().count(),
+        60 * 4 * 24 + 1
+    );
+    let c = ok_json(&seaway(&[
+        "fuel",
+        "compare",
+        "--data",
+        &p("r.csv"),
+        "--no-tune",
+        "--trees",
+        "20",
+        "--forest-trees",
+        "10",
+        "--epochs",
+        "2",
+        "--max-rows-dense",
+        "3000",
+        "--json",
+    ]));
+    let names: Vec<&str> = c["models"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["svr", "mlp", "et", "lgbm", "rf", "gbdt"]);
+    for m in c["models"].as_array().unwrap() {
+        for k in ["mae", "rmse", "r2", "fit_s", "predict_s"] {
+            assert!(m[k].is_number(), "{k} missing in {m}");
+        }
+    }
+    // Bad input: the error names the file, the line and the column.
+    let text = std::fs::read_to_string(d.join("r.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[3] = lines[3]
+        .replacen(",bulk_carrier,", ",boat,", 1)
+        .replacen("Z,", "Z,x", 1);
+    std::fs::write(d.join("bad.csv"), lines.join("\n")).unwrap();
+    let o = seaway(&[
+        "fuel",
+        "eval",
+        "--model",
+        &p("m.json"),
+        "--data",
+        &p("bad.csv"),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(err.contains("bad.csv: line 4, column `lat`"), "{err}");
+    std::fs::remove_dir_all(d).unwrap();
+}
