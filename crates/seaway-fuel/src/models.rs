@@ -384,10 +384,13 @@ impl MlpModel {
                 train.swap(i, rng.random_range(0..=i));
             }
             for chunk in train.chunks(batch) {
-                let grads = chunk
+                // Partial gradients in parallel, summed in a fixed order: the same seed gives
+                // the same network on any number of threads.
+                let parts: Vec<Grads> = chunk
                     .par_chunks(64)
                     .map(|part| m.gradients(part, &xs, &ys))
-                    .reduce(|| Grads::zeros(&m), |a, b| a.add(b));
+                    .collect();
+                let grads = parts.into_iter().fold(Grads::zeros(&m), Grads::add);
                 adam.step(&mut m, &grads, chunk.len() as f32);
             }
             let mut h1 = vec![0f32; dims[1]];

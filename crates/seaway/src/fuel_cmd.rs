@@ -21,13 +21,13 @@ pub enum FuelCommand {
     /// Train one model on records and save it (JSON).
     Train(TrainArgs),
     /// Evaluate a saved model on records: MAE, RMSE, R².
-    Eval(EvalArgs),
+    Eval(ModelDataArgs),
     /// Predict the fuel rate of every record (CSV on standard output or --out).
     Predict(PredictArgs),
     /// The paper's Table 1: every model on a split by vessel and by time.
     Compare(CompareArgs),
     /// Benchmark: single-row and batch prediction speed of a saved model.
-    Bench(BenchArgs),
+    Bench(ModelDataArgs),
 }
 
 #[derive(Args)]
@@ -148,8 +148,9 @@ pub struct TrainArgs {
     pub json: bool,
 }
 
+/// A model and records to run it on (`eval`, `bench`).
 #[derive(Args)]
-pub struct EvalArgs {
+pub struct ModelDataArgs {
     /// A model saved by `fuel train`, or an XGBoost JSON model with --xgboost.
     #[arg(long)]
     pub model: PathBuf,
@@ -188,21 +189,12 @@ pub struct CompareArgs {
     /// (depth, leaves, hidden sizes or kernel width; three settings each) on the validation split.
     #[arg(long)]
     pub no_tune: bool,
+    /// Repeat with this many different vessel splits (seeds seed, seed+1, …) and report mean ± sd.
+    #[arg(long, default_value_t = 1)]
+    pub repeats: usize,
     /// Write the encoded train/valid/test matrices as CSV here (for side-by-side benchmarks).
     #[arg(long)]
     pub export_split: Option<PathBuf>,
-    #[arg(long)]
-    pub json: bool,
-}
-
-#[derive(Args)]
-pub struct BenchArgs {
-    #[arg(long)]
-    pub model: PathBuf,
-    #[arg(long)]
-    pub data: PathBuf,
-    #[arg(long)]
-    pub xgboost: bool,
     #[arg(long)]
     pub json: bool,
 }
@@ -402,12 +394,23 @@ fn load_model(path: &Path, xgboost: bool) -> Result<TrainedModel> {
     })
 }
 
-fn eval(a: EvalArgs) -> Result<()> {
-    let m = load_model(&a.model, a.xgboost)?;
-    let recs = read_records(&a.data)?;
+/// Loads a model and predicts every record of a file.
+fn predict_all(
+    model: &Path,
+    xgboost: bool,
+    data: &Path,
+) -> Result<(TrainedModel, Vec<Record>, Vec<f64>)> {
+    let m = load_model(model, xgboost)?;
+    let recs = read_records(data)?;
     let all: Vec<usize> = (0..recs.len()).collect();
     let pred = m.predict_matrix(&matrix(&m.encoder, &recs, &all));
-    let mt = metrics(&pred, &targets(&recs, &all));
+    Ok((m, recs, pred))
+}
+
+fn eval(a: ModelDataArgs) -> Result<()> {
+    let (m, recs, pred) = predict_all(&a.model, a.xgboost, &a.data)?;
+    let truth: Vec<f64> = recs.iter().map(|r| r.fcr_mt_per_h).collect();
+    let mt = metrics(&pred, &truth);
     if a.json {
         println!(
             "{}",
@@ -427,10 +430,7 @@ fn eval(a: EvalArgs) -> Result<()> {
 }
 
 fn predict(a: PredictArgs) -> Result<()> {
-    let m = load_model(&a.model, a.xgboost)?;
-    let recs = read_records(&a.data)?;
-    let all: Vec<usize> = (0..recs.len()).collect();
-    let pred = m.predict_matrix(&matrix(&m.encoder, &recs, &all));
+    let (_, recs, pred) = predict_all(&a.model, a.xgboost, &a.data)?;
     let mut text = String::from("vessel_id,timestamp,fcr_mt_per_h,fcr_pred_mt_per_h\n");
     for (r, p) in recs.iter().zip(&pred) {
         text.push_str(&format!(
@@ -451,103 +451,157 @@ fn predict(a: PredictArgs) -> Result<()> {
 #[derive(Serialize)]
 struct CompareRow {
     name: String,
+    /// Means over the repeats (one repeat: the values).
     mae: f64,
     rmse: f64,
     r2: f64,
     fit_s: f64,
     predict_s: f64,
-    /// The setting chosen on the validation split (`given` with --no-tune).
+    /// Standard deviations over the repeats (0 for one).
+    mae_std: f64,
+    rmse_std: f64,
+    r2_std: f64,
+    /// The setting chosen on the validation split, per repeat (`given` with --no-tune).
     setting: String,
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = if v.len() > 1 {
+        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (m, var.sqrt())
 }
 
 fn compare(a: CompareArgs) -> Result<()> {
     let recs = read_records(&a.data)?;
-    let split: Split = split_by_vessel_and_time(&recs, a.p.seed);
-    if split.train.is_empty() || split.test.is_empty() {
-        bail!(
-            "{}: too few vessels or too short a span to split by vessel and time",
-            a.data.display()
-        );
-    }
     let kinds: Vec<ModelKind> = a.models.split(',').map(kind).collect::<Result<_>>()?;
     let params = a.p.params();
+    let repeats = a.repeats.max(1);
     let mut out = serde_json::Map::new();
+    let mut splits = Vec::new();
+    for r in 0..repeats {
+        let split: Split = split_by_vessel_and_time(&recs, a.p.seed + r as u64);
+        if split.train.is_empty() || split.test.is_empty() {
+            bail!(
+                "{}: too few vessels or too short a span to split by vessel and time",
+                a.data.display()
+            );
+        }
+        splits.push(split);
+    }
     for mode in a.p.modes()? {
         let enc = FeatureEncoder::new(mode);
-        let (x, y) = (
-            matrix(&enc, &recs, &split.train),
-            targets(&recs, &split.train),
-        );
-        let (vx, vy) = (
-            matrix(&enc, &recs, &split.valid),
-            targets(&recs, &split.valid),
-        );
-        let (tx, ty) = (
-            matrix(&enc, &recs, &split.test),
-            targets(&recs, &split.test),
-        );
-        if let Some(dir) = &a.export_split {
-            let sub = dir.join(match mode {
-                FeatureMode::Paper => "paper",
-                FeatureMode::Physics => "physics",
-            });
-            for (name, m, t) in [("train", &x, &y), ("valid", &vx, &vy), ("test", &tx, &ty)] {
-                export_csv(&sub.join(format!("{name}.csv")), &enc, m, t)?;
-            }
-        }
-        let mut rows = Vec::new();
-        for k in &kinds {
-            let grid = if a.no_tune {
-                vec![("given".to_string(), params.clone())]
-            } else {
-                tuning_grid(*k, &params)
-            };
-            let mut best: Option<(f64, String, TrainedModel, f64)> = None;
-            for (setting, p) in grid {
-                let t = Instant::now();
-                let m = TrainedModel::fit(*k, enc, &p, &x, &y, Some((&vx, &vy)))?;
-                let fit_s = t.elapsed().as_secs_f64();
-                let v_rmse = if vy.is_empty() {
-                    0.0
-                } else {
-                    metrics(&m.predict_matrix(&vx), &vy).rmse
-                };
-                if best.as_ref().is_none_or(|b| v_rmse < b.0) {
-                    best = Some((v_rmse, setting, m, fit_s));
+        // Per kind: (mae, rmse, r2, fit_s, predict_s, setting) of each repeat.
+        let mut runs: Vec<Vec<(f64, f64, f64, f64, f64, String)>> = vec![Vec::new(); kinds.len()];
+        for (r, split) in splits.iter().enumerate() {
+            let (x, y) = (
+                matrix(&enc, &recs, &split.train),
+                targets(&recs, &split.train),
+            );
+            let (vx, vy) = (
+                matrix(&enc, &recs, &split.valid),
+                targets(&recs, &split.valid),
+            );
+            let (tx, ty) = (
+                matrix(&enc, &recs, &split.test),
+                targets(&recs, &split.test),
+            );
+            if let (Some(dir), 0) = (&a.export_split, r) {
+                let sub = dir.join(match mode {
+                    FeatureMode::Paper => "paper",
+                    FeatureMode::Physics => "physics",
+                });
+                for (name, m, t) in [("train", &x, &y), ("valid", &vx, &vy), ("test", &tx, &ty)] {
+                    export_csv(&sub.join(format!("{name}.csv")), &enc, m, t)?;
                 }
             }
-            let (_, setting, m, fit_s) = best.expect("a grid has at least one setting");
-            let t = Instant::now();
-            let pred = m.predict_matrix(&tx);
-            let predict_s = t.elapsed().as_secs_f64();
-            let mt = metrics(&pred, &ty);
-            if !a.json {
-                eprintln!(
-                    "  {:<5} {:?}: R² {:.4} with {setting} ({:.1} s)",
-                    k.name(),
-                    mode,
-                    mt.r2,
-                    fit_s
-                );
+            for (ki, k) in kinds.iter().enumerate() {
+                let grid = if a.no_tune {
+                    vec![("given".to_string(), params.clone())]
+                } else {
+                    tuning_grid(*k, &params)
+                };
+                let mut best: Option<(f64, String, TrainedModel, f64)> = None;
+                for (setting, p) in grid {
+                    let t = Instant::now();
+                    let m = TrainedModel::fit(*k, enc, &p, &x, &y, Some((&vx, &vy)))?;
+                    let fit_s = t.elapsed().as_secs_f64();
+                    let v_rmse = if vy.is_empty() {
+                        0.0
+                    } else {
+                        metrics(&m.predict_matrix(&vx), &vy).rmse
+                    };
+                    if best.as_ref().is_none_or(|b| v_rmse < b.0) {
+                        best = Some((v_rmse, setting, m, fit_s));
+                    }
+                }
+                let (_, setting, m, fit_s) = best.expect("a grid has at least one setting");
+                let t = Instant::now();
+                let pred = m.predict_matrix(&tx);
+                let predict_s = t.elapsed().as_secs_f64();
+                let mt = metrics(&pred, &ty);
+                if !a.json {
+                    eprintln!(
+                        "  repeat {} {:<5} {:?}: R² {:.4} with {setting} ({:.1} s)",
+                        r + 1,
+                        k.name(),
+                        mode,
+                        mt.r2,
+                        fit_s
+                    );
+                }
+                runs[ki].push((mt.mae, mt.rmse, mt.r2, fit_s, predict_s, setting));
             }
-            rows.push(CompareRow {
-                name: k.name().into(),
-                mae: mt.mae,
-                rmse: mt.rmse,
-                r2: mt.r2,
-                fit_s,
-                predict_s,
-                setting,
-            });
         }
+        let rows: Vec<CompareRow> = kinds
+            .iter()
+            .zip(&runs)
+            .map(|(k, v)| {
+                let col = |f: &dyn Fn(&(f64, f64, f64, f64, f64, String)) -> f64| {
+                    mean_std(&v.iter().map(f).collect::<Vec<_>>())
+                };
+                let (mae, mae_std) = col(&|r| r.0);
+                let (rmse, rmse_std) = col(&|r| r.1);
+                let (r2, r2_std) = col(&|r| r.2);
+                CompareRow {
+                    name: k.name().into(),
+                    mae,
+                    rmse,
+                    r2,
+                    fit_s: col(&|r| r.3).0,
+                    predict_s: col(&|r| r.4).0,
+                    mae_std,
+                    rmse_std,
+                    r2_std,
+                    setting: v.iter().map(|r| r.5.clone()).collect::<Vec<_>>().join(" "),
+                }
+            })
+            .collect();
         if !a.json {
-            println!("Fuel models, {:?} features ({}); train {} rows, validation {}, test {} (split by vessel and by time)", mode, enc.dim(), y.len(), vy.len(), ty.len());
+            let s0 = &splits[0];
+            println!(
+                "Fuel models, {:?} features ({}); split by vessel and by time: train {} rows, validation {}, test {}; {} repeat(s), mean ± sd",
+                mode, enc.dim(), s0.train.len(), s0.valid.len(), s0.test.len(), repeats
+            );
             println!("| model | MAE (t/h) | RMSE (t/h) | R² | fit (s) | predict (s) | setting |");
             println!("|---|---|---|---|---|---|---|");
             for r in &rows {
                 println!(
-                    "| {} | {:.4} | {:.4} | {:.4} | {:.2} | {:.3} | {} |",
-                    r.name, r.mae, r.rmse, r.r2, r.fit_s, r.predict_s, r.setting
+                    "| {} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.2} | {:.3} | {} |",
+                    r.name,
+                    r.mae,
+                    r.mae_std,
+                    r.rmse,
+                    r.rmse_std,
+                    r.r2,
+                    r.r2_std,
+                    r.fit_s,
+                    r.predict_s,
+                    r.setting
                 );
             }
         }
@@ -557,7 +611,8 @@ fn compare(a: CompareArgs) -> Result<()> {
         };
         out.insert(key.into(), serde_json::to_value(&rows)?);
     }
-    out.insert("split".into(), serde_json::json!({"train": split.train.len(), "valid": split.valid.len(), "test": split.test.len(), "by": "vessel and time"}));
+    let s0 = &splits[0];
+    out.insert("split".into(), serde_json::json!({"train": s0.train.len(), "valid": s0.valid.len(), "test": s0.test.len(), "by": "vessel and time", "repeats": repeats}));
     out.insert("params".into(), serde_json::to_value(&params)?);
     if a.json {
         println!(
@@ -581,7 +636,7 @@ fn export_csv(path: &Path, enc: &FeatureEncoder, x: &[f32], y: &[f64]) -> Result
     Ok(())
 }
 
-fn bench(a: BenchArgs) -> Result<()> {
+fn bench(a: ModelDataArgs) -> Result<()> {
     let m = load_model(&a.model, a.xgboost)?;
     let recs = read_records(&a.data)?;
     let inputs: Vec<FuelInput> = recs.iter().take(10_000).map(FuelInput::from).collect();
