@@ -1,0 +1,11 @@
+//! seaway-sim: the navigation environment (SPEC.md section 5, paper eqs. 7–16).
+//!
+//! Built so far: [`currents`] (monthly climatologies, bilinear in space and linear in time,
+//! the embedded monsoon model, CSV loading), [`safety`] (DCPA/TCPA, the safe distance, the
+//! paper's safety term, COLREGs encounter types), [`reward`] (the reward cases and the
+//! shrinking-threshold curriculum) and [`motion`] (the own ship's update).
+
+pub mod currents;
+pub mod motion;
+pub mod reward;
+pub mod safety;

@@ -1,0 +1,156 @@
+//! The paper's reward (eqs. 11–16) and the shrinking-threshold curriculum (eq. 12).
+
+use serde::{Deserialize, Serialize};
+
+/// Every constant of the reward, as the scenario file gives them (SPEC.md defaults).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    pub arrival_bonus: f64,
+    /// Weight of progress `g = d_pre − d_cur` (nm).
+    pub progress_weight: f64,
+    /// Penalty for moving away from the destination.
+    pub away_penalty: f64,
+    /// Per-nm penalty on the remaining distance once past the deadline.
+    pub late_per_nm: f64,
+    /// `f = alpha · FCR / GT`; α chosen so that f is of order 0.1–1 per step: for the default
+    /// bulk carrier (GT 32,000, about 1 t/h at 12 kn) α = 8,000 gives f ≈ 0.25.
+    pub fuel_alpha: f64,
+    /// Reward of a collision or grounding (terminal).
+    pub casualty_penalty: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            arrival_bonus: 30.0,
+            progress_weight: 1.5,
+            away_penalty: 1.0,
+            late_per_nm: 0.1,
+            fuel_alpha: 8_000.0,
+            casualty_penalty: -30.0,
+        }
+    }
+}
+
+/// Which case of the reward applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RewardCase {
+    Arrival,
+    MovingAway,
+    Late,
+    Normal,
+}
+
+/// The reward of one step, cases checked in SPEC.md's order: arrival, moving away, late,
+/// otherwise. `fuel` is `f`, `safety` is `s`, distances in nm.
+pub fn step_reward(
+    cfg: &RewardConfig,
+    d_pre_nm: f64,
+    d_cur_nm: f64,
+    fuel: f64,
+    safety: f64,
+    late: bool,
+    omega_nm: f64,
+) -> (f64, RewardCase) {
+    let base = cfg.progress_weight * (d_pre_nm - d_cur_nm) - fuel - safety;
+    if d_cur_nm < omega_nm {
+        (cfg.arrival_bonus + base, RewardCase::Arrival)
+    } else if d_cur_nm > d_pre_nm {
+        (base - cfg.away_penalty, RewardCase::MovingAway)
+    } else if late {
+        (base - cfg.late_per_nm * d_cur_nm, RewardCase::Late)
+    } else {
+        (base, RewardCase::Normal)
+    }
+}
+
+/// The curriculum: the arrival threshold shrinks from `omega0_nm` to `omega_final_nm` over
+/// `episodes` episodes, then stays. The paper writes `(1 − e/N_e)` without the clamp, which
+/// turns negative after N_e episodes; seaway clamps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Curriculum {
+    pub omega0_nm: f64,
+    pub omega_final_nm: f64,
+    pub episodes: u64,
+}
+
+impl Default for Curriculum {
+    fn default() -> Self {
+        Self {
+            omega0_nm: 5.0,
+            omega_final_nm: 1.0,
+            episodes: 500,
+        }
+    }
+}
+
+impl Curriculum {
+    /// ω(e) for episode `e` (from 0).
+    pub fn omega_nm(&self, e: u64) -> f64 {
+        let f = if self.episodes == 0 {
+            1.0
+        } else {
+            (e as f64 / self.episodes as f64).min(1.0)
+        };
+        self.omega0_nm * (1.0 - f) + self.omega_final_nm * f
+    }
+
+    /// No curriculum (the ablation "CRL w/o CL"): ω fixed at ω_f.
+    pub fn fixed(&self) -> Curriculum {
+        Curriculum {
+            omega0_nm: self.omega_final_nm,
+            ..self.clone()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_reward_case_by_hand() {
+        let c = RewardConfig::default();
+        // Arrival: 30 + 1.5 · (1.2 − 0.8) − 0.2 − 0.1 = 30.3.
+        let (r, k) = step_reward(&c, 1.2, 0.8, 0.2, 0.1, false, 1.0);
+        assert_eq!(k, RewardCase::Arrival);
+        assert!((r - 30.3).abs() < 1e-12);
+        // Moving away: 1.5 · (10 − 10.5) − 0.2 − 0.1 − 1 = −2.05.
+        let (r, k) = step_reward(&c, 10.0, 10.5, 0.2, 0.1, true, 1.0);
+        assert_eq!(
+            k,
+            RewardCase::MovingAway,
+            "moving away is checked before late"
+        );
+        assert!((r + 2.05).abs() < 1e-12);
+        // Late: 1.5 · 2 − 0.2 − 0 − 0.1 · 8 = 2.0.
+        let (r, k) = step_reward(&c, 10.0, 8.0, 0.2, 0.0, true, 1.0);
+        assert_eq!(k, RewardCase::Late);
+        assert!((r - 2.0).abs() < 1e-12);
+        // Otherwise: 1.5 · 2 − 0.25 − 0.5 = 2.25.
+        let (r, k) = step_reward(&c, 10.0, 8.0, 0.25, 0.5, false, 1.0);
+        assert_eq!(k, RewardCase::Normal);
+        assert!((r - 2.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn omega_shrinks_then_stays() {
+        let c = Curriculum {
+            omega0_nm: 5.0,
+            omega_final_nm: 1.0,
+            episodes: 100,
+        };
+        assert_eq!(c.omega_nm(0), 5.0);
+        assert_eq!(c.omega_nm(50), 3.0);
+        assert_eq!(c.omega_nm(100), 1.0);
+        assert_eq!(
+            c.omega_nm(250),
+            1.0,
+            "clamped, not negative as the unclamped formula gives"
+        );
+        assert_eq!(c.fixed().omega_nm(0), 1.0);
+    }
+}
