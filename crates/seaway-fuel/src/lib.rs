@@ -10,6 +10,7 @@
 pub mod eval;
 pub mod features;
 pub mod models;
+pub mod physics;
 pub mod records;
 pub mod ship;
 pub mod synth;

@@ -144,12 +144,15 @@ pub enum ModelError {
     Invalid(String),
 }
 
-/// A model that predicts the fuel rate (t/h) of one interval.
+/// A model that predicts the fuel rate (t/h) of one interval: the trained models and the
+/// physics formula alike.
 pub trait FuelModel: Send + Sync {
     /// One prediction: the environment's case, one step of one ship.
     fn predict_one(&self, x: &FuelInput) -> f64;
-    /// Predictions for a row-major feature matrix from the model's encoder.
-    fn predict_matrix(&self, x: &[f32]) -> Vec<f64>;
+    /// Many inputs.
+    fn predict_many(&self, xs: &[FuelInput]) -> Vec<f64> {
+        xs.iter().map(|x| self.predict_one(x)).collect()
+    }
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -555,14 +558,15 @@ impl FuelModel for TrainedModel {
         self.encoder.encode_into(x, row);
         self.predict_row(row)
     }
-
-    fn predict_matrix(&self, x: &[f32]) -> Vec<f64> {
-        let d = self.encoder.dim();
-        x.par_chunks(d).map(|r| self.predict_row(r)).collect()
-    }
 }
 
 impl TrainedModel {
+    /// Predictions for a row-major matrix of this model's encoded features (in parallel).
+    pub fn predict_matrix(&self, x: &[f32]) -> Vec<f64> {
+        let d = self.encoder.dim();
+        x.par_chunks(d).map(|r| self.predict_row(r)).collect()
+    }
+
     /// One encoded row. Tree models never return a negative rate.
     pub fn predict_row(&self, row: &[f32]) -> f64 {
         let v = match &self.payload {

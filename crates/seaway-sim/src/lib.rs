@@ -9,3 +9,4 @@ pub mod currents;
 pub mod motion;
 pub mod reward;
 pub mod safety;
+pub mod scenario;

@@ -4,7 +4,7 @@ use crate::ais_cmd::{run_synth, SynthArgs};
 use anyhow::Result;
 use clap::Args;
 use seaway_fuel::eval::{metrics, split_by_vessel_and_time};
-use seaway_fuel::models::{FuelModel, ModelKind, ModelParams, TrainedModel};
+use seaway_fuel::models::{ModelKind, ModelParams, TrainedModel};
 use seaway_fuel::records::write_records;
 use seaway_fuel::synth::{generate_fleet, FleetConfig};
 use seaway_fuel::{FeatureEncoder, FeatureMode, Record};
