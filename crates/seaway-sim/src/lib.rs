@@ -10,3 +10,4 @@ pub mod motion;
 pub mod reward;
 pub mod safety;
 pub mod scenario;
+pub mod traffic;
