@@ -6,7 +6,9 @@
 //! shrinking-threshold curriculum) and [`motion`] (the own ship's update).
 
 pub mod currents;
+pub mod env;
 pub mod motion;
+pub mod policy;
 pub mod reward;
 pub mod safety;
 pub mod scenario;

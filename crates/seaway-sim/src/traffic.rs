@@ -43,7 +43,13 @@ const DEFAULT_BEAM_M: f64 = 24.0;
 
 impl TrafficFrames {
     /// Samples `tracks` at every step of `[t0, t0 + n_frames · step)` within `bbox`.
-    pub fn build(tracks: &[Track], t0_ms: UnixMs, step_ms: i64, n_frames: usize, bbox: BBox) -> TrafficFrames {
+    pub fn build(
+        tracks: &[Track],
+        t0_ms: UnixMs,
+        step_ms: i64,
+        n_frames: usize,
+        bbox: BBox,
+    ) -> TrafficFrames {
         let cell_deg = 0.1;
         let n_lat = (((bbox.lat_max_deg - bbox.lat_min_deg) / cell_deg).ceil() as usize).max(1);
         let n_lon = (((bbox.lon_max_deg - bbox.lon_min_deg) / cell_deg).ceil() as usize).max(1);
@@ -85,9 +91,21 @@ impl TrafficFrames {
                 order[fill[c] as usize] = i as u32;
                 fill[c] += 1;
             }
-            frames.push(Frame { ships, start: counts, order });
+            frames.push(Frame {
+                ships,
+                start: counts,
+                order,
+            });
         }
-        TrafficFrames { t0_ms, step_ms, frames, bbox, cell_deg, n_lat, n_lon }
+        TrafficFrames {
+            t0_ms,
+            step_ms,
+            frames,
+            bbox,
+            cell_deg,
+            n_lat,
+            n_lon,
+        }
     }
 
     /// The frame of step `k` (the last one beyond the end).
@@ -102,10 +120,20 @@ impl TrafficFrames {
         let f = self.frame(k);
         let dlat = half_nm / 60.0;
         let dlon = half_nm / (60.0 * p.lat_deg.to_radians().cos().max(0.1));
-        let i0 = ((p.lat_deg - dlat - self.bbox.lat_min_deg) / self.cell_deg).floor().max(0.0) as usize;
-        let i1 = (((p.lat_deg + dlat - self.bbox.lat_min_deg) / self.cell_deg).floor().max(0.0) as usize).min(self.n_lat - 1);
-        let j0 = ((p.lon_deg - dlon - self.bbox.lon_min_deg) / self.cell_deg).floor().max(0.0) as usize;
-        let j1 = (((p.lon_deg + dlon - self.bbox.lon_min_deg) / self.cell_deg).floor().max(0.0) as usize).min(self.n_lon - 1);
+        let i0 = ((p.lat_deg - dlat - self.bbox.lat_min_deg) / self.cell_deg)
+            .floor()
+            .max(0.0) as usize;
+        let i1 = (((p.lat_deg + dlat - self.bbox.lat_min_deg) / self.cell_deg)
+            .floor()
+            .max(0.0) as usize)
+            .min(self.n_lat - 1);
+        let j0 = ((p.lon_deg - dlon - self.bbox.lon_min_deg) / self.cell_deg)
+            .floor()
+            .max(0.0) as usize;
+        let j1 = (((p.lon_deg + dlon - self.bbox.lon_min_deg) / self.cell_deg)
+            .floor()
+            .max(0.0) as usize)
+            .min(self.n_lon - 1);
         for i in i0..=i1 {
             let row = i * self.n_lon;
             let (a, b) = (f.start[row + j0] as usize, f.start[row + j1 + 1] as usize);
@@ -133,9 +161,20 @@ pub fn sample(tr: &Track, t: UnixMs) -> Option<(LatLon, f64, f64)> {
     let a = &pts[k];
     let b = pts.get(k + 1).unwrap_or(a);
     let span = (b.time_ms - a.time_ms) as f64;
-    let f = if span > 0.0 { (t - a.time_ms) as f64 / span } else { 0.0 };
-    let pos = LatLon::new(a.lat_deg + (b.lat_deg - a.lat_deg) * f, a.lon_deg + (b.lon_deg - a.lon_deg) * f);
-    Some((pos, a.sog_kn + (b.sog_kn - a.sog_kn) * f, normalize_deg(a.cog_deg + angle_diff_deg(a.cog_deg, b.cog_deg) * f)))
+    let f = if span > 0.0 {
+        (t - a.time_ms) as f64 / span
+    } else {
+        0.0
+    };
+    let pos = LatLon::new(
+        a.lat_deg + (b.lat_deg - a.lat_deg) * f,
+        a.lon_deg + (b.lon_deg - a.lon_deg) * f,
+    );
+    Some((
+        pos,
+        a.sog_kn + (b.sog_kn - a.sog_kn) * f,
+        normalize_deg(a.cog_deg + angle_diff_deg(a.cog_deg, b.cog_deg) * f),
+    ))
 }
 
 #[cfg(test)]
@@ -147,25 +186,53 @@ mod tests {
         Track {
             track_id: 1,
             mmsi: 1,
-            vessel: VesselStatic { length_m: Some(200.0), beam_m: Some(30.0), ..Default::default() },
+            vessel: VesselStatic {
+                length_m: Some(200.0),
+                beam_m: Some(30.0),
+                ..Default::default()
+            },
             points: (0..7)
-                .map(|k| TrackPoint { time_ms: t0 + k * 600_000, lat_deg: lat, lon_deg: lon0 + k as f64 * 0.05, sog_kn: 18.0, cog_deg: 90.0, heading_deg: None })
+                .map(|k| TrackPoint {
+                    time_ms: t0 + k * 600_000,
+                    lat_deg: lat,
+                    lon_deg: lon0 + k as f64 * 0.05,
+                    sog_kn: 18.0,
+                    cog_deg: 90.0,
+                    heading_deg: None,
+                })
                 .collect(),
         }
     }
 
     #[test]
     fn playback_interpolates_and_the_index_finds_neighbours() {
-        let tracks = vec![track(5.5, 80.0, 0), track(8.0, 84.0, 0), track(5.52, 80.02, 1_800_000)];
-        let f = TrafficFrames::build(&tracks, 300_000, 600_000, 6, seaway_core::land::DEFAULT_REGION);
+        let tracks = vec![
+            track(5.5, 80.0, 0),
+            track(8.0, 84.0, 0),
+            track(5.52, 80.02, 1_800_000),
+        ];
+        let f = TrafficFrames::build(
+            &tracks,
+            300_000,
+            600_000,
+            6,
+            seaway_core::land::DEFAULT_REGION,
+        );
         // At 5 min the first ship is halfway between its first two points.
         let s = f.frame(0).ships.iter().find(|s| s.track == 0).unwrap();
         assert!((s.pos.lon_deg - 80.025).abs() < 1e-12);
-        assert_eq!(f.frame(0).ships.len(), 2, "the third track starts at 30 min");
+        assert_eq!(
+            f.frame(0).ships.len(),
+            2,
+            "the third track starts at 30 min"
+        );
         assert_eq!(f.frame(3).ships.len(), 3);
         let mut out = Vec::new();
         f.near(3, LatLon::new(5.5, 80.1), 5.0, &mut out);
-        let mut found: Vec<u32> = out.iter().map(|&i| f.frame(3).ships[i as usize].track).collect();
+        let mut found: Vec<u32> = out
+            .iter()
+            .map(|&i| f.frame(3).ships[i as usize].track)
+            .collect();
         found.sort_unstable();
         assert_eq!(found, vec![0, 2]);
     }

@@ -1,0 +1,581 @@
+//! The navigation environment in the Gymnasium spirit: `reset(seed, episode)` gives the first
+//! observation; `step(action)` gives the reward and whether the episode was terminated
+//! (arrival, collision, grounding) or truncated (left the region, ran out of time), kept apart
+//! because bootstrapping differs. Observations live in buffers reused from step to step.
+
+use crate::currents::{CurrentField, MonthlyGrid, NoCurrent};
+use crate::motion::{advance, OwnShipState};
+use crate::reward::{step_reward, RewardCase};
+use crate::safety::{cpa, encounter, local_nm, risk, safe_distance_nm, Encounter, ShipKinematics};
+use crate::scenario::{CurrentSource, Scenario, TrafficSource};
+use crate::traffic::TrafficFrames;
+use seaway_core::geo::{normalize_deg, LatLon, MS_PER_KN};
+use seaway_core::land::{Land, LandMask};
+use seaway_core::time::UnixMs;
+use seaway_fuel::features::FuelInput;
+use seaway_fuel::models::FuelModel;
+use seaway_fuel::physics::AdmiraltyFuel;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::sync::{Arc, Mutex};
+
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    #[error(transparent)]
+    Currents(#[from] crate::currents::CurrentsError),
+    #[error(transparent)]
+    Tracks(#[from] seaway_ais::tracks::TracksError),
+    #[error("traffic: {0}")]
+    Traffic(String),
+}
+
+/// What every copy of a scenario's environment shares: land, currents, the fuel model and the
+/// traffic of each seed (generated once, then reused by every copy).
+pub struct World {
+    pub scenario: Scenario,
+    pub mask: LandMask,
+    pub currents: Box<dyn CurrentField>,
+    pub fuel: Box<dyn FuelModel>,
+    tracks: Option<Arc<Vec<seaway_core::track::Track>>>,
+    traffic: Mutex<HashMap<u64, Arc<TrafficFrames>>>,
+    pub max_steps: usize,
+}
+
+impl World {
+    pub fn new(scenario: Scenario) -> Result<Arc<World>, EnvError> {
+        Self::with_fuel(scenario, Box::new(AdmiraltyFuel))
+    }
+
+    /// A world whose fuel rate comes from `fuel` (a trained model, say).
+    pub fn with_fuel(scenario: Scenario, fuel: Box<dyn FuelModel>) -> Result<Arc<World>, EnvError> {
+        let bbox = scenario.region.bbox();
+        let mask = Land::embedded().mask(bbox, 0.01);
+        let currents: Box<dyn CurrentField> = match scenario.currents.source {
+            CurrentSource::Embedded => Box::new(MonthlyGrid::embedded().clone()),
+            CurrentSource::Csv => Box::new(MonthlyGrid::from_csv(std::path::Path::new(
+                scenario.currents.path.as_deref().unwrap_or(""),
+            ))?),
+            CurrentSource::None => Box::new(NoCurrent),
+        };
+        let tracks = match scenario.traffic.source {
+            TrafficSource::Tracks => {
+                let p = scenario.traffic.path.clone().unwrap_or_default();
+                Some(Arc::new(
+                    seaway_ais::tracks::read_tracks(std::path::Path::new(&p))?.0,
+                ))
+            }
+            _ => None,
+        };
+        let max_steps =
+            ((scenario.time.window_h * (1.0 + scenario.episode.overtime_fraction) * 60.0)
+                / scenario.time.step_min)
+                .ceil() as usize;
+        Ok(Arc::new(World {
+            scenario,
+            mask,
+            currents,
+            fuel,
+            tracks,
+            traffic: Mutex::new(HashMap::new()),
+            max_steps,
+        }))
+    }
+
+    /// The traffic of a seed, built on first use.
+    pub fn traffic(&self, seed: u64) -> Result<Arc<TrafficFrames>, EnvError> {
+        let s = &self.scenario;
+        let key = if s.traffic.source == TrafficSource::Embedded {
+            seed
+        } else {
+            0
+        };
+        if let Some(t) = self.traffic.lock().expect("traffic cache").get(&key) {
+            return Ok(t.clone());
+        }
+        let frames_n = self.max_steps + 2;
+        let hours = frames_n as f64 * s.time.step_min / 60.0 + 0.5;
+        let tracks: Vec<seaway_core::track::Track> = match s.traffic.source {
+            TrafficSource::Embedded => {
+                let cfg = seaway_ais::synth::SynthConfig {
+                    region: "default".into(),
+                    start_ms: s.start_ms(),
+                    hours,
+                    vessels: s.traffic.vessels,
+                    seed,
+                    interval_ms: 10 * 60_000,
+                };
+                seaway_ais::synth::generate(&cfg)
+                    .map_err(|e| EnvError::Traffic(e.to_string()))?
+                    .0
+            }
+            TrafficSource::Tracks => self
+                .tracks
+                .as_ref()
+                .map(|t| t.as_ref().clone())
+                .unwrap_or_default(),
+            TrafficSource::None => Vec::new(),
+        };
+        let frames = Arc::new(TrafficFrames::build(
+            &tracks,
+            s.start_ms(),
+            s.step_ms(),
+            frames_n,
+            s.region.bbox(),
+        ));
+        self.traffic
+            .lock()
+            .expect("traffic cache")
+            .insert(key, frames.clone());
+        Ok(frames)
+    }
+}
+
+/// An action in physical units; `step` clips it to the action space.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Action {
+    /// Heading change, degrees, in [−ψ̂, ψ̂].
+    pub dpsi_deg: f64,
+    /// Commanded speed through water, kn, in [v_l, v_u].
+    pub stw_kn: f64,
+}
+
+/// The observation: the 9-value state and the 3 × P × P traffic image (channel-major).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    pub state: [f32; 9],
+    pub image: Vec<f32>,
+    pub pixels: usize,
+}
+
+/// How an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    Running,
+    Arrival,
+    Collision,
+    Grounding,
+    LeftRegion,
+    TimeLimit,
+}
+
+/// What one step returned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    pub outcome: Outcome,
+    pub case: Option<RewardCase>,
+    /// The step's fuel rate (t/h) and safety term.
+    pub fcr_mt_per_h: f64,
+    pub safety: f64,
+}
+
+/// An episode's metrics (SPEC.md section 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeMetrics {
+    pub seed: u64,
+    /// Accumulated reward.
+    pub ar: f64,
+    /// Accumulated fuel consumption, t.
+    pub afc: f64,
+    /// Accumulated safety score (higher: riskier).
+    pub ass: f64,
+    pub arrived: bool,
+    pub outcome: Outcome,
+    /// Arrival time minus the deadline, minutes (negative: early); `None` without arrival.
+    pub arrival_vs_deadline_min: Option<f64>,
+    pub co2_t: f64,
+    /// Closest range to any traffic vessel, nm (`None` when none came within the window).
+    pub min_cpa_nm: Option<f64>,
+    /// Close-quarters situations (DCPA under the safe distance within t_max) by COLREGs type.
+    pub close_quarters: BTreeMap<Encounter, u32>,
+    pub steps: usize,
+    pub distance_nm: f64,
+    /// The own ship's positions, [lat, lon], one per step from the start.
+    pub track: Vec<[f64; 2]>,
+}
+
+/// One copy of the environment.
+pub struct NavEnv {
+    pub world: Arc<World>,
+    traffic: Arc<TrafficFrames>,
+    pub state: OwnShipState,
+    pub k: usize,
+    pub time_ms: UnixMs,
+    pub episode: u64,
+    omega_nm: f64,
+    obs: Observation,
+    pub metrics: EpisodeMetrics,
+    near: Vec<u32>,
+    in_situation: HashSet<u32>,
+    done: bool,
+}
+
+/// Sea states of the own ship at the start: heading towards the destination, mid speed.
+fn initial_state(s: &Scenario) -> OwnShipState {
+    let h = s.from().bearing_deg(s.to());
+    let v = (s.own_ship.stw_min_kn + s.own_ship.stw_max_kn) / 2.0;
+    OwnShipState {
+        pos: s.from(),
+        heading_deg: h,
+        stw_kn: v,
+        sog_kn: v,
+        cog_deg: h,
+    }
+}
+
+impl NavEnv {
+    pub fn new(world: Arc<World>) -> Result<NavEnv, EnvError> {
+        let traffic = world.traffic(0)?;
+        let p = world.scenario.observation.pixels;
+        let s = initial_state(&world.scenario);
+        Ok(NavEnv {
+            traffic,
+            state: s,
+            k: 0,
+            time_ms: world.scenario.start_ms(),
+            episode: 0,
+            omega_nm: world.scenario.curriculum.omega_nm(0),
+            obs: Observation {
+                state: [0.0; 9],
+                image: vec![0.0; 3 * p * p],
+                pixels: p,
+            },
+            metrics: empty_metrics(0),
+            near: Vec::new(),
+            in_situation: HashSet::new(),
+            done: false,
+            world,
+        })
+    }
+
+    /// Starts an episode: `seed` picks the traffic; `episode` sets the curriculum threshold ω(e).
+    pub fn reset(&mut self, seed: u64, episode: u64) -> Result<&Observation, EnvError> {
+        self.traffic = self.world.traffic(seed)?;
+        let s = &self.world.scenario;
+        self.state = initial_state(s);
+        self.k = 0;
+        self.time_ms = s.start_ms();
+        self.episode = episode;
+        self.omega_nm = s.curriculum.omega_nm(episode);
+        self.metrics = empty_metrics(seed);
+        self.metrics
+            .track
+            .push([self.state.pos.lat_deg, self.state.pos.lon_deg]);
+        self.in_situation.clear();
+        self.done = false;
+        self.observe();
+        Ok(&self.obs)
+    }
+
+    pub fn observation(&self) -> &Observation {
+        &self.obs
+    }
+
+    pub fn omega_nm(&self) -> f64 {
+        self.omega_nm
+    }
+
+    pub fn traffic(&self) -> &TrafficFrames {
+        &self.traffic
+    }
+
+    fn own_kin(&self) -> ShipKinematics {
+        let o = &self.world.scenario.own_ship;
+        ShipKinematics {
+            pos: self.state.pos,
+            sog_kn: self.state.sog_kn,
+            cog_deg: self.state.cog_deg,
+            loa_m: o.loa_m,
+            beam_m: o.beam_m,
+        }
+    }
+
+    /// One step of Δt. Stepping a finished episode is a no-op that returns its outcome again.
+    pub fn step(&mut self, a: Action) -> Step {
+        let w = self.world.clone();
+        let s = &w.scenario;
+        if self.done {
+            return Step {
+                reward: 0.0,
+                terminated: true,
+                truncated: false,
+                outcome: self.metrics.outcome,
+                case: None,
+                fcr_mt_per_h: 0.0,
+                safety: 0.0,
+            };
+        }
+        let dpsi = a
+            .dpsi_deg
+            .clamp(-s.own_ship.max_turn_deg, s.own_ship.max_turn_deg);
+        let stw = a.stw_kn.clamp(s.own_ship.stw_min_kn, s.own_ship.stw_max_kn);
+        let dt_s = s.time.step_min * 60.0;
+        let dest = s.to();
+        let d_pre = self.state.pos.distance_nm(dest);
+        let cur = w.currents.current(self.state.pos, self.time_ms);
+        let prev = self.state.pos;
+        self.state = advance(&self.state, dpsi, stw, cur, dt_s);
+        self.k += 1;
+        self.time_ms += s.step_ms();
+        let d_cur = self.state.pos.distance_nm(dest);
+        let dist = prev.distance_nm(self.state.pos);
+        self.metrics.distance_nm += dist;
+        self.metrics.steps += 1;
+        self.metrics
+            .track
+            .push([self.state.pos.lat_deg, self.state.pos.lon_deg]);
+
+        // Fuel.
+        let h = self.state.heading_deg.to_radians();
+        let along = (cur.u_ms * h.sin() + cur.v_ms * h.cos()) / MS_PER_KN;
+        let fin = FuelInput {
+            time_ms: self.time_ms,
+            distance_nm: dist,
+            lat_deg: self.state.pos.lat_deg,
+            lon_deg: self.state.pos.lon_deg,
+            sog_kn: self.state.sog_kn,
+            stw_kn: stw,
+            current_along_kn: along,
+            loa_m: s.own_ship.loa_m,
+            beam_m: s.own_ship.beam_m,
+            gt: s.own_ship.gt,
+            ship_type: s.own_ship.ship_type,
+        };
+        let fcr = w.fuel.predict_one(&fin).max(0.0);
+        let fuel_term = s.reward.fuel_alpha * fcr / s.own_ship.gt;
+        self.metrics.afc += fcr * dt_s / 3600.0;
+
+        // Safety: targets within the observation window.
+        let own = self.own_kin();
+        let half = s.observation.window_nm / 2.0;
+        let mut near = std::mem::take(&mut self.near);
+        self.traffic.near(self.k, self.state.pos, half, &mut near);
+        let frame = self.traffic.frame(self.k);
+        let (mut sum, mut n) = (0.0, 0usize);
+        let mut collision = false;
+        let mut now_in = HashSet::new();
+        for &i in &near {
+            let t = &frame.ships[i as usize];
+            let (x, y) = local_nm(own.pos, t.pos);
+            if x.abs() > half || y.abs() > half {
+                continue;
+            }
+            let tk = ShipKinematics {
+                pos: t.pos,
+                sog_kn: t.sog_kn,
+                cog_deg: t.cog_deg,
+                loa_m: t.loa_m,
+                beam_m: t.beam_m,
+            };
+            let c = cpa(&own, &tk);
+            let d_safe = safe_distance_nm(&own, &tk, s.safety.tau, s.safety.d_safe_floor_nm);
+            sum += risk(&c, d_safe, s.safety.t_max_min);
+            n += 1;
+            self.metrics.min_cpa_nm = Some(
+                self.metrics
+                    .min_cpa_nm
+                    .map_or(c.range_nm, |m: f64| m.min(c.range_nm)),
+            );
+            if c.range_nm < (own.loa_m + tk.loa_m) / 2.0 / 1852.0 {
+                collision = true;
+            }
+            if c.dcpa_nm < d_safe && (0.0..=s.safety.t_max_min).contains(&c.tcpa_min) {
+                now_in.insert(t.track);
+                if !self.in_situation.contains(&t.track) {
+                    *self
+                        .metrics
+                        .close_quarters
+                        .entry(encounter(&own, &tk))
+                        .or_default() += 1;
+                }
+            }
+        }
+        self.near = near;
+        self.in_situation = now_in;
+        let safety = if n > 0 { sum / n as f64 } else { 0.0 };
+        self.metrics.ass += safety;
+
+        // Reward and episode end.
+        let late = self.time_ms > s.deadline_ms();
+        let grounded = w.mask.leg_touches_land(prev, self.state.pos, 0.25);
+        let (mut reward, case) = step_reward(
+            &s.reward,
+            d_pre,
+            d_cur,
+            fuel_term,
+            safety,
+            late,
+            self.omega_nm,
+        );
+        let mut outcome = Outcome::Running;
+        let mut case = Some(case);
+        if grounded || collision {
+            reward = s.reward.casualty_penalty;
+            outcome = if grounded {
+                Outcome::Grounding
+            } else {
+                Outcome::Collision
+            };
+            case = None;
+        } else if case == Some(RewardCase::Arrival) {
+            outcome = Outcome::Arrival;
+            self.metrics.arrived = true;
+            self.metrics.arrival_vs_deadline_min =
+                Some((self.time_ms - s.deadline_ms()) as f64 / 60_000.0);
+        } else if !s.region.bbox().contains(self.state.pos) {
+            outcome = Outcome::LeftRegion;
+        } else if self.k >= w.max_steps {
+            outcome = Outcome::TimeLimit;
+        }
+        let terminated = matches!(
+            outcome,
+            Outcome::Arrival | Outcome::Collision | Outcome::Grounding
+        );
+        let truncated = matches!(outcome, Outcome::LeftRegion | Outcome::TimeLimit);
+        self.metrics.ar += reward;
+        self.metrics.co2_t = self.metrics.afc * seaway_fuel::ship::CO2_PER_T_HFO;
+        if terminated || truncated {
+            self.metrics.outcome = outcome;
+            self.done = true;
+        }
+        self.observe();
+        Step {
+            reward,
+            terminated,
+            truncated,
+            outcome,
+            case,
+            fcr_mt_per_h: fcr,
+            safety,
+        }
+    }
+
+    /// Writes the observation of the current state into the reused buffers.
+    fn observe(&mut self) {
+        let w = &self.world;
+        let s = &w.scenario;
+        let r = &s.region;
+        let nx = |lat: f64| ((lat - r.lat_min) / (r.lat_max - r.lat_min)) as f32;
+        let ny = |lon: f64| ((lon - r.lon_min) / (r.lon_max - r.lon_min)) as f32;
+        let cur = w.currents.current(self.state.pos, self.time_ms);
+        let cdir = cur.dir_to_deg().to_radians();
+        let h = self.state.heading_deg.to_radians();
+        let dest = s.to();
+        self.obs.state = [
+            nx(self.state.pos.lat_deg),
+            ny(self.state.pos.lon_deg),
+            nx(dest.lat_deg),
+            ny(dest.lon_deg),
+            h.sin() as f32,
+            h.cos() as f32,
+            cdir.sin() as f32,
+            cdir.cos() as f32,
+            (self.state.stw_kn / s.own_ship.stw_max_kn) as f32,
+        ];
+        render_image(
+            &mut self.obs.image,
+            s,
+            &w.mask,
+            &self.traffic,
+            self.k,
+            &self.state,
+            &mut self.near,
+        );
+    }
+}
+
+fn empty_metrics(seed: u64) -> EpisodeMetrics {
+    EpisodeMetrics {
+        seed,
+        ar: 0.0,
+        afc: 0.0,
+        ass: 0.0,
+        arrived: false,
+        outcome: Outcome::Running,
+        arrival_vs_deadline_min: None,
+        co2_t: 0.0,
+        min_cpa_nm: None,
+        close_quarters: BTreeMap::new(),
+        steps: 0,
+        distance_nm: 0.0,
+        track: Vec::new(),
+    }
+}
+
+/// The 3 × P × P image centred on the own ship: channel 0 occupancy (traffic, and land when
+/// configured), channel 1 SOG / 30 kn, channel 2 COG as (1 − cos COG)/2, so 0° and 360° meet
+/// (relative to the heading when heading-up). Row 0 is the top (north, or ahead).
+pub fn render_image(
+    img: &mut [f32],
+    s: &Scenario,
+    mask: &LandMask,
+    traffic: &TrafficFrames,
+    k: usize,
+    own: &OwnShipState,
+    near: &mut Vec<u32>,
+) {
+    let p = s.observation.pixels;
+    let win = s.observation.window_nm;
+    let half = win / 2.0;
+    let px = win / p as f64;
+    img.fill(0.0);
+    let (sin_h, cos_h) = own.heading_deg.to_radians().sin_cos();
+    let rotate = |x: f64, y: f64| {
+        if s.observation.heading_up {
+            (x * cos_h - y * sin_h, x * sin_h + y * cos_h)
+        } else {
+            (x, y)
+        }
+    };
+    if s.observation.land_in_occupancy {
+        let nm_per_deg = seaway_core::geo::EARTH_RADIUS_NM.to_radians();
+        let lat_c = own.pos.lat_deg.to_radians().cos();
+        for row in 0..p {
+            for col in 0..p {
+                let (x, y) = (
+                    (col as f64 + 0.5) * px - half,
+                    half - (row as f64 + 0.5) * px,
+                );
+                // Back from the (possibly rotated) image frame to east/north.
+                let (e, n) = if s.observation.heading_up {
+                    (x * cos_h + y * sin_h, -x * sin_h + y * cos_h)
+                } else {
+                    (x, y)
+                };
+                let q = LatLon::new(
+                    own.pos.lat_deg + n / nm_per_deg,
+                    own.pos.lon_deg + e / (nm_per_deg * lat_c),
+                );
+                if mask.is_land(q) {
+                    img[row * p + col] = 1.0;
+                }
+            }
+        }
+    }
+    traffic.near(k, own.pos, half * std::f64::consts::SQRT_2, near);
+    let frame = traffic.frame(k);
+    for &i in near.iter() {
+        let t = &frame.ships[i as usize];
+        let (e, n) = local_nm(own.pos, t.pos);
+        let (x, y) = rotate(e, n);
+        if x.abs() >= half || y.abs() >= half {
+            continue;
+        }
+        let col = ((x + half) / px) as usize;
+        let row = ((half - y) / px) as usize;
+        let cog = if s.observation.heading_up {
+            normalize_deg(t.cog_deg - own.heading_deg)
+        } else {
+            t.cog_deg
+        };
+        let at = row.min(p - 1) * p + col.min(p - 1);
+        img[at] = 1.0;
+        img[p * p + at] = (t.sog_kn / 30.0).min(1.0) as f32;
+        img[2 * p * p + at] = ((1.0 - cog.to_radians().cos()) / 2.0) as f32;
+    }
+}
