@@ -103,7 +103,7 @@ impl World {
                     start_ms: s.start_ms(),
                     hours,
                     vessels: s.traffic.vessels,
-                    seed,
+                    seed: key,
                     interval_ms: 10 * 60_000,
                 };
                 seaway_ais::synth::generate(&cfg)

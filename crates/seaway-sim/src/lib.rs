@@ -13,3 +13,4 @@ pub mod reward;
 pub mod safety;
 pub mod scenario;
 pub mod traffic;
+pub mod vec_env;

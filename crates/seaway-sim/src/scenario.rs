@@ -133,6 +133,9 @@ pub struct Traffic {
     pub path: Option<String>,
     /// Vessels present at a time (embedded source).
     pub vessels: usize,
+    /// Distinct traffic realisations: episode seeds map onto `seed % seed_pool`, so every copy
+    /// of the environment shares a bounded set of traffic (each about 8 MB for 300 vessels).
+    pub seed_pool: u64,
 }
 
 impl Default for Traffic {
@@ -141,6 +144,7 @@ impl Default for Traffic {
             source: TrafficSource::Embedded,
             path: None,
             vessels: 300,
+            seed_pool: 16,
         }
     }
 }
@@ -416,6 +420,9 @@ impl Scenario {
                 "own_ship.max_turn_deg",
                 format!("must be in (0, 180], got {}", o.max_turn_deg),
             );
+        }
+        if self.traffic.seed_pool == 0 {
+            return bad("traffic.seed_pool", "must be at least 1".into());
         }
         if self.traffic.source == TrafficSource::Tracks && self.traffic.path.is_none() {
             return bad(

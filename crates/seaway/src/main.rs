@@ -3,6 +3,7 @@
 
 mod ais_cmd;
 mod demo;
+mod env_cmd;
 mod fuel_cmd;
 
 use clap::{Parser, Subcommand};
@@ -23,6 +24,11 @@ enum Command {
     /// Fuel consumption: generate operational records, train, evaluate, compare the paper's models.
     #[command(subcommand)]
     Fuel(fuel_cmd::FuelCommand),
+    /// The navigation environment: currents at points, speed benchmark.
+    #[command(subcommand)]
+    Env(env_cmd::EnvCommand),
+    /// Evaluate a policy on a scenario over several traffic seeds.
+    Eval(env_cmd::EvalArgs),
     /// Run the whole pipeline on the embedded defaults and say what it did.
     Demo(demo::DemoArgs),
 }
@@ -39,6 +45,8 @@ fn main() -> ExitCode {
     let res = match cli.command {
         Command::Ais(c) => ais_cmd::run(c),
         Command::Fuel(c) => fuel_cmd::run(c),
+        Command::Env(c) => env_cmd::run(c),
+        Command::Eval(a) => env_cmd::eval(a),
         Command::Demo(a) => demo::run(a),
     };
     match res {

@@ -1,0 +1,321 @@
+//! `seaway env …` and `seaway eval`.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use seaway_core::geo::LatLon;
+use seaway_core::time::{format_utc, parse_utc_ms};
+use seaway_sim::currents::{CurrentField, MonthlyGrid};
+use seaway_sim::env::{Action, EpisodeMetrics, NavEnv, World};
+use seaway_sim::policy::{run_episode, Planner, Policy, Straight};
+use seaway_sim::scenario::{CurrentSource, Scenario};
+use seaway_sim::vec_env::VecEnv;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Subcommand)]
+pub enum EnvCommand {
+    /// The current (u_ms, v_ms, speed_kn, dir_to_deg) at each lat,lon,time row of a CSV.
+    Currents(CurrentsArgs),
+    /// Benchmark: full environment steps per second with the vectorised environment.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+pub struct CurrentsArgs {
+    /// A scenario (case1, case2, case3 or a TOML file) whose current field to use.
+    #[arg(long, conflicts_with = "grid")]
+    pub scenario: Option<String>,
+    /// A monthly climatology CSV (`month,lat,lon,u,v`, m/s).
+    #[arg(long)]
+    pub grid: Option<PathBuf>,
+    /// CSV with columns lat, lon, time (ISO 8601 UTC).
+    #[arg(long)]
+    pub points: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    #[arg(long, default_value = "case1")]
+    pub scenario: String,
+    /// Environment copies stepped in parallel.
+    #[arg(long, default_value_t = 64)]
+    pub envs: usize,
+    /// Steps of each copy.
+    #[arg(long, default_value_t = 200)]
+    pub steps: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// A reference policy: straight or planner.
+    #[arg(long)]
+    pub policy: String,
+    #[arg(long, default_value = "case1")]
+    pub scenario: String,
+    /// Episodes, with traffic seeds 0, 1, …
+    #[arg(long, default_value_t = 5)]
+    pub seeds: u64,
+    /// Curriculum episode index for the arrival threshold ω(e) (default: past the curriculum, ω_f).
+    #[arg(long)]
+    pub episode: Option<u64>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(c: EnvCommand) -> Result<()> {
+    match c {
+        EnvCommand::Currents(a) => currents(a),
+        EnvCommand::Bench(a) => bench(a),
+    }
+}
+
+#[derive(Serialize)]
+struct CurrentRow {
+    lat: f64,
+    lon: f64,
+    time: String,
+    u_ms: f64,
+    v_ms: f64,
+    speed_kn: f64,
+    dir_to_deg: f64,
+}
+
+fn currents(a: CurrentsArgs) -> Result<()> {
+    let field: Box<dyn CurrentField> = match (&a.grid, &a.scenario) {
+        (Some(g), _) => Box::new(MonthlyGrid::from_csv(g)?),
+        (None, Some(s)) => {
+            let scn = Scenario::load(s)?;
+            match scn.currents.source {
+                CurrentSource::Embedded => Box::new(MonthlyGrid::embedded().clone()),
+                CurrentSource::Csv => Box::new(MonthlyGrid::from_csv(std::path::Path::new(
+                    scn.currents.path.as_deref().unwrap_or(""),
+                ))?),
+                CurrentSource::None => Box::new(seaway_sim::currents::NoCurrent),
+            }
+        }
+        (None, None) => bail!("give --scenario caseK or --grid FILE.csv"),
+    };
+    let p = a.points.display().to_string();
+    let mut rdr = csv::Reader::from_path(&a.points).with_context(|| format!("cannot read {p}"))?;
+    let header: Vec<String> = rdr
+        .headers()?
+        .iter()
+        .map(|h| h.trim().to_ascii_lowercase())
+        .collect();
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| h == n)
+            .with_context(|| format!("{p}: line 1: missing column `{n}` (need lat, lon, time)"))
+    };
+    let (cla, clo, ct) = (col("lat")?, col("lon")?, col("time")?);
+    let mut rows = Vec::new();
+    for (k, r) in rdr.records().enumerate() {
+        let line = k + 2;
+        let r = r.with_context(|| format!("{p}: line {line}"))?;
+        let num = |c: usize, n: &str| -> Result<f64> {
+            r.get(c)
+                .and_then(|s| s.trim().parse::<f64>().ok())
+                .with_context(|| {
+                    format!(
+                        "{p}: line {line}, column `{n}`: `{}` is not a number",
+                        r.get(c).unwrap_or("")
+                    )
+                })
+        };
+        let (lat, lon) = (num(cla, "lat")?, num(clo, "lon")?);
+        let ts = r.get(ct).unwrap_or("");
+        let t = parse_utc_ms(ts).with_context(|| {
+            format!("{p}: line {line}, column `time`: `{ts}` is not an ISO 8601 UTC time")
+        })?;
+        let c = field.current(LatLon::new(lat, lon), t);
+        rows.push(CurrentRow {
+            lat,
+            lon,
+            time: format_utc(t),
+            u_ms: c.u_ms,
+            v_ms: c.v_ms,
+            speed_kn: c.speed_kn(),
+            dir_to_deg: c.dir_to_deg(),
+        });
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        println!("lat,lon,time,u_ms,v_ms,speed_kn,dir_to_deg");
+        for r in &rows {
+            println!(
+                "{},{},{},{:.4},{:.4},{:.3},{:.1}",
+                r.lat, r.lon, r.time, r.u_ms, r.v_ms, r.speed_kn, r.dir_to_deg
+            );
+        }
+    }
+    Ok(())
+}
+
+fn bench(a: BenchArgs) -> Result<()> {
+    let scn = Scenario::load(&a.scenario)?;
+    let world = World::new(scn)?;
+    let t = Instant::now();
+    let mut v = VecEnv::new(world.clone(), a.envs, 0)?;
+    let setup_s = t.elapsed().as_secs_f64();
+    // Every copy steers straight for the destination with a little weave, so episodes run
+    // their course (arrivals and groundings reset copies as training would).
+    let dest = world.scenario.to();
+    let t = Instant::now();
+    let mut finished = 0usize;
+    for k in 0..a.steps {
+        let actions: Vec<Action> = v
+            .envs
+            .iter()
+            .map(|e| {
+                let want = e.state.pos.bearing_deg(dest);
+                let d = seaway_core::geo::angle_diff_deg(e.state.heading_deg, want)
+                    + if k % 7 == 0 { 10.0 } else { 0.0 };
+                Action {
+                    dpsi_deg: d,
+                    stw_kn: 12.0,
+                }
+            })
+            .collect();
+        v.step(&actions)?;
+        finished += v.finished.len();
+    }
+    let secs = t.elapsed().as_secs_f64();
+    let steps = a.envs * a.steps;
+    // The floor: writing the observation alone (image rendering) for the same number of steps.
+    let e = &v.envs[0];
+    let mut img = vec![0f32; e.observation().image.len()];
+    let mut near = Vec::new();
+    let t = Instant::now();
+    let n_obs = 20_000usize.min(steps);
+    for i in 0..n_obs {
+        seaway_sim::env::render_image(
+            &mut img,
+            &world.scenario,
+            &world.mask,
+            e.traffic(),
+            i % e.traffic().len(),
+            &e.state,
+            &mut near,
+        );
+    }
+    let obs_us = t.elapsed().as_secs_f64() * 1e6 / n_obs as f64;
+    let r = serde_json::json!({
+        "scenario": world.scenario.name,
+        "envs": a.envs,
+        "steps": steps,
+        "seconds": secs,
+        "steps_per_s": steps as f64 / secs,
+        "episodes_finished": finished,
+        "threads": rayon::current_num_threads(),
+        "setup_s": setup_s,
+        "observation_render_us_one_thread": obs_us,
+        "traffic_vessels": world.scenario.traffic.vessels,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "{} copies × {} steps of {} ({} traffic vessels): {:.0} steps/s on {} threads",
+            a.envs,
+            a.steps,
+            r["scenario"],
+            r["traffic_vessels"],
+            r["steps_per_s"].as_f64().unwrap_or(0.0),
+            r["threads"]
+        );
+        println!("observation image alone: {obs_us:.1} µs per step on one thread; setup (traffic, land) {setup_s:.2} s");
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct Mean {
+    ar: f64,
+    afc: f64,
+    ass: f64,
+    arrival_rate: f64,
+    co2_t: f64,
+    min_cpa_nm: Option<f64>,
+}
+
+pub fn eval(a: EvalArgs) -> Result<()> {
+    let scn = Scenario::load(&a.scenario)?;
+    let episode = a.episode.unwrap_or(scn.curriculum.episodes);
+    let world = World::new(scn)?;
+    let mut env = NavEnv::new(world.clone())?;
+    let mut policy: Box<dyn Policy> = match a.policy.as_str() {
+        "straight" => Box::new(Straight),
+        "planner" => Box::new(Planner::default()),
+        p => {
+            bail!("--policy: `{p}` is not straight or planner (trained runs come with the agents)")
+        }
+    };
+    let mut eps: Vec<EpisodeMetrics> = Vec::new();
+    for seed in 0..a.seeds {
+        eps.push(run_episode(&mut env, policy.as_mut(), seed, episode)?);
+    }
+    let n = eps.len().max(1) as f64;
+    let cpas: Vec<f64> = eps.iter().filter_map(|e| e.min_cpa_nm).collect();
+    let mean = Mean {
+        ar: eps.iter().map(|e| e.ar).sum::<f64>() / n,
+        afc: eps.iter().map(|e| e.afc).sum::<f64>() / n,
+        ass: eps.iter().map(|e| e.ass).sum::<f64>() / n,
+        arrival_rate: eps.iter().filter(|e| e.arrived).count() as f64 / n,
+        co2_t: eps.iter().map(|e| e.co2_t).sum::<f64>() / n,
+        min_cpa_nm: (!cpas.is_empty()).then(|| cpas.iter().sum::<f64>() / cpas.len() as f64),
+    };
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"scenario": world.scenario.name, "policy": a.policy, "episodes": eps, "mean": mean})
+            )?
+        );
+    } else {
+        println!(
+            "{} on {} ({} seeds, ω = {:.1} nm)",
+            a.policy,
+            world.scenario.name,
+            a.seeds,
+            world.scenario.curriculum.omega_nm(episode)
+        );
+        println!("| seed | outcome | AR | AFC (t) | ASS | arrival vs deadline (min) | CO2 (t) | closest (nm) |");
+        println!("|---|---|---|---|---|---|---|---|");
+        for e in &eps {
+            println!(
+                "| {} | {:?} | {:.2} | {:.2} | {:.2} | {} | {:.1} | {} |",
+                e.seed,
+                e.outcome,
+                e.ar,
+                e.afc,
+                e.ass,
+                e.arrival_vs_deadline_min
+                    .map(|v| format!("{v:.0}"))
+                    .unwrap_or_else(|| "–".into()),
+                e.co2_t,
+                e.min_cpa_nm
+                    .map(|v| format!("{v:.2}"))
+                    .unwrap_or_else(|| "–".into())
+            );
+        }
+        println!(
+            "| mean | arrival {:.0} % | {:.2} | {:.2} | {:.2} | | {:.1} | {} |",
+            mean.arrival_rate * 100.0,
+            mean.ar,
+            mean.afc,
+            mean.ass,
+            mean.co2_t,
+            mean.min_cpa_nm
+                .map(|v| format!("{v:.2}"))
+                .unwrap_or_else(|| "–".into())
+        );
+    }
+    Ok(())
+}
