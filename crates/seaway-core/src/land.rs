@@ -206,6 +206,89 @@ pub struct LandMask {
     cols: usize,
     cells: Vec<Cell>,
     land: Land,
+    fine: BitRaster,
+}
+
+/// A land bit raster at a quarter of the mask's cell, exact at each cell's centre (scanline
+/// even-odd fill), for painting observation images where an exact test per pixel is too slow.
+#[derive(Debug, Clone)]
+struct BitRaster {
+    cell_deg: f64,
+    rows: usize,
+    cols: usize,
+    /// Row-major bits, each row padded to whole words.
+    words_per_row: usize,
+    bits: Vec<u64>,
+}
+
+impl BitRaster {
+    fn build(land: &Land, bbox: BBox, cell_deg: f64) -> BitRaster {
+        let rows = (((bbox.lat_max_deg - bbox.lat_min_deg) / cell_deg).ceil() as usize).max(1);
+        let cols = (((bbox.lon_max_deg - bbox.lon_min_deg) / cell_deg).ceil() as usize).max(1);
+        let words_per_row = cols.div_ceil(64);
+        let mut bits = vec![0u64; rows * words_per_row];
+        // Crossings of every edge with the centre line of each row it spans.
+        let mut xs: Vec<Vec<f64>> = vec![Vec::new(); rows];
+        let row_y = |r: usize| bbox.lat_min_deg + (r as f64 + 0.5) * cell_deg;
+        for ring in &land.rings {
+            let pts = &ring.points;
+            let mut j = pts.len() - 1;
+            for i in 0..pts.len() {
+                let ([xi, yi], [xj, yj]) = (pts[i], pts[j]);
+                j = i;
+                let (lo, hi) = (yi.min(yj), yi.max(yj));
+                let r0 = ((lo - bbox.lat_min_deg) / cell_deg - 0.5).ceil().max(0.0) as usize;
+                let r1 = ((hi - bbox.lat_min_deg) / cell_deg - 0.5).floor();
+                if r1 < 0.0 {
+                    continue;
+                }
+                for r in r0..=(r1 as usize).min(rows - 1) {
+                    let y = row_y(r);
+                    // The same half-open rule as `Ring::crosses`.
+                    if (yi > y) != (yj > y) {
+                        xs[r].push((xj - xi) * (y - yi) / (yj - yi) + xi);
+                    }
+                }
+            }
+        }
+        for (r, row) in xs.iter_mut().enumerate() {
+            row.sort_unstable_by(f64::total_cmp);
+            for pair in row.chunks_exact(2) {
+                // Columns whose centre x satisfies pair[0] < x < pair[1] (a point is inside
+                // when an odd number of crossings lie to its right).
+                let c0 = ((pair[0] - bbox.lon_min_deg) / cell_deg - 0.5).floor() + 1.0;
+                let c1 = ((pair[1] - bbox.lon_min_deg) / cell_deg - 0.5).ceil() - 1.0;
+                let c0 = c0.max(0.0) as usize;
+                if c1 < 0.0 {
+                    continue;
+                }
+                for c in c0..=(c1 as usize).min(cols - 1) {
+                    bits[r * words_per_row + c / 64] |= 1 << (c % 64);
+                }
+            }
+        }
+        BitRaster {
+            cell_deg,
+            rows,
+            cols,
+            words_per_row,
+            bits,
+        }
+    }
+
+    #[inline]
+    fn get(&self, bbox: &BBox, p: LatLon) -> bool {
+        let r = (p.lat_deg - bbox.lat_min_deg) / self.cell_deg;
+        let c = (p.lon_deg - bbox.lon_min_deg) / self.cell_deg;
+        if !(r >= 0.0 && c >= 0.0) {
+            return false;
+        }
+        let (r, c) = (r as usize, c as usize);
+        if r >= self.rows || c >= self.cols {
+            return false;
+        }
+        self.bits[r * self.words_per_row + c / 64] >> (c % 64) & 1 == 1
+    }
 }
 
 impl LandMask {
@@ -258,6 +341,7 @@ impl LandMask {
                 }
             }
         }
+        let fine = BitRaster::build(&near, bbox, cell_deg / 4.0);
         LandMask {
             bbox,
             cell_deg,
@@ -265,11 +349,24 @@ impl LandMask {
             cols,
             cells,
             land: near,
+            fine,
         }
     }
 
     pub fn bbox(&self) -> BBox {
         self.bbox
+    }
+
+    /// Heap bytes held: coarse cells, the bit raster and the rings kept for exact tests.
+    pub fn heap_bytes(&self) -> usize {
+        self.cells.len()
+            + self.fine.bits.len() * 8
+            + self
+                .land
+                .rings
+                .iter()
+                .map(|r| r.points.len() * 16)
+                .sum::<usize>()
     }
 
     /// Is the point on land? Exact at the coast, a lookup elsewhere.
@@ -288,8 +385,52 @@ impl LandMask {
         }
     }
 
+    /// Land at a quarter of the mask's cell: one bit lookup, exact at that raster's cell
+    /// centres. For drawing, not for grounding (use [`LandMask::is_land`]).
+    #[inline]
+    pub fn is_land_raster(&self, p: LatLon) -> bool {
+        self.fine.get(&self.bbox, p)
+    }
+
+    /// The raster's cell, degrees.
+    pub fn raster_cell_deg(&self) -> f64 {
+        self.fine.cell_deg
+    }
+
+    /// Could any point of `b` be land? False only when every mask cell it touches is open sea.
+    pub fn may_have_land(&self, b: &BBox) -> bool {
+        let lo_r = (b.lat_min_deg - self.bbox.lat_min_deg) / self.cell_deg;
+        let hi_r = (b.lat_max_deg - self.bbox.lat_min_deg) / self.cell_deg;
+        let lo_c = (b.lon_min_deg - self.bbox.lon_min_deg) / self.cell_deg;
+        let hi_c = (b.lon_max_deg - self.bbox.lon_min_deg) / self.cell_deg;
+        if hi_r < 0.0 || hi_c < 0.0 || lo_r >= self.rows as f64 || lo_c >= self.cols as f64 {
+            return false;
+        }
+        let r0 = lo_r.max(0.0) as usize;
+        let r1 = (hi_r as usize).min(self.rows - 1);
+        let c0 = lo_c.max(0.0) as usize;
+        let c1 = (hi_c as usize).min(self.cols - 1);
+        (r0..=r1).any(|r| {
+            self.cells[r * self.cols + c0..=r * self.cols + c1]
+                .iter()
+                .any(|&c| c != Cell::Sea)
+        })
+    }
+
     /// Does the great-circle leg from `a` to `b` touch land? Sampled every `step_nm`.
     pub fn leg_touches_land(&self, a: LatLon, b: LatLon, step_nm: f64) -> bool {
+        // Open sea around both ends (with a margin for the great circle's bulge): no samples.
+        let margin = 0.01 + a.distance_nm(b) / 60.0 * 0.01;
+        let mut bb = BBox::empty();
+        bb.extend(a);
+        bb.extend(b);
+        bb.lat_min_deg -= margin;
+        bb.lat_max_deg += margin;
+        bb.lon_min_deg -= margin;
+        bb.lon_max_deg += margin;
+        if !self.may_have_land(&bb) {
+            return false;
+        }
         let n = ((a.distance_nm(b) / step_nm).ceil() as usize).max(1);
         (0..=n).any(|i| self.is_land(a.interpolate(b, i as f64 / n as f64)))
     }
@@ -310,6 +451,48 @@ mod tests {
         );
         assert!(!land.contains(LatLon::new(8.0, 84.0)), "Bay of Bengal");
         assert!(!land.contains(LatLon::new(7.0, 79.7)), "off Colombo");
+    }
+
+    #[test]
+    fn raster_is_exact_at_its_cell_centres_and_sea_boxes_are_known() {
+        let land = Land::embedded();
+        let mask = land.mask(DEFAULT_REGION, 0.02);
+        let c = mask.raster_cell_deg();
+        assert!((c - 0.005).abs() < 1e-12);
+        // Sweep a band across Sri Lanka and the Indian coast, where most cells are coast.
+        let (mut n, mut land_n) = (0, 0);
+        for r in (600..1600).step_by(3) {
+            for col in (0..2400).step_by(7) {
+                let p = LatLon::new(2.0 + (r as f64 + 0.5) * c, 76.0 + (col as f64 + 0.5) * c);
+                let exact = land.contains(p);
+                assert_eq!(mask.is_land_raster(p), exact, "{p:?}");
+                n += 1;
+                land_n += exact as usize;
+            }
+        }
+        assert!(
+            n > 100_000 && land_n > 5_000,
+            "{n} points, {land_n} on land"
+        );
+        let b = |la0, la1, lo0, lo1| BBox {
+            lat_min_deg: la0,
+            lat_max_deg: la1,
+            lon_min_deg: lo0,
+            lon_max_deg: lo1,
+        };
+        assert!(!mask.may_have_land(&b(4.0, 4.2, 84.0, 84.2)), "open sea");
+        assert!(
+            mask.may_have_land(&b(7.4, 7.5, 80.6, 80.7)),
+            "inland Sri Lanka"
+        );
+        assert!(
+            mask.may_have_land(&b(6.0, 6.2, 80.0, 80.3)),
+            "the south-west coast"
+        );
+        assert!(
+            !mask.may_have_land(&b(20.0, 21.0, 84.0, 85.0)),
+            "outside the mask"
+        );
     }
 
     #[test]

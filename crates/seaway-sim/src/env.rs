@@ -83,14 +83,44 @@ impl World {
         }))
     }
 
+    /// Heap bytes shared by every copy: the land mask and the traffic built so far.
+    pub fn shared_bytes(&self) -> usize {
+        self.mask.heap_bytes()
+            + self
+                .traffic
+                .lock()
+                .expect("traffic cache")
+                .values()
+                .map(|t| t.heap_bytes())
+                .sum::<usize>()
+    }
+
+    /// Which traffic realisation a seed plays: `seed % seed_pool` for generated traffic, the
+    /// one set of tracks otherwise.
+    pub fn traffic_key(&self, seed: u64) -> u64 {
+        let s = &self.scenario;
+        if s.traffic.source == TrafficSource::Embedded {
+            seed % s.traffic.seed_pool
+        } else {
+            0
+        }
+    }
+
+    /// Builds the traffic of these seeds in parallel (each realisation once), so that the
+    /// first resets of many copies do not generate traffic one after another.
+    pub fn prewarm(&self, seeds: impl IntoIterator<Item = u64>) -> Result<(), EnvError> {
+        use rayon::prelude::*;
+        let mut keys: Vec<u64> = seeds.into_iter().map(|s| self.traffic_key(s)).collect();
+        keys.sort_unstable();
+        keys.dedup();
+        keys.par_iter()
+            .try_for_each(|&k| self.traffic(k).map(|_| ()))
+    }
+
     /// The traffic of a seed, built on first use.
     pub fn traffic(&self, seed: u64) -> Result<Arc<TrafficFrames>, EnvError> {
         let s = &self.scenario;
-        let key = if s.traffic.source == TrafficSource::Embedded {
-            seed
-        } else {
-            0
-        };
+        let key = self.traffic_key(seed);
         if let Some(t) = self.traffic.lock().expect("traffic cache").get(&key) {
             return Ok(t.clone());
         }
@@ -199,6 +229,37 @@ pub struct EpisodeMetrics {
     pub track: Vec<[f64; 2]>,
 }
 
+/// Time spent in each part of `step`, nanoseconds summed over the steps profiled.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StepProfile {
+    pub steps: u64,
+    /// Current lookup and the motion update.
+    pub motion_ns: u64,
+    /// The fuel model call.
+    pub fuel_ns: u64,
+    /// Nearby traffic, DCPA/TCPA, d_safe and the safety term.
+    pub safety_ns: u64,
+    /// Grounding check of the step's leg.
+    pub land_ns: u64,
+    /// Reward, episode end and metrics.
+    pub reward_ns: u64,
+    /// Writing the observation (state vector and image).
+    pub observation_ns: u64,
+}
+
+/// Measures consecutive laps when on; costs nothing when off.
+struct Laps(Option<std::time::Instant>);
+
+impl Laps {
+    fn lap(&mut self, into: &mut u64) {
+        if let Some(t) = self.0.as_mut() {
+            let now = std::time::Instant::now();
+            *into += (now - *t).as_nanos() as u64;
+            *t = now;
+        }
+    }
+}
+
 /// One copy of the environment.
 pub struct NavEnv {
     pub world: Arc<World>,
@@ -212,7 +273,9 @@ pub struct NavEnv {
     pub metrics: EpisodeMetrics,
     near: Vec<u32>,
     in_situation: HashSet<u32>,
+    now_in: HashSet<u32>,
     done: bool,
+    profile: Option<StepProfile>,
 }
 
 /// Sea states of the own ship at the start: heading towards the destination, mid speed.
@@ -248,7 +311,9 @@ impl NavEnv {
             metrics: empty_metrics(0),
             near: Vec::new(),
             in_situation: HashSet::new(),
+            now_in: HashSet::new(),
             done: false,
+            profile: None,
             world,
         })
     }
@@ -270,6 +335,26 @@ impl NavEnv {
         self.done = false;
         self.observe();
         Ok(&self.obs)
+    }
+
+    /// Bytes this copy holds of its own (not the shared world): its observation buffers, the
+    /// episode's metrics and track, and scratch space.
+    pub fn own_bytes(&self) -> usize {
+        std::mem::size_of::<NavEnv>()
+            + self.obs.image.capacity() * 4
+            + self.metrics.track.capacity() * 16
+            + self.near.capacity() * 4
+            + (self.in_situation.capacity() + self.now_in.capacity()) * 8
+    }
+
+    /// Starts (or stops) timing the parts of each step.
+    pub fn set_profiling(&mut self, on: bool) {
+        self.profile = on.then(StepProfile::default);
+    }
+
+    /// The parts' times so far, when profiling.
+    pub fn profile(&self) -> Option<StepProfile> {
+        self.profile
     }
 
     pub fn observation(&self) -> &Observation {
@@ -299,6 +384,8 @@ impl NavEnv {
     pub fn step(&mut self, a: Action) -> Step {
         let w = self.world.clone();
         let s = &w.scenario;
+        let mut prof = self.profile.unwrap_or_default();
+        let mut laps = Laps(self.profile.map(|_| std::time::Instant::now()));
         if self.done {
             return Step {
                 reward: 0.0,
@@ -330,6 +417,8 @@ impl NavEnv {
             .track
             .push([self.state.pos.lat_deg, self.state.pos.lon_deg]);
 
+        laps.lap(&mut prof.motion_ns);
+
         // Fuel.
         let h = self.state.heading_deg.to_radians();
         let along = (cur.u_ms * h.sin() + cur.v_ms * h.cos()) / MS_PER_KN;
@@ -349,6 +438,7 @@ impl NavEnv {
         let fcr = w.fuel.predict_one(&fin).max(0.0);
         let fuel_term = s.reward.fuel_alpha * fcr / s.own_ship.gt;
         self.metrics.afc += fcr * dt_s / 3600.0;
+        laps.lap(&mut prof.fuel_ns);
 
         // Safety: targets within the observation window.
         let own = self.own_kin();
@@ -358,7 +448,8 @@ impl NavEnv {
         let frame = self.traffic.frame(self.k);
         let (mut sum, mut n) = (0.0, 0usize);
         let mut collision = false;
-        let mut now_in = HashSet::new();
+        let mut now_in = std::mem::take(&mut self.now_in);
+        now_in.clear();
         for &i in &near {
             let t = &frame.ships[i as usize];
             let (x, y) = local_nm(own.pos, t.pos);
@@ -396,13 +487,15 @@ impl NavEnv {
             }
         }
         self.near = near;
-        self.in_situation = now_in;
+        self.now_in = std::mem::replace(&mut self.in_situation, now_in);
         let safety = if n > 0 { sum / n as f64 } else { 0.0 };
         self.metrics.ass += safety;
+        laps.lap(&mut prof.safety_ns);
 
         // Reward and episode end.
         let late = self.time_ms > s.deadline_ms();
         let grounded = w.mask.leg_touches_land(prev, self.state.pos, 0.25);
+        laps.lap(&mut prof.land_ns);
         let (mut reward, case) = step_reward(
             &s.reward,
             d_pre,
@@ -443,7 +536,13 @@ impl NavEnv {
             self.metrics.outcome = outcome;
             self.done = true;
         }
+        laps.lap(&mut prof.reward_ns);
         self.observe();
+        laps.lap(&mut prof.observation_ns);
+        if self.profile.is_some() {
+            prof.steps += 1;
+            self.profile = Some(prof);
+        }
         Step {
             reward,
             terminated,
@@ -532,9 +631,18 @@ pub fn render_image(
             (x, y)
         }
     };
-    if s.observation.land_in_occupancy {
-        let nm_per_deg = seaway_core::geo::EARTH_RADIUS_NM.to_radians();
-        let lat_c = own.pos.lat_deg.to_radians().cos();
+    let nm_per_deg = seaway_core::geo::EARTH_RADIUS_NM.to_radians();
+    let lat_c = own.pos.lat_deg.to_radians().cos();
+    // The window's corners reach half·√2 from the centre in any rotation.
+    let reach_lat = half * std::f64::consts::SQRT_2 / nm_per_deg;
+    let reach_lon = reach_lat / lat_c.max(0.1);
+    let window = seaway_core::geo::BBox {
+        lat_min_deg: own.pos.lat_deg - reach_lat,
+        lat_max_deg: own.pos.lat_deg + reach_lat,
+        lon_min_deg: own.pos.lon_deg - reach_lon,
+        lon_max_deg: own.pos.lon_deg + reach_lon,
+    };
+    if s.observation.land_in_occupancy && mask.may_have_land(&window) {
         for row in 0..p {
             for col in 0..p {
                 let (x, y) = (
@@ -551,7 +659,7 @@ pub fn render_image(
                     own.pos.lat_deg + n / nm_per_deg,
                     own.pos.lon_deg + e / (nm_per_deg * lat_c),
                 );
-                if mask.is_land(q) {
+                if mask.is_land_raster(q) {
                     img[row * p + col] = 1.0;
                 }
             }

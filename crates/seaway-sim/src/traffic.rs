@@ -141,6 +141,18 @@ impl TrafficFrames {
         }
     }
 
+    /// Heap bytes held (ships and index of every frame).
+    pub fn heap_bytes(&self) -> usize {
+        self.frames
+            .iter()
+            .map(|f| {
+                f.ships.capacity() * std::mem::size_of::<TargetShip>()
+                    + (f.start.capacity() + f.order.capacity()) * 4
+            })
+            .sum::<usize>()
+            + self.frames.capacity() * std::mem::size_of::<Frame>()
+    }
+
     pub fn len(&self) -> usize {
         self.frames.len()
     }

@@ -26,6 +26,7 @@ impl VecEnv {
     pub fn new(world: Arc<World>, n: usize, seed0: u64) -> Result<VecEnv, EnvError> {
         let p = world.scenario.observation.pixels;
         let img = 3 * p * p;
+        world.prewarm((0..n as u64).map(|i| seed0 + i))?;
         let mut envs = Vec::with_capacity(n);
         for i in 0..n {
             let mut e = NavEnv::new(world.clone())?;

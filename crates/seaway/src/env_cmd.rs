@@ -11,6 +11,7 @@ use seaway_sim::scenario::{CurrentSource, Scenario};
 use seaway_sim::vec_env::VecEnv;
 use serde::Serialize;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Instant;
 
 #[derive(Subcommand)]
@@ -46,8 +47,33 @@ pub struct BenchArgs {
     /// Steps of each copy.
     #[arg(long, default_value_t = 200)]
     pub steps: usize,
+    /// A trained fuel model (from `seaway fuel train`) to call at every step instead of the
+    /// physics formula.
+    #[arg(long)]
+    pub fuel_model: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
+}
+
+/// The scenario's world, with a trained fuel model when one is given.
+pub fn load_world(scenario: &str, fuel_model: Option<&std::path::Path>) -> Result<Arc<World>> {
+    let scn = Scenario::load(scenario)?;
+    Ok(match fuel_model {
+        Some(p) => {
+            let m = seaway_fuel::models::TrainedModel::load(p)
+                .with_context(|| format!("loading the fuel model {}", p.display()))?;
+            World::with_fuel(scn, Box::new(m))?
+        }
+        None => World::new(scn)?,
+    })
+}
+
+/// Peak resident memory of this process, MiB (Linux; `None` elsewhere).
+fn peak_rss_mib() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
 }
 
 #[derive(Args)]
@@ -63,6 +89,9 @@ pub struct EvalArgs {
     /// Curriculum episode index for the arrival threshold ω(e) (default: past the curriculum, ω_f).
     #[arg(long)]
     pub episode: Option<u64>,
+    /// A trained fuel model (from `seaway fuel train`) instead of the physics formula.
+    #[arg(long)]
+    pub fuel_model: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }
@@ -159,53 +188,90 @@ fn currents(a: CurrentsArgs) -> Result<()> {
 }
 
 fn bench(a: BenchArgs) -> Result<()> {
-    let scn = Scenario::load(&a.scenario)?;
-    let world = World::new(scn)?;
+    if a.envs == 0 || a.steps == 0 {
+        bail!("--envs and --steps must be at least 1");
+    }
+    let world = load_world(&a.scenario, a.fuel_model.as_deref())?;
     let t = Instant::now();
     let mut v = VecEnv::new(world.clone(), a.envs, 0)?;
     let setup_s = t.elapsed().as_secs_f64();
     // Every copy steers straight for the destination with a little weave, so episodes run
     // their course (arrivals and groundings reset copies as training would).
     let dest = world.scenario.to();
-    let t = Instant::now();
-    let mut finished = 0usize;
-    for k in 0..a.steps {
-        let actions: Vec<Action> = v
-            .envs
-            .iter()
-            .map(|e| {
+    let mut actions = vec![
+        Action {
+            dpsi_deg: 0.0,
+            stw_kn: 12.0
+        };
+        a.envs
+    ];
+    let mut run = |v: &mut VecEnv, steps: usize| -> Result<usize> {
+        let mut finished = 0usize;
+        for k in 0..steps {
+            for (act, e) in actions.iter_mut().zip(&v.envs) {
                 let want = e.state.pos.bearing_deg(dest);
-                let d = seaway_core::geo::angle_diff_deg(e.state.heading_deg, want)
+                act.dpsi_deg = seaway_core::geo::angle_diff_deg(e.state.heading_deg, want)
                     + if k % 7 == 0 { 10.0 } else { 0.0 };
-                Action {
-                    dpsi_deg: d,
-                    stw_kn: 12.0,
-                }
-            })
-            .collect();
-        v.step(&actions)?;
-        finished += v.finished.len();
-    }
+            }
+            v.step(&actions)?;
+            finished += v.finished.len();
+        }
+        Ok(finished)
+    };
+    let t = Instant::now();
+    let finished = run(&mut v, a.steps)?;
     let secs = t.elapsed().as_secs_f64();
     let steps = a.envs * a.steps;
-    // The floor: writing the observation alone (image rendering) for the same number of steps.
-    let e = &v.envs[0];
-    let mut img = vec![0f32; e.observation().image.len()];
-    let mut near = Vec::new();
-    let t = Instant::now();
-    let n_obs = 20_000usize.min(steps);
-    for i in 0..n_obs {
-        seaway_sim::env::render_image(
-            &mut img,
-            &world.scenario,
-            &world.mask,
-            e.traffic(),
-            i % e.traffic().len(),
-            &e.state,
-            &mut near,
-        );
+
+    // The same run again with each part of the step timed (the timers cost a little, so the
+    // figure above is taken without them).
+    for e in &mut v.envs {
+        e.set_profiling(true);
     }
-    let obs_us = t.elapsed().as_secs_f64() * 1e6 / n_obs as f64;
+    run(&mut v, a.steps)?;
+    let mut p = seaway_sim::env::StepProfile::default();
+    for e in &v.envs {
+        let q = e.profile().unwrap_or_default();
+        p.steps += q.steps;
+        p.motion_ns += q.motion_ns;
+        p.fuel_ns += q.fuel_ns;
+        p.safety_ns += q.safety_ns;
+        p.land_ns += q.land_ns;
+        p.reward_ns += q.reward_ns;
+        p.observation_ns += q.observation_ns;
+    }
+    let us = |ns: u64| ns as f64 / 1e3 / p.steps.max(1) as f64;
+    let parts = serde_json::json!({
+        "motion_and_currents": us(p.motion_ns),
+        "fuel_model": us(p.fuel_ns),
+        "safety_dcpa_tcpa": us(p.safety_ns),
+        "land_check": us(p.land_ns),
+        "reward_and_metrics": us(p.reward_ns),
+        "observation": us(p.observation_ns),
+    });
+
+    // The floor set by the observation itself: clearing one copy's image and copying it into
+    // the batch buffer, on every thread, as a step must at least do.
+    let img_len = v.images.len() / a.envs;
+    let mut scratch: Vec<Vec<f32>> = (0..a.envs).map(|_| vec![0f32; img_len]).collect();
+    let reps = (200_000 / a.envs).max(1);
+    let t = Instant::now();
+    for _ in 0..reps {
+        use rayon::prelude::*;
+        scratch
+            .par_iter_mut()
+            .zip(v.images.par_chunks_mut(img_len))
+            .for_each(|(s, out)| {
+                s.fill(0.0);
+                s[7] = 1.0;
+                out.copy_from_slice(s);
+            });
+    }
+    let floor_steps_per_s = (reps * a.envs) as f64 / t.elapsed().as_secs_f64();
+
+    let per_copy = v.envs.iter().map(|e| e.own_bytes()).sum::<usize>() / a.envs;
+    let shared = world.shared_bytes();
+    let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
     let r = serde_json::json!({
         "scenario": world.scenario.name,
         "envs": a.envs,
@@ -215,22 +281,41 @@ fn bench(a: BenchArgs) -> Result<()> {
         "episodes_finished": finished,
         "threads": rayon::current_num_threads(),
         "setup_s": setup_s,
-        "observation_render_us_one_thread": obs_us,
         "traffic_vessels": world.scenario.traffic.vessels,
+        "traffic_realisations": world.scenario.traffic.seed_pool,
+        "fuel_model": a.fuel_model.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "physics".into()),
+        "step_parts_us_one_thread": parts,
+        "step_us_one_thread": us(p.motion_ns + p.fuel_ns + p.safety_ns + p.land_ns + p.reward_ns + p.observation_ns),
+        "observation_floor_steps_per_s": floor_steps_per_s,
+        "copy_mib": mib(per_copy),
+        "shared_mib": mib(shared),
+        "memory_64_copies_mib": mib(shared + 64 * per_copy),
+        "peak_rss_mib": peak_rss_mib(),
     });
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
+        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
         println!(
-            "{} copies × {} steps of {} ({} traffic vessels): {:.0} steps/s on {} threads",
-            a.envs,
-            a.steps,
-            r["scenario"],
-            r["traffic_vessels"],
-            r["steps_per_s"].as_f64().unwrap_or(0.0),
-            r["threads"]
+            "{} copies × {} steps of {} ({} traffic vessels, fuel: {}): {:.0} steps/s on {} threads",
+            a.envs, a.steps, r["scenario"], r["traffic_vessels"], r["fuel_model"], f("steps_per_s"), r["threads"]
         );
-        println!("observation image alone: {obs_us:.1} µs per step on one thread; setup (traffic, land) {setup_s:.2} s");
+        println!(
+            "one step on one thread: {:.2} µs, of which",
+            f("step_us_one_thread")
+        );
+        for (k, val) in parts.as_object().into_iter().flatten() {
+            println!("  {k:<22} {:.2} µs", val.as_f64().unwrap_or(f64::NAN));
+        }
+        println!(
+            "floor (clear and copy the observation only): {:.0} steps/s",
+            f("observation_floor_steps_per_s")
+        );
+        println!(
+            "memory: {:.2} MiB per copy, {:.1} MiB shared (land, {} traffic realisations); 64 copies {:.0} MiB; peak RSS {:.0} MiB",
+            f("copy_mib"), f("shared_mib"), r["traffic_realisations"], f("memory_64_copies_mib"), f("peak_rss_mib")
+        );
+        println!("setup (land, traffic) {setup_s:.2} s");
     }
     Ok(())
 }
@@ -246,9 +331,8 @@ struct Mean {
 }
 
 pub fn eval(a: EvalArgs) -> Result<()> {
-    let scn = Scenario::load(&a.scenario)?;
-    let episode = a.episode.unwrap_or(scn.curriculum.episodes);
-    let world = World::new(scn)?;
+    let world = load_world(&a.scenario, a.fuel_model.as_deref())?;
+    let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);
     let mut env = NavEnv::new(world.clone())?;
     let mut policy: Box<dyn Policy> = match a.policy.as_str() {
         "straight" => Box::new(Straight),
