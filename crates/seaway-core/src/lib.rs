@@ -4,7 +4,8 @@
 //! - [`time`]: UTC timestamps as Unix milliseconds, parsed from the formats AIS exports use;
 //! - [`land`]: the embedded Natural Earth clip of the default region and a fast land mask;
 //! - [`track`]: vessel static data, ship classes and resampled track points;
-//! - [`io`]: atomic file output (temporary file, then rename).
+//! - [`io`]: atomic file output (temporary file, then rename);
+//! - [`canvas`]: an RGB raster with lines and dots, saved as PNG.
 //!
 //! ```
 //! use seaway_core::geo::LatLon;
@@ -13,6 +14,7 @@
 //! assert!((d - 1.0).abs() < 0.001);
 //! ```
 
+pub mod canvas;
 pub mod geo;
 pub mod io;
 pub mod land;

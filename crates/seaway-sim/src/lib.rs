@@ -7,8 +7,10 @@
 
 pub mod currents;
 pub mod env;
+pub mod gym;
 pub mod motion;
 pub mod policy;
+pub mod render;
 pub mod reward;
 pub mod safety;
 pub mod scenario;

@@ -20,6 +20,30 @@ pub enum EnvCommand {
     Currents(CurrentsArgs),
     /// Benchmark: full environment steps per second with the vectorised environment.
     Bench(BenchArgs),
+    /// Draw the three observation channels and a map of the scene at one step (PNG).
+    Render(RenderArgs),
+}
+
+#[derive(Args)]
+pub struct RenderArgs {
+    #[arg(long, default_value = "case1")]
+    pub scenario: String,
+    /// Traffic seed of the episode.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Steps to sail before drawing (the episode's end, if it comes first).
+    #[arg(long, default_value_t = 0)]
+    pub step: usize,
+    /// Who sails those steps: planner (the sea route) or straight.
+    #[arg(long, default_value = "planner")]
+    pub policy: String,
+    /// Curriculum episode index for ω(e) (default 0, the widest arrival circle).
+    #[arg(long, default_value_t = 0)]
+    pub episode: u64,
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args)]
@@ -100,6 +124,7 @@ pub fn run(c: EnvCommand) -> Result<()> {
     match c {
         EnvCommand::Currents(a) => currents(a),
         EnvCommand::Bench(a) => bench(a),
+        EnvCommand::Render(a) => render(a),
     }
 }
 
@@ -183,6 +208,67 @@ fn currents(a: CurrentsArgs) -> Result<()> {
                 r.lat, r.lon, r.time, r.u_ms, r.v_ms, r.speed_kn, r.dir_to_deg
             );
         }
+    }
+    Ok(())
+}
+
+fn policy_named(name: &str) -> Result<Box<dyn Policy>> {
+    Ok(match name {
+        "straight" => Box::new(Straight),
+        "planner" => Box::new(Planner::default()),
+        p => {
+            bail!("--policy: `{p}` is not straight or planner (trained runs come with the agents)")
+        }
+    })
+}
+
+fn render(a: RenderArgs) -> Result<()> {
+    let world = load_world(&a.scenario, None)?;
+    let mut env = NavEnv::new(world.clone())?;
+    let mut policy = policy_named(&a.policy)?;
+    env.reset(a.seed, a.episode)?;
+    policy.start(&env);
+    let mut outcome = seaway_sim::env::Outcome::Running;
+    while env.k < a.step {
+        let st = env.step(policy.act(&env));
+        if st.terminated || st.truncated {
+            outcome = st.outcome;
+            break;
+        }
+    }
+    let pic = seaway_sim::render::scene(&env);
+    pic.save_png(&a.out)
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    let r = serde_json::json!({
+        "out": a.out.display().to_string(),
+        "scenario": world.scenario.name,
+        "seed": a.seed,
+        "step": env.k,
+        "outcome": outcome,
+        "lat": env.state.pos.lat_deg,
+        "lon": env.state.pos.lon_deg,
+        "width": pic.width,
+        "height": pic.height,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "wrote {} ({}×{}): {} seed {} at step {} ({:.3}°N {:.3}°E){}",
+            a.out.display(),
+            pic.width,
+            pic.height,
+            world.scenario.name,
+            a.seed,
+            env.k,
+            env.state.pos.lat_deg,
+            env.state.pos.lon_deg,
+            if outcome == seaway_sim::env::Outcome::Running {
+                String::new()
+            } else {
+                format!(", episode ended: {outcome:?}")
+            }
+        );
     }
     Ok(())
 }
@@ -334,13 +420,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     let world = load_world(&a.scenario, a.fuel_model.as_deref())?;
     let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);
     let mut env = NavEnv::new(world.clone())?;
-    let mut policy: Box<dyn Policy> = match a.policy.as_str() {
-        "straight" => Box::new(Straight),
-        "planner" => Box::new(Planner::default()),
-        p => {
-            bail!("--policy: `{p}` is not straight or planner (trained runs come with the agents)")
-        }
-    };
+    let mut policy = policy_named(&a.policy)?;
     let mut eps: Vec<EpisodeMetrics> = Vec::new();
     for seed in 0..a.seeds {
         eps.push(run_episode(&mut env, policy.as_mut(), seed, episode)?);

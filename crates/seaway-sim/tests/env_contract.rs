@@ -1,0 +1,211 @@
+//! The environment's contract: the checker passes on every scenario and wrapper, the same
+//! scenario, seed and actions give bit-identical observations and rewards (also across thread
+//! counts of the vectorised environment), and the traffic image of a known scene has its
+//! occupancy, SOG and COG in the right pixels.
+
+use seaway_core::geo::LatLon;
+use seaway_core::track::{Track, TrackPoint, VesselStatic};
+use seaway_sim::env::{render_image, Action, NavEnv, World};
+use seaway_sim::gym::{check_env, AutoReset, Env, EpisodeStats, ResetOptions};
+use seaway_sim::motion::OwnShipState;
+use seaway_sim::scenario::Scenario;
+use seaway_sim::traffic::TrafficFrames;
+use seaway_sim::vec_env::VecEnv;
+
+fn world(case: &str, vessels: usize) -> std::sync::Arc<World> {
+    let mut s = Scenario::named(case).unwrap();
+    s.traffic.vessels = vessels;
+    s.traffic.seed_pool = 4;
+    World::new(s).unwrap()
+}
+
+#[test]
+fn checker_passes_on_every_scenario_and_wrapper() {
+    for case in ["case1", "case2", "case3"] {
+        let w = world(case, 120);
+        let r = check_env(&mut NavEnv::new(w.clone()).unwrap(), 0, 400).unwrap();
+        assert!(
+            r.episodes_ended >= 1,
+            "{case}: no episode ended in 400 steps"
+        );
+        let mut stats = EpisodeStats::new(NavEnv::new(w.clone()).unwrap());
+        check_env(&mut stats, 1, 400).unwrap();
+        let mut auto = AutoReset::new(EpisodeStats::new(NavEnv::new(w).unwrap()), 1);
+        let r = check_env(&mut auto, 2, 400).unwrap();
+        assert!(r.episodes_ended >= 1, "{case}");
+    }
+}
+
+/// Observations (state and image bits) and rewards of an episode driven by a fixed weave.
+fn trace(w: std::sync::Arc<World>, seed: u64) -> (Vec<u32>, Vec<u64>) {
+    let mut env = NavEnv::new(w).unwrap();
+    Env::reset(&mut env, seed, ResetOptions { episode: 3 }).unwrap();
+    let mut bits = Vec::new();
+    let mut rewards = Vec::new();
+    for k in 0..150 {
+        let a = [((k % 9) as f32 - 4.0) * 5.0, 8.0 + (k % 5) as f32];
+        let t = Env::step(&mut env, &a).unwrap();
+        rewards.push(t.reward.to_bits());
+        let o = Env::observation(&env);
+        bits.extend(o.state.iter().map(|v| v.to_bits()));
+        bits.extend(o.image.iter().map(|v| v.to_bits()));
+        if t.done() {
+            break;
+        }
+    }
+    (bits, rewards)
+}
+
+#[test]
+fn same_scenario_seed_and_actions_are_bit_identical() {
+    // Two worlds built independently: nothing may depend on construction order or addresses.
+    let a = trace(world("case2", 200), 5);
+    let b = trace(world("case2", 200), 5);
+    assert_eq!(a.1, b.1, "rewards");
+    assert!(a.0 == b.0, "observations differ");
+    // Another seed plays other traffic.
+    let w = world("case2", 200);
+    let first_ship = |seed| {
+        let mut env = NavEnv::new(w.clone()).unwrap();
+        env.reset(seed, 0).unwrap();
+        env.traffic().frame(0).ships[0].pos
+    };
+    assert_ne!(first_ship(5), first_ship(6));
+    assert_eq!(
+        first_ship(5),
+        first_ship(9),
+        "seeds 5 and 9 share a realisation of the pool of 4"
+    );
+
+    // The vectorised environment gives the same on one thread as on two.
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut v = VecEnv::new(world("case1", 150), 6, 0).unwrap();
+            let mut out = Vec::new();
+            for k in 0..160 {
+                let acts: Vec<Action> = (0..6)
+                    .map(|i| Action {
+                        dpsi_deg: ((k + i) % 7) as f64 * 3.0 - 9.0,
+                        stw_kn: 9.0 + i as f64,
+                    })
+                    .collect();
+                v.step(&acts).unwrap();
+                out.extend(v.rewards.iter().map(|r| r.to_bits()));
+                out.extend(v.images.iter().step_by(97).map(|x| x.to_bits() as u64));
+                out.extend(v.states.iter().map(|x| x.to_bits() as u64));
+            }
+            out
+        })
+    };
+    assert!(run(1) == run(2), "thread count changed the results");
+}
+
+fn target(lat: f64, lon: f64, sog_kn: f64, cog_deg: f64) -> Track {
+    Track {
+        track_id: 1,
+        mmsi: 1,
+        vessel: VesselStatic {
+            length_m: Some(180.0),
+            beam_m: Some(28.0),
+            ..Default::default()
+        },
+        points: (0..3)
+            .map(|k| TrackPoint {
+                time_ms: k * 3_600_000,
+                lat_deg: lat,
+                lon_deg: lon,
+                sog_kn,
+                cog_deg,
+                heading_deg: None,
+            })
+            .collect(),
+    }
+}
+
+#[test]
+fn known_scene_rasterises_to_hand_computed_pixels() {
+    let mut s = Scenario::named("case1").unwrap();
+    let p = s.observation.pixels;
+    assert_eq!((p, s.observation.window_nm), (64, 10.0));
+    let px_nm = 10.0 / 64.0;
+    // Open sea far from land; a target 2 nm north and 1 nm east of the own ship.
+    let own_pos = LatLon::new(4.0, 84.0);
+    let t_pos = own_pos.destination(0.0, 2.0).destination(90.0, 1.0);
+    let frames = TrafficFrames::build(
+        &[target(t_pos.lat_deg, t_pos.lon_deg, 15.0, 180.0)],
+        0,
+        600_000,
+        3,
+        s.region.bbox(),
+    );
+    let mask = seaway_core::land::Land::embedded().mask(s.region.bbox(), 0.01);
+    let own = OwnShipState {
+        pos: own_pos,
+        heading_deg: 90.0,
+        stw_kn: 12.0,
+        sog_kn: 12.0,
+        cog_deg: 90.0,
+    };
+    let mut img = vec![0f32; 3 * p * p];
+    let mut near = Vec::new();
+    let on = |img: &[f32]| {
+        (0..p * p)
+            .filter(|&i| img[i] > 0.0)
+            .map(|i| (i / p, i % p))
+            .collect::<Vec<_>>()
+    };
+
+    // North-up: column (1 + 5) / px, row (5 − 2) / px.
+    render_image(&mut img, &s, &mask, &frames, 1, &own, &mut near);
+    let (row, col) = ((3.0 / px_nm) as usize, (6.0 / px_nm) as usize);
+    assert_eq!((row, col), (19, 38));
+    assert_eq!(on(&img), vec![(row, col)]);
+    let at = row * p + col;
+    assert_eq!(img[p * p + at], 0.5, "SOG 15 kn / 30 kn");
+    assert_eq!(img[2 * p * p + at], 1.0, "COG 180°: (1 − cos 180°) / 2");
+    assert_eq!(img.iter().filter(|v| **v != 0.0).count(), 3);
+
+    // Heading-up with the own ship heading east: the target lies 2 nm to port, 1 nm ahead, and
+    // its course is 90° relative.
+    s.observation.heading_up = true;
+    render_image(&mut img, &s, &mask, &frames, 1, &own, &mut near);
+    let (row, col) = ((4.0 / px_nm) as usize, (3.0 / px_nm) as usize);
+    assert_eq!(on(&img), vec![(row, col)]);
+    let at = row * p + col;
+    assert!((img[2 * p * p + at] - 0.5).abs() < 1e-6);
+
+    // Off Colombo the occupancy channel shows the land, pixel by pixel as the coastline says.
+    s.observation.heading_up = false;
+    let coast = OwnShipState {
+        pos: LatLon::new(6.93, 79.80),
+        ..own
+    };
+    let none = TrafficFrames::build(&[], 0, 600_000, 3, s.region.bbox());
+    render_image(&mut img, &s, &mask, &none, 1, &coast, &mut near);
+    let land = seaway_core::land::Land::embedded();
+    let nm_per_deg = 60.0;
+    let (mut agree, mut land_px) = (0, 0);
+    for r in 0..p {
+        for c in 0..p {
+            let e = (c as f64 + 0.5) * px_nm - 5.0;
+            let n = 5.0 - (r as f64 + 0.5) * px_nm;
+            let q = LatLon::new(
+                coast.pos.lat_deg + n / nm_per_deg,
+                coast.pos.lon_deg + e / (nm_per_deg * coast.pos.lat_deg.to_radians().cos()),
+            );
+            let exact = land.contains(q);
+            land_px += exact as usize;
+            agree += (exact == (img[r * p + c] == 1.0)) as usize;
+        }
+    }
+    assert!(land_px > 200 && land_px < 3000, "{land_px} land pixels");
+    assert!(
+        agree as f64 >= 0.98 * (p * p) as f64,
+        "{agree} of {} agree",
+        p * p
+    );
+}
