@@ -16,10 +16,11 @@ pub trait Policy {
     fn act(&mut self, env: &NavEnv) -> Action;
 }
 
-/// The speed that covers `remaining_nm` by the deadline (5 % margin), within the ship's range.
+/// The speed that covers `remaining_nm` two steps before the deadline (so that arrival, which
+/// is judged at step boundaries, lands before it), within the ship's range.
 fn deadline_speed(env: &NavEnv, remaining_nm: f64) -> f64 {
     let s = &env.world.scenario;
-    let left_h = (s.deadline_ms() - env.time_ms) as f64 / 3.6e6;
+    let left_h = (s.deadline_ms() - env.time_ms) as f64 / 3.6e6 - 2.0 * s.time.step_min / 60.0;
     let v = if left_h > 0.05 {
         1.05 * remaining_nm / left_h
     } else {
