@@ -6,7 +6,7 @@
 //! C×H×W image), so vectorised callers copy straight into their own batch buffers.
 //! Actions are in the environment's physical units, within [`Env::action_space`].
 
-use crate::env::{Action, EnvError, NavEnv, Outcome};
+use crate::env::{Action, EnvError, EpisodeMetrics, NavEnv, Outcome};
 use serde::Serialize;
 
 /// A box of `low..=high` per element.
@@ -109,9 +109,17 @@ pub trait Env: Send {
     /// One step; `action` has `action_space().dim()` elements and is clipped to the space.
     fn step(&mut self, action: &[f32]) -> Result<Transition, EnvError>;
     fn observation(&self) -> ObsRef<'_>;
+    /// The navigation metrics of the episode so far (AR, AFC, ASS, arrival, …), for
+    /// environments that keep them.
+    fn episode_metrics(&self) -> Option<EpisodeMetrics> {
+        None
+    }
 }
 
 impl<E: Env + ?Sized> Env for Box<E> {
+    fn episode_metrics(&self) -> Option<EpisodeMetrics> {
+        (**self).episode_metrics()
+    }
     fn observation_space(&self) -> ObservationSpace {
         (**self).observation_space()
     }
@@ -179,6 +187,9 @@ impl Env for NavEnv {
             },
         })
     }
+    fn episode_metrics(&self) -> Option<EpisodeMetrics> {
+        Some(self.metrics.clone())
+    }
     fn observation(&self) -> ObsRef<'_> {
         let o = NavEnv::observation(self);
         ObsRef {
@@ -206,6 +217,9 @@ impl<E: Env> EpisodeStats<E> {
 }
 
 impl<E: Env> Env for EpisodeStats<E> {
+    fn episode_metrics(&self) -> Option<EpisodeMetrics> {
+        self.inner.episode_metrics()
+    }
     fn observation_space(&self) -> ObservationSpace {
         self.inner.observation_space()
     }
@@ -261,6 +275,9 @@ impl<E: Env> AutoReset<E> {
 }
 
 impl<E: Env> Env for AutoReset<E> {
+    fn episode_metrics(&self) -> Option<EpisodeMetrics> {
+        self.inner.episode_metrics()
+    }
     fn observation_space(&self) -> ObservationSpace {
         self.inner.observation_space()
     }

@@ -103,8 +103,11 @@ fn peak_rss_mib() -> Option<f64> {
 #[derive(Args)]
 pub struct EvalArgs {
     /// A reference policy: straight or planner.
+    #[arg(long, required_unless_present = "run", conflicts_with = "run")]
+    pub policy: Option<String>,
+    /// A trained run folder (from `seaway train`): its greedy policy.
     #[arg(long)]
-    pub policy: String,
+    pub run: Option<PathBuf>,
     #[arg(long, default_value = "case1")]
     pub scenario: String,
     /// Episodes, with traffic seeds 0, 1, …
@@ -420,11 +423,25 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     let world = load_world(&a.scenario, a.fuel_model.as_deref())?;
     let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);
     let mut env = NavEnv::new(world.clone())?;
-    let mut policy = policy_named(&a.policy)?;
-    let mut eps: Vec<EpisodeMetrics> = Vec::new();
-    for seed in 0..a.seeds {
-        eps.push(run_episode(&mut env, policy.as_mut(), seed, episode)?);
-    }
+    let seeds: Vec<u64> = (0..a.seeds).collect();
+    let (eps, label): (Vec<EpisodeMetrics>, String) = match (&a.run, &a.policy) {
+        (Some(run), _) => {
+            let r = seaway_learn::train::load_run(run)?;
+            (
+                seaway_learn::train::evaluate(&r.ppo, world.clone(), &seeds, episode)?,
+                format!("{} ({})", run.display(), r.config.algo),
+            )
+        }
+        (None, Some(p)) => {
+            let mut policy = policy_named(p)?;
+            let mut eps = Vec::new();
+            for &seed in &seeds {
+                eps.push(run_episode(&mut env, policy.as_mut(), seed, episode)?);
+            }
+            (eps, p.clone())
+        }
+        (None, None) => bail!("give --policy straight|planner or --run runs/NAME"),
+    };
     let n = eps.len().max(1) as f64;
     let cpas: Vec<f64> = eps.iter().filter_map(|e| e.min_cpa_nm).collect();
     let mean = Mean {
@@ -439,13 +456,13 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &serde_json::json!({"scenario": world.scenario.name, "policy": a.policy, "episodes": eps, "mean": mean})
+                &serde_json::json!({"scenario": world.scenario.name, "policy": label, "episodes": eps, "mean": mean})
             )?
         );
     } else {
         println!(
             "{} on {} ({} seeds, ω = {:.1} nm)",
-            a.policy,
+            label,
             world.scenario.name,
             a.seeds,
             world.scenario.curriculum.omega_nm(episode)

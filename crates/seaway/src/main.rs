@@ -5,6 +5,7 @@ mod ais_cmd;
 mod demo;
 mod env_cmd;
 mod fuel_cmd;
+mod train_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -27,8 +28,13 @@ enum Command {
     /// The navigation environment: currents at points, speed benchmark.
     #[command(subcommand)]
     Env(env_cmd::EnvCommand),
-    /// Evaluate a policy on a scenario over several traffic seeds.
+    /// Evaluate a reference policy or a trained run on a scenario over several traffic seeds.
     Eval(env_cmd::EvalArgs),
+    /// Train an agent on a scenario into a run folder (or resume one).
+    Train(train_cmd::TrainArgs),
+    /// Learning benchmarks.
+    #[command(subcommand)]
+    Bench(train_cmd::BenchCommand),
     /// Run the whole pipeline on the embedded defaults and say what it did.
     Demo(demo::DemoArgs),
 }
@@ -47,6 +53,8 @@ fn main() -> ExitCode {
         Command::Fuel(c) => fuel_cmd::run(c),
         Command::Env(c) => env_cmd::run(c),
         Command::Eval(a) => env_cmd::eval(a),
+        Command::Train(a) => train_cmd::run_train(a),
+        Command::Bench(c) => train_cmd::run_bench(c),
         Command::Demo(a) => demo::run(a),
     };
     match res {

@@ -1,0 +1,285 @@
+//! `seaway train` and `seaway bench ppo`.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use seaway_learn::envs::{Envs, Finished};
+use seaway_learn::nets::NetConfig;
+use seaway_learn::ppo::{update_rng, Ppo, PpoConfig, UpdateStats};
+use seaway_learn::train::{default_nav_ppo, new_run_config, train, Progress, RunState};
+use seaway_sim::env::{NavEnv, World};
+use seaway_sim::gym::Env;
+use seaway_sim::scenario::Scenario;
+use std::collections::VecDeque;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args)]
+pub struct TrainArgs {
+    /// ppo (the paper's CRL with the curriculum on); a2c, ddpg and abddqn are refused for now.
+    #[arg(long, default_value = "ppo")]
+    pub algo: String,
+    /// Train with ω fixed at ω_f (the paper's "CRL w/o CL").
+    #[arg(long)]
+    pub no_curriculum: bool,
+    #[arg(long, default_value = "case1")]
+    pub scenario: String,
+    /// Finished episodes to train for.
+    #[arg(long, default_value_t = 1000)]
+    pub episodes: u64,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Environment copies stepped together.
+    #[arg(long)]
+    pub envs: Option<usize>,
+    /// Steps per copy between updates.
+    #[arg(long)]
+    pub n_steps: Option<usize>,
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    #[arg(long)]
+    pub learning_rate: Option<f64>,
+    /// The run folder (config.json, episodes.csv, checkpoints).
+    #[arg(long, required_unless_present = "resume")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in this folder from its latest checkpoint.
+    #[arg(long, conflicts_with_all = ["out", "scenario", "episodes", "no_curriculum"])]
+    pub resume: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A progress line: episode, recent reward and arrival rate, steps/s.
+struct Bar {
+    total: u64,
+    recent: VecDeque<(f64, bool)>,
+    last_print: Instant,
+    start: Instant,
+    steps0: u64,
+    tty: bool,
+    quiet: bool,
+}
+
+impl Progress for Bar {
+    fn episode(&mut self, _k: u64, f: &Finished) {
+        let arrived = f.metrics.as_ref().is_some_and(|m| m.arrived);
+        self.recent.push_back((f.episode_return, arrived));
+        if self.recent.len() > 20 {
+            self.recent.pop_front();
+        }
+    }
+    fn update(&mut self, s: &RunState, _u: &UpdateStats) {
+        if self.quiet
+            || (self.last_print.elapsed().as_secs_f64() < 2.0 && s.episodes_finished < self.total)
+        {
+            return;
+        }
+        self.last_print = Instant::now();
+        let n = self.recent.len().max(1) as f64;
+        let r = self.recent.iter().map(|x| x.0).sum::<f64>() / n;
+        let a = self.recent.iter().filter(|x| x.1).count() as f64 / n;
+        let sps = (s.env_steps - self.steps0) as f64 / self.start.elapsed().as_secs_f64();
+        let width = 30usize;
+        let done = ((s.episodes_finished.min(self.total) as f64 / self.total.max(1) as f64)
+            * width as f64) as usize;
+        let line = format!(
+            "[{}{}] episode {}/{}  reward {:.1}  arrival {:.0} %  {:.0} steps/s  {:.0} s",
+            "#".repeat(done),
+            "-".repeat(width - done),
+            s.episodes_finished.min(self.total),
+            self.total,
+            r,
+            a * 100.0,
+            sps,
+            s.wall_s
+        );
+        if self.tty {
+            eprint!("\r{line}");
+        } else {
+            eprintln!("{line}");
+        }
+    }
+}
+
+pub fn run_train(a: TrainArgs) -> Result<()> {
+    let (dir, resume) = match (&a.resume, &a.out) {
+        (Some(d), _) => (d.clone(), true),
+        (None, Some(d)) => (d.clone(), false),
+        _ => bail!("give --out runs/NAME, or --resume runs/NAME"),
+    };
+    if !resume {
+        let scenario = Scenario::load(&a.scenario)?;
+        let mut ppo = default_nav_ppo();
+        if let Some(v) = a.envs {
+            ppo.n_envs = v;
+        }
+        if let Some(v) = a.n_steps {
+            ppo.n_steps = v;
+        }
+        if let Some(v) = a.batch_size {
+            ppo.batch_size = v;
+        }
+        if let Some(v) = a.epochs {
+            ppo.epochs = v;
+        }
+        if let Some(v) = a.learning_rate {
+            ppo.learning_rate = v;
+        }
+        if ppo.n_envs == 0 || ppo.n_steps == 0 || ppo.batch_size == 0 || ppo.epochs == 0 {
+            bail!("--envs, --n-steps, --batch-size and --epochs must be at least 1");
+        }
+        let cfg = new_run_config(&a.algo, scenario, !a.no_curriculum, a.episodes, a.seed, ppo)?;
+        if dir.join("config.json").exists() {
+            bail!(
+                "{} already holds a run (continue it with --resume {0}, or pick another --out)",
+                dir.display()
+            );
+        }
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        seaway_core::io::write_atomic(dir.join("config.json"), &serde_json::to_vec_pretty(&cfg)?)
+            .with_context(|| format!("writing {}", dir.join("config.json").display()))?;
+    }
+    let total: u64 = {
+        let t = std::fs::read_to_string(dir.join("config.json"))
+            .with_context(|| format!("{}: not a run folder", dir.display()))?;
+        let v: serde_json::Value = serde_json::from_str(&t)?;
+        v["episodes"].as_u64().unwrap_or(0)
+    };
+    let mut bar = Bar {
+        total,
+        recent: VecDeque::new(),
+        last_print: Instant::now(),
+        start: Instant::now(),
+        steps0: 0,
+        tty: std::io::stderr().is_terminal(),
+        quiet: a.json,
+    };
+    let t = Instant::now();
+    let st = train(&dir, resume, &mut bar)?;
+    if bar.tty && !a.json {
+        eprintln!();
+    }
+    let r = serde_json::json!({
+        "run": dir.display().to_string(),
+        "episodes": st.episodes_finished.min(total),
+        "updates": st.updates,
+        "env_steps": st.env_steps,
+        "wall_s": st.wall_s,
+        "this_session_s": t.elapsed().as_secs_f64(),
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "trained {}: {} episodes, {} updates, {} env steps in {:.0} s (config, episodes.csv and checkpoint in {0})",
+            dir.display(),
+            r["episodes"],
+            st.updates,
+            st.env_steps,
+            st.wall_s
+        );
+    }
+    Ok(())
+}
+
+#[derive(Subcommand)]
+pub enum BenchCommand {
+    /// PPO training throughput on case1 with the paper's network: env steps/s including the
+    /// updates, and the update alone (samples/s).
+    Ppo(PpoBenchArgs),
+}
+
+#[derive(Args)]
+pub struct PpoBenchArgs {
+    #[arg(long, default_value_t = 2048)]
+    pub n_steps: usize,
+    #[arg(long, default_value_t = 256)]
+    pub batch_size: usize,
+    #[arg(long, default_value_t = 10)]
+    pub epochs: usize,
+    /// Environment copies (SB3's default is one).
+    #[arg(long, default_value_t = 1)]
+    pub envs: usize,
+    /// Rollout-and-update cycles to time.
+    #[arg(long, default_value_t = 1)]
+    pub rollouts: usize,
+    #[arg(long, default_value = "case1")]
+    pub scenario: String,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run_bench(c: BenchCommand) -> Result<()> {
+    let BenchCommand::Ppo(a) = c;
+    if a.n_steps == 0 || a.batch_size == 0 || a.epochs == 0 || a.envs == 0 || a.rollouts == 0 {
+        bail!("--n-steps, --batch-size, --epochs, --envs and --rollouts must be at least 1");
+    }
+    let world = World::new(Scenario::load(&a.scenario)?)?;
+    let p = world.scenario.observation.pixels;
+    let cfg = PpoConfig {
+        n_envs: a.envs,
+        n_steps: a.n_steps,
+        batch_size: a.batch_size,
+        epochs: a.epochs,
+        ..PpoConfig::default()
+    };
+    let mut ppo = Ppo::new(cfg, NetConfig::new(9, Some([3, p, p])), 2, 0);
+    let w = world.clone();
+    let mut envs = Envs::new(
+        a.envs,
+        || Ok(Box::new(NavEnv::new(w.clone())?) as Box<dyn Env>),
+        0,
+        0,
+        0,
+    )?;
+    let (mut collect_s, mut update_s, mut samples, mut steps) = (0.0, 0.0, 0usize, 0usize);
+    let t_all = Instant::now();
+    for k in 0..a.rollouts {
+        let mut rng = update_rng(0, k as u64);
+        let t = Instant::now();
+        let r = ppo.collect(&mut envs, &mut rng, |_| {})?;
+        collect_s += t.elapsed().as_secs_f64();
+        steps += r.log_probs.len();
+        let t = Instant::now();
+        let u = ppo.update(&r, &mut rng);
+        update_s += t.elapsed().as_secs_f64();
+        samples += u.samples;
+    }
+    let total_s = t_all.elapsed().as_secs_f64();
+    let r = serde_json::json!({
+        "env_steps_per_s": steps as f64 / total_s,
+        "update_samples_per_s": samples as f64 / update_s,
+        "collect_steps_per_s": steps as f64 / collect_s,
+        "n_steps": a.n_steps,
+        "batch_size": a.batch_size,
+        "epochs": a.epochs,
+        "envs": a.envs,
+        "rollouts": a.rollouts,
+        "env_steps": steps,
+        "update_samples": samples,
+        "collect_s": collect_s,
+        "update_s": update_s,
+        "total_s": total_s,
+        "threads": rayon::current_num_threads(),
+        "backend": if cfg!(feature = "cuda") { "burn cuda" } else { "burn flex (CPU)" },
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "PPO on {} ({} env × {} steps, batch {}, {} epochs, {}): {:.1} env steps/s end to end; update {:.0} samples/s; rollout {:.0} steps/s",
+            world.scenario.name,
+            a.envs,
+            a.n_steps,
+            a.batch_size,
+            a.epochs,
+            r["backend"].as_str().unwrap_or(""),
+            r["env_steps_per_s"].as_f64().unwrap_or(0.0),
+            r["update_samples_per_s"].as_f64().unwrap_or(0.0),
+            r["collect_steps_per_s"].as_f64().unwrap_or(0.0),
+        );
+    }
+    Ok(())
+}
