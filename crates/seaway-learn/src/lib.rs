@@ -10,6 +10,7 @@
 
 pub mod envs;
 pub mod nets;
+pub mod offpolicy;
 pub mod ppo;
 pub mod train;
 

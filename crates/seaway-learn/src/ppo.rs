@@ -32,6 +32,14 @@ pub struct PpoConfig {
     pub max_grad_norm: f32,
     /// Initial log standard deviation of the Gaussian policy, in the unit action box.
     pub log_std_init: f32,
+    /// Normalise advantages per minibatch (PPO yes, A2C no).
+    pub normalize_advantage: bool,
+    /// `adam` (PPO) or `rmsprop` (A2C, as SB3 and the A2C paper use).
+    pub optimizer: String,
+    /// Divide rewards by the running standard deviation of the discounted return (SB3's
+    /// `VecNormalize(norm_reward=True)`), clipped to ±10: the navigation reward spans
+    /// −20 … +30 per step, which a value function learns poorly unscaled.
+    pub normalize_reward: bool,
 }
 
 impl Default for PpoConfig {
@@ -49,6 +57,29 @@ impl Default for PpoConfig {
             vf_coef: 0.5,
             max_grad_norm: 0.5,
             log_std_init: 0.0,
+            normalize_advantage: true,
+            optimizer: "adam".into(),
+            normalize_reward: false,
+        }
+    }
+}
+
+impl PpoConfig {
+    /// A2C (synchronous advantage actor-critic) as the same code runs it: one gradient step per
+    /// short rollout on the whole batch, no advantage normalisation, GAE with λ = 1 (plain
+    /// n-step returns), RMSprop — SB3's A2C defaults. With one epoch on the full batch the
+    /// clipped ratio is exactly 1, so the surrogate's gradient is A2C's policy gradient.
+    pub fn a2c(n_envs: usize) -> Self {
+        Self {
+            n_envs,
+            n_steps: 5,
+            batch_size: 5 * n_envs,
+            epochs: 1,
+            learning_rate: 7e-4,
+            gae_lambda: 1.0,
+            normalize_advantage: false,
+            optimizer: "rmsprop".into(),
+            ..Self::default()
         }
     }
 }
@@ -88,6 +119,40 @@ pub fn gae(
     (adv, ret)
 }
 
+/// Running mean and variance (Chan et al.'s parallel update), as SB3's `RunningMeanStd`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunningStat {
+    pub mean: f64,
+    pub var: f64,
+    pub count: f64,
+}
+
+impl Default for RunningStat {
+    fn default() -> Self {
+        Self {
+            mean: 0.0,
+            var: 1.0,
+            count: 1e-4,
+        }
+    }
+}
+
+impl RunningStat {
+    pub fn update(&mut self, xs: &[f64]) {
+        if xs.is_empty() {
+            return;
+        }
+        let n = xs.len() as f64;
+        let m = xs.iter().sum::<f64>() / n;
+        let v = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n;
+        let delta = m - self.mean;
+        let tot = self.count + n;
+        self.mean += delta * n / tot;
+        self.var = (self.var * self.count + v * n + delta * delta * self.count * n / tot) / tot;
+        self.count = tot;
+    }
+}
+
 /// What one rollout held.
 #[derive(Debug, Clone, Default)]
 pub struct Rollout {
@@ -124,6 +189,9 @@ pub struct Ppo {
     pub optim: ModuleOptimizer,
     pub device: Device,
     spare: Option<ActorCritic>,
+    /// Statistics of the discounted return, for reward normalisation (checkpointed).
+    pub return_stat: RunningStat,
+    discounted: Vec<f64>,
 }
 
 impl Ppo {
@@ -136,6 +204,8 @@ impl Ppo {
         };
         let spare = Some(tiny_model(&device));
         Ppo {
+            return_stat: RunningStat::default(),
+            discounted: Vec::new(),
             spare,
             optim: optimiser(&cfg),
             cfg,
@@ -178,7 +248,7 @@ impl Ppo {
 
     /// Runs `n_steps` steps of every copy with the current policy.
     pub fn collect(
-        &self,
+        &mut self,
         envs: &mut Envs,
         rng: &mut rand::rngs::StdRng,
         mut on_finished: impl FnMut(&crate::envs::Finished),
@@ -207,6 +277,20 @@ impl Ppo {
             r.values.extend_from_slice(&values);
             envs.step_unit(&clipped)?;
             let mut rewards = envs.rewards.clone();
+            if self.cfg.normalize_reward {
+                self.discounted.resize(n, 0.0);
+                for (d, &rw) in self.discounted.iter_mut().zip(&rewards) {
+                    *d = *d * self.cfg.gamma + rw as f64;
+                }
+                self.return_stat.update(&self.discounted);
+                let scale = 1.0 / (self.return_stat.var + 1e-8).sqrt();
+                for (i, rw) in rewards.iter_mut().enumerate() {
+                    *rw = ((*rw as f64) * scale).clamp(-10.0, 10.0) as f32;
+                    if envs.terminated[i] || envs.truncated[i] {
+                        self.discounted[i] = 0.0;
+                    }
+                }
+            }
             // Bootstrap truncated episodes from the value of the observation that ended them.
             let trunc: Vec<usize> = (0..n).filter(|&i| envs.final_obs[i].is_some()).collect();
             if !trunc.is_empty() {
@@ -275,7 +359,7 @@ impl Ppo {
                     ret.push(r.returns[k]);
                 }
                 // Advantages normalised per minibatch, as SB3 does.
-                if adv.len() > 1 {
+                if self.cfg.normalize_advantage && adv.len() > 1 {
                     let m = adv.iter().sum::<f32>() / adv.len() as f32;
                     let var =
                         adv.iter().map(|x| (x - m) * (x - m)).sum::<f32>() / (adv.len() - 1) as f32;
@@ -351,13 +435,23 @@ impl Ppo {
     }
 }
 
-/// The optimiser of the configuration: Adam with per-tensor gradient-norm clipping.
+/// The optimiser of the configuration (Adam or RMSprop) with per-tensor gradient-norm
+/// clipping.
 pub fn optimiser(cfg: &PpoConfig) -> ModuleOptimizer {
-    AdamConfig::new()
-        .with_grad_clipping(Some(burn::grad_clipping::GradientClippingConfig::Norm(
-            cfg.max_grad_norm,
-        )))
-        .init()
+    let clip = Some(burn::grad_clipping::GradientClippingConfig::Norm(
+        cfg.max_grad_norm,
+    ));
+    if cfg.optimizer == "rmsprop" {
+        // SB3's A2C: α = 0.99, ε = 1e-5, no momentum.
+        burn::optim::RmsPropConfig::new()
+            .with_alpha(0.99)
+            .with_momentum(0.0)
+            .with_epsilon(1e-5)
+            .with_grad_clipping(clip)
+            .init()
+    } else {
+        AdamConfig::new().with_grad_clipping(clip).init()
+    }
 }
 
 /// A one-unit model that stands in while the optimiser owns the real one.

@@ -64,6 +64,9 @@ pub struct RunConfig {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct RunState {
     pub updates: u64,
+    /// Reward-normalisation statistics of the agent at the checkpoint.
+    #[serde(default)]
+    pub return_stat: crate::ppo::RunningStat,
     pub env_steps: u64,
     pub episodes_finished: u64,
     pub episodes_started: u64,
@@ -81,7 +84,20 @@ pub fn default_nav_ppo() -> PpoConfig {
         gamma: 0.99,
         ent_coef: 0.0,
         log_std_init: -0.5,
+        normalize_reward: true,
         ..PpoConfig::default()
+    }
+}
+
+/// The default settings of `algo` on the navigation task.
+pub fn default_nav_config(algo: &str) -> PpoConfig {
+    match algo {
+        "a2c" => PpoConfig {
+            log_std_init: -0.5,
+            normalize_reward: true,
+            ..PpoConfig::a2c(8)
+        },
+        _ => default_nav_ppo(),
     }
 }
 
@@ -108,9 +124,9 @@ pub fn new_run_config(
     seed: u64,
     ppo: PpoConfig,
 ) -> Result<RunConfig, TrainError> {
-    if algo != "ppo" {
+    if algo != "ppo" && algo != "a2c" {
         return Err(TrainError::Config(format!(
-            "--algo {algo}: only ppo trains in this version (a2c, ddpg and abddqn are not built yet)"
+            "--algo {algo}: ppo and a2c train in this version (ddpg and abddqn are not built yet)"
         )));
     }
     let p = scenario.observation.pixels;
@@ -180,6 +196,7 @@ pub fn train(
     if resume {
         if let Some(ck) = latest_checkpoint(dir)? {
             state = load_checkpoint(&ck, &mut ppo)?;
+            ppo.return_stat = state.return_stat;
         }
         truncate_csv(&csv_path, state.episodes_finished.min(cfg.episodes))?;
     } else {
@@ -226,6 +243,7 @@ pub fn train(
         state.episodes_finished = envs.episodes_finished;
         state.episodes_started = envs.episodes_started;
         state.wall_s = wall0 + t0.elapsed().as_secs_f64();
+        state.return_stat = ppo.return_stat;
         progress.update(&state, &stats);
         if state.updates % cfg.checkpoint_every.max(1) == 0
             || state.episodes_finished >= cfg.episodes

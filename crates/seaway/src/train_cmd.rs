@@ -5,7 +5,7 @@ use clap::{Args, Subcommand};
 use seaway_learn::envs::{Envs, Finished};
 use seaway_learn::nets::NetConfig;
 use seaway_learn::ppo::{update_rng, Ppo, PpoConfig, UpdateStats};
-use seaway_learn::train::{default_nav_ppo, new_run_config, train, Progress, RunState};
+use seaway_learn::train::{default_nav_config, new_run_config, train, Progress, RunState};
 use seaway_sim::env::{NavEnv, World};
 use seaway_sim::gym::Env;
 use seaway_sim::scenario::Scenario;
@@ -16,7 +16,8 @@ use std::time::Instant;
 
 #[derive(Args)]
 pub struct TrainArgs {
-    /// ppo (the paper's CRL with the curriculum on); a2c, ddpg and abddqn are refused for now.
+    /// ppo (the paper's CRL with the curriculum on) or a2c (CL-A2C); ddpg and abddqn are
+    /// refused for now.
     #[arg(long, default_value = "ppo")]
     pub algo: String,
     /// Train with ω fixed at ω_f (the paper's "CRL w/o CL").
@@ -111,7 +112,7 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
     };
     if !resume {
         let scenario = Scenario::load(&a.scenario)?;
-        let mut ppo = default_nav_ppo();
+        let mut ppo = default_nav_config(&a.algo);
         if let Some(v) = a.envs {
             ppo.n_envs = v;
         }
