@@ -156,10 +156,12 @@ impl Replay {
         };
         for j in 0..n {
             let k = rng.random_range(0..self.len);
-            b.states.extend_from_slice(&self.states[k * sd..(k + 1) * sd]);
+            b.states
+                .extend_from_slice(&self.states[k * sd..(k + 1) * sd]);
             b.next_states
                 .extend_from_slice(&self.next_states[k * sd..(k + 1) * sd]);
-            b.actions.extend_from_slice(&self.actions[k * ad..(k + 1) * ad]);
+            b.actions
+                .extend_from_slice(&self.actions[k * ad..(k + 1) * ad]);
             b.rewards.push(self.rewards[k]);
             b.terminal.push(if self.terminal[k] { 1.0 } else { 0.0 });
             self.images[k].write_into(&mut b.images[j * il..(j + 1) * il]);
@@ -352,6 +354,20 @@ impl Ddpg {
         }
     }
 
+    /// Online and target networks: (actor, critic, actor target, critic target).
+    pub fn networks(&self) -> (&DetActor, &QCritic, &DetActor, &QCritic) {
+        (&self.actor, &self.critic, &self.actor_t, &self.critic_t)
+    }
+    pub fn set_networks(&mut self, a: DetActor, c: QCritic, at: DetActor, ct: QCritic) {
+        (self.actor, self.critic, self.actor_t, self.critic_t) = (a, c, at, ct);
+    }
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    pub fn set_steps(&mut self, s: u64) {
+        self.steps = s;
+    }
+
     /// The actor's actions (unit box), without noise.
     pub fn greedy(&self, states: &[f32], images: &[f32]) -> Vec<f32> {
         let m = self.actor.valid();
@@ -428,7 +444,9 @@ impl Ddpg {
             let states = envs.states.clone();
             let images = envs.images.clone();
             let acts: Vec<f32> = if self.replay.len() < self.cfg.learning_starts {
-                (0..n * self.ad).map(|_| rng.random_range(-1.0..=1.0)).collect()
+                (0..n * self.ad)
+                    .map(|_| rng.random_range(-1.0..=1.0))
+                    .collect()
             } else {
                 self.greedy(&states, &images)
                     .into_iter()
@@ -612,21 +630,43 @@ impl Bdq {
         }
     }
 
-    fn q_values(m: &BranchingQ, net: &NetConfig, s: Vec<f32>, im: Vec<f32>, dev: &Device) -> Vec<Vec<f32>> {
+    fn q_values(
+        m: &BranchingQ,
+        net: &NetConfig,
+        s: Vec<f32>,
+        im: Vec<f32>,
+        dev: &Device,
+    ) -> Vec<Vec<f32>> {
         let (s, i) = batch_tensors(net, s, im, dev);
         m.forward(s, i).into_iter().map(to_vec).collect()
+    }
+
+    /// Online and target networks.
+    pub fn networks(&self) -> (&BranchingQ, &BranchingQ) {
+        (&self.q, &self.q_t)
+    }
+    pub fn set_networks(&mut self, q: BranchingQ, qt: BranchingQ) {
+        (self.q, self.q_t) = (q, qt);
     }
 
     /// Greedy actions in the unit box (the best bin of each branch).
     pub fn greedy(&self, states: &[f32], images: &[f32]) -> Vec<f32> {
         let dev = self.device.clone().inner();
-        let q = Self::q_values(&self.q.valid(), &self.net, states.to_vec(), images.to_vec(), &dev);
+        let q = Self::q_values(
+            &self.q.valid(),
+            &self.net,
+            states.to_vec(),
+            images.to_vec(),
+            &dev,
+        );
         let n = states.len() / self.net.state_dim;
         let mut out = Vec::with_capacity(n * self.cfg.bins.len());
         for k in 0..n {
             for (d, &nb) in self.cfg.bins.iter().enumerate() {
                 let row = &q[d][k * nb..(k + 1) * nb];
-                let best = (0..nb).max_by(|&a, &b| row[a].total_cmp(&row[b])).unwrap_or(0);
+                let best = (0..nb)
+                    .max_by(|&a, &b| row[a].total_cmp(&row[b]))
+                    .unwrap_or(0);
                 out.push(bin_to_unit(best, nb));
             }
         }
@@ -651,8 +691,13 @@ impl Bdq {
             b.next_images.clone(),
             &inner,
         );
-        let q_next_target =
-            Self::q_values(&self.q_t.valid(), &self.net, b.next_states, b.next_images, &inner);
+        let q_next_target = Self::q_values(
+            &self.q_t.valid(),
+            &self.net,
+            b.next_states,
+            b.next_images,
+            &inner,
+        );
         let y = bdq_targets(
             &b.rewards,
             &b.terminal,
@@ -678,10 +723,18 @@ impl Bdq {
                 None => l,
             });
         }
-        let loss = loss.expect("at least one branch").div_scalar(bins.len() as f32);
+        let loss = loss
+            .expect("at least one branch")
+            .div_scalar(bins.len() as f32);
         let lv = to_vec(loss.clone().detach())[0];
         let g = GradientsParams::from_grads(loss.backward(), &self.q);
-        step_in_place(&mut self.q, &mut self.spare, &mut self.optim, self.cfg.learning_rate, g);
+        step_in_place(
+            &mut self.q,
+            &mut self.spare,
+            &mut self.optim,
+            self.cfg.learning_rate,
+            g,
+        );
         self.grad_steps += 1;
         if self.grad_steps % self.cfg.target_every.max(1) as u64 == 0 {
             self.q_t = soft_update(self.q_t.clone(), &self.q, 1.0);
@@ -736,7 +789,9 @@ impl Bdq {
 
 /// A seeded RNG for iteration `k`.
 pub fn iter_rng(seed: u64, k: u64) -> rand::rngs::StdRng {
-    rand::rngs::StdRng::seed_from_u64(seed.wrapping_add(0xD1B5_4A32_D192_ED03) ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+    rand::rngs::StdRng::seed_from_u64(
+        seed.wrapping_add(0xD1B5_4A32_D192_ED03) ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+    )
 }
 
 #[cfg(test)]
@@ -748,7 +803,10 @@ mod tests {
         // Two transitions, branches of 3 and 2 bins, γ = 0.5.
         let bins = [3, 2];
         let online = vec![vec![0.0, 2.0, 1.0, 5.0, 4.0, 3.0], vec![1.0, 0.0, 0.0, 1.0]];
-        let target = vec![vec![10.0, 20.0, 30.0, 40.0, 50.0, 60.0], vec![7.0, 8.0, 9.0, 6.0]];
+        let target = vec![
+            vec![10.0, 20.0, 30.0, 40.0, 50.0, 60.0],
+            vec![7.0, 8.0, 9.0, 6.0],
+        ];
         // Row 0: argmax online = bin 1 (target 20) and bin 0 (target 7) → mean 13.5.
         // Row 1: argmax online = bin 0 (target 40) and bin 1 (target 6) → mean 23; terminal.
         let y = bdq_targets(&[1.0, 2.0], &[0.0, 1.0], &online, &target, &bins, 0.5);
@@ -814,7 +872,12 @@ mod tests {
         let t = soft_update(b, &a, 0.25);
         let (wa, wt) = (to_vec(a.out.weight.val()), to_vec(t.out.weight.val()));
         for k in 0..wa.len() {
-            assert!((wt[k] - (wa[k] + 0.75)).abs() < 1e-6, "{} vs {}", wt[k], wa[k]);
+            assert!(
+                (wt[k] - (wa[k] + 0.75)).abs() < 1e-6,
+                "{} vs {}",
+                wt[k],
+                wa[k]
+            );
         }
     }
 }

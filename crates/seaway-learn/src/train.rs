@@ -16,7 +16,8 @@
 
 use crate::envs::{Envs, Finished};
 use crate::nets::NetConfig;
-use crate::ppo::{optimiser, update_rng, Ppo, PpoConfig, UpdateStats};
+use crate::offpolicy::{iter_rng, Bdq, BdqConfig, Ddpg, DdpgConfig};
+use crate::ppo::{optimiser, update_rng, Ppo, PpoConfig, RunningStat};
 use burn::module::Module;
 use seaway_core::io::write_atomic;
 use seaway_sim::env::{EnvError, EpisodeMetrics, NavEnv, World};
@@ -55,18 +56,203 @@ pub struct RunConfig {
     pub episodes: u64,
     pub seed: u64,
     pub checkpoint_every: u64,
-    pub ppo: PpoConfig,
+    /// The algorithm's settings.
+    pub agent: AgentConfig,
     pub net: NetConfig,
     /// The scenario as resolved (a built-in case or a file), in full.
     pub scenario: Scenario,
 }
 
+/// The settings of one of the four algorithms.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum AgentConfig {
+    Ppo(PpoConfig),
+    A2c(PpoConfig),
+    Ddpg(DdpgConfig),
+    Abddqn(BdqConfig),
+}
+
+impl AgentConfig {
+    pub fn n_envs(&self) -> usize {
+        match self {
+            AgentConfig::Ppo(c) | AgentConfig::A2c(c) => c.n_envs,
+            AgentConfig::Ddpg(c) => c.n_envs,
+            AgentConfig::Abddqn(c) => c.n_envs,
+        }
+    }
+}
+
+/// A trainable agent of any of the four algorithms.
+pub enum Agent {
+    /// PPO or A2C (the same actor-critic code).
+    Pg(Box<Ppo>),
+    Ddpg(Box<Ddpg>),
+    Bdq(Box<Bdq>),
+}
+
+impl Agent {
+    pub fn new(cfg: &AgentConfig, net: NetConfig, seed: u64) -> Agent {
+        match cfg {
+            AgentConfig::Ppo(c) | AgentConfig::A2c(c) => {
+                Agent::Pg(Box::new(Ppo::new(c.clone(), net, 2, seed)))
+            }
+            AgentConfig::Ddpg(c) => Agent::Ddpg(Box::new(Ddpg::new(c.clone(), net, 2, seed))),
+            AgentConfig::Abddqn(c) => Agent::Bdq(Box::new(Bdq::new(c.clone(), net, seed))),
+        }
+    }
+
+    /// Greedy actions in the unit box.
+    pub fn greedy(&self, states: &[f32], images: &[f32]) -> Vec<f32> {
+        match self {
+            Agent::Pg(a) => a.greedy(states, images),
+            Agent::Ddpg(a) => a.greedy(states, images),
+            Agent::Bdq(a) => a.greedy(states, images),
+        }
+    }
+
+    pub fn net(&self) -> NetConfig {
+        match self {
+            Agent::Pg(a) => a.net,
+            Agent::Ddpg(a) => a.net,
+            Agent::Bdq(a) => a.net,
+        }
+    }
+
+    /// One iteration (a rollout and its update, or a block of off-policy steps); returns the
+    /// environment steps taken.
+    fn iterate(
+        &mut self,
+        envs: &mut Envs,
+        seed: u64,
+        k: u64,
+        on_finished: &mut dyn FnMut(&Finished),
+    ) -> Result<u64, EnvError> {
+        match self {
+            Agent::Pg(a) => {
+                let mut rng = update_rng(seed, k);
+                let r = a.collect(envs, &mut rng, &mut *on_finished)?;
+                a.update(&r, &mut rng);
+                Ok(r.log_probs.len() as u64)
+            }
+            Agent::Ddpg(a) => {
+                let mut rng = iter_rng(seed, k);
+                let n = a.cfg.iteration_steps;
+                a.run(envs, n, &mut rng, on_finished)?;
+                Ok((n * envs.len()) as u64)
+            }
+            Agent::Bdq(a) => {
+                let mut rng = iter_rng(seed, k);
+                let n = a.cfg.iteration_steps;
+                a.run(envs, n, &mut rng, on_finished)?;
+                Ok((n * envs.len()) as u64)
+            }
+        }
+    }
+
+    /// Writes every network and optimiser state into `dir`.
+    fn save(&self, dir: &Path) -> Result<(), TrainError> {
+        fn m<M: Module>(x: &M, p: PathBuf) -> Result<(), TrainError> {
+            x.clone()
+                .save_file(&p)
+                .map_err(|e| file_err(&p, format!("{e:?}")))
+        }
+        fn o(x: &burn::optim::ModuleOptimizer, p: PathBuf) -> Result<(), TrainError> {
+            x.save(&p).map_err(|e| file_err(&p, format!("{e:?}")))
+        }
+        match self {
+            Agent::Pg(a) => {
+                m(&a.model, dir.join("model.bpk"))?;
+                o(&a.optim, dir.join("optim.bpk"))
+            }
+            Agent::Ddpg(a) => {
+                let (ac, cr, at, ct) = a.networks();
+                m(ac, dir.join("actor.bpk"))?;
+                m(cr, dir.join("critic.bpk"))?;
+                m(at, dir.join("actor_target.bpk"))?;
+                m(ct, dir.join("critic_target.bpk"))?;
+                o(&a.opt_actor, dir.join("optim_actor.bpk"))?;
+                o(&a.opt_critic, dir.join("optim_critic.bpk"))
+            }
+            Agent::Bdq(a) => {
+                let (q, qt) = a.networks();
+                m(q, dir.join("q.bpk"))?;
+                m(qt, dir.join("q_target.bpk"))?;
+                o(&a.optim, dir.join("optim.bpk"))
+            }
+        }
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), TrainError> {
+        fn m<M: Module>(x: M, p: PathBuf) -> Result<M, TrainError> {
+            x.try_load_file(&p)
+                .map_err(|e| file_err(&p, format!("{e:?}")))
+        }
+        fn o(
+            fresh: burn::optim::ModuleOptimizer,
+            p: PathBuf,
+        ) -> Result<burn::optim::ModuleOptimizer, TrainError> {
+            fresh.load(&p).map_err(|e| file_err(&p, format!("{e:?}")))
+        }
+        match self {
+            Agent::Pg(a) => {
+                a.model = m(a.model.clone(), dir.join("model.bpk"))?;
+                a.optim = o(optimiser(&a.cfg), dir.join("optim.bpk"))?;
+            }
+            Agent::Ddpg(a) => {
+                let (ac, cr, at, ct) = a.networks();
+                let ac = m(ac.clone(), dir.join("actor.bpk"))?;
+                let cr = m(cr.clone(), dir.join("critic.bpk"))?;
+                let at = m(at.clone(), dir.join("actor_target.bpk"))?;
+                let ct = m(ct.clone(), dir.join("critic_target.bpk"))?;
+                a.set_networks(ac, cr, at, ct);
+                a.opt_actor = o(
+                    burn::optim::AdamConfig::new().init(),
+                    dir.join("optim_actor.bpk"),
+                )?;
+                a.opt_critic = o(
+                    burn::optim::AdamConfig::new().init(),
+                    dir.join("optim_critic.bpk"),
+                )?;
+            }
+            Agent::Bdq(a) => {
+                let (q, qt) = a.networks();
+                let q = m(q.clone(), dir.join("q.bpk"))?;
+                let qt = m(qt.clone(), dir.join("q_target.bpk"))?;
+                a.set_networks(q, qt);
+                a.optim = o(burn::optim::AdamConfig::new().init(), dir.join("optim.bpk"))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Counters that schedules depend on (reward statistics, exploration steps).
+    fn export_state(&self, st: &mut RunState) {
+        match self {
+            Agent::Pg(a) => st.return_stat = a.return_stat,
+            Agent::Ddpg(a) => st.agent_steps = a.steps(),
+            Agent::Bdq(a) => st.agent_steps = a.steps,
+        }
+    }
+    fn import_state(&mut self, st: &RunState) {
+        match self {
+            Agent::Pg(a) => a.return_stat = st.return_stat,
+            Agent::Ddpg(a) => a.set_steps(st.agent_steps),
+            Agent::Bdq(a) => a.steps = st.agent_steps,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct RunState {
+    /// Environment steps the off-policy agents have taken (their ε and learning-start
+    /// schedules run on it).
+    #[serde(default)]
+    pub agent_steps: u64,
     pub updates: u64,
     /// Reward-normalisation statistics of the agent at the checkpoint.
     #[serde(default)]
-    pub return_stat: crate::ppo::RunningStat,
+    pub return_stat: RunningStat,
     pub env_steps: u64,
     pub episodes_finished: u64,
     pub episodes_started: u64,
@@ -89,16 +275,23 @@ pub fn default_nav_ppo() -> PpoConfig {
     }
 }
 
-/// The default settings of `algo` on the navigation task.
-pub fn default_nav_config(algo: &str) -> PpoConfig {
-    match algo {
-        "a2c" => PpoConfig {
+/// The default settings of `algo` (ppo, a2c, ddpg, abddqn) on the navigation task.
+pub fn default_nav_config(algo: &str) -> Result<AgentConfig, TrainError> {
+    Ok(match algo {
+        "ppo" => AgentConfig::Ppo(default_nav_ppo()),
+        "a2c" => AgentConfig::A2c(PpoConfig {
             log_std_init: -0.5,
             normalize_reward: true,
             ..PpoConfig::a2c(8)
-        },
-        _ => default_nav_ppo(),
-    }
+        }),
+        "ddpg" => AgentConfig::Ddpg(DdpgConfig::default()),
+        "abddqn" => AgentConfig::Abddqn(BdqConfig::default()),
+        other => {
+            return Err(TrainError::Config(format!(
+                "--algo {other}: not one of ppo, a2c, ddpg, abddqn"
+            )))
+        }
+    })
 }
 
 /// The scenario as a run trains it: without the curriculum, ω stays at ω_f.
@@ -122,13 +315,8 @@ pub fn new_run_config(
     curriculum: bool,
     episodes: u64,
     seed: u64,
-    ppo: PpoConfig,
+    agent: AgentConfig,
 ) -> Result<RunConfig, TrainError> {
-    if algo != "ppo" && algo != "a2c" {
-        return Err(TrainError::Config(format!(
-            "--algo {algo}: ppo and a2c train in this version (ddpg and abddqn are not built yet)"
-        )));
-    }
     let p = scenario.observation.pixels;
     Ok(RunConfig {
         algo: algo.into(),
@@ -136,7 +324,7 @@ pub fn new_run_config(
         episodes,
         seed,
         checkpoint_every: 1,
-        ppo,
+        agent,
         net: NetConfig::new(9, Some([3, p, p])),
         scenario,
     })
@@ -173,7 +361,7 @@ fn csv_row(k: u64, f: &Finished, omega: f64, env_steps: u64, wall_s: f64) -> Str
 /// What a caller hears while a run trains.
 pub trait Progress {
     fn episode(&mut self, _k: u64, _f: &Finished) {}
-    fn update(&mut self, _state: &RunState, _stats: &UpdateStats) {}
+    fn update(&mut self, _state: &RunState) {}
 }
 
 impl Progress for () {}
@@ -190,13 +378,12 @@ pub fn train(
         serde_json::from_str(&t).map_err(|e| file_err(&cfg_path, e))?
     };
     let world = run_world(&cfg)?;
-    let mut ppo = Ppo::new(cfg.ppo.clone(), cfg.net, 2, cfg.seed);
+    let mut agent = Agent::new(&cfg.agent, cfg.net, cfg.seed);
     let mut state = RunState::default();
     let csv_path = dir.join("episodes.csv");
     if resume {
         if let Some(ck) = latest_checkpoint(dir)? {
-            state = load_checkpoint(&ck, &mut ppo)?;
-            ppo.return_stat = state.return_stat;
+            state = load_checkpoint(&ck, &mut agent)?;
         }
         truncate_csv(&csv_path, state.episodes_finished.min(cfg.episodes))?;
     } else {
@@ -209,7 +396,7 @@ pub fn train(
         .map_err(|e| file_err(&csv_path, e))?;
     let w = world.clone();
     let mut envs = Envs::new(
-        cfg.ppo.n_envs,
+        cfg.agent.n_envs(),
         || Ok(Box::new(NavEnv::new(w.clone())?) as Box<dyn Env>),
         cfg.seed.wrapping_mul(1_000_003),
         state.episodes_finished,
@@ -218,16 +405,15 @@ pub fn train(
     let t0 = std::time::Instant::now();
     let wall0 = state.wall_s;
     while state.episodes_finished < cfg.episodes {
-        let mut rng = update_rng(cfg.seed, state.updates);
         let mut rows = Vec::new();
         let mut finished_now = state.episodes_finished;
-        let r = ppo.collect(&mut envs, &mut rng, |f| {
+        let steps = agent.iterate(&mut envs, cfg.seed, state.updates, &mut |f| {
             if finished_now < cfg.episodes {
                 rows.push((finished_now, f.clone()));
             }
             finished_now += 1;
         })?;
-        let steps_now = state.env_steps + r.log_probs.len() as u64;
+        let steps_now = state.env_steps + steps;
         let wall = wall0 + t0.elapsed().as_secs_f64();
         for (k, f) in &rows {
             // The world's curriculum is already fixed at ω_f when the run has none.
@@ -237,18 +423,17 @@ pub fn train(
             progress.episode(*k, f);
         }
         csv.flush().map_err(|e| file_err(&csv_path, e))?;
-        let stats = ppo.update(&r, &mut rng);
         state.updates += 1;
         state.env_steps = steps_now;
         state.episodes_finished = envs.episodes_finished;
         state.episodes_started = envs.episodes_started;
         state.wall_s = wall0 + t0.elapsed().as_secs_f64();
-        state.return_stat = ppo.return_stat;
-        progress.update(&state, &stats);
+        agent.export_state(&mut state);
+        progress.update(&state);
         if state.updates % cfg.checkpoint_every.max(1) == 0
             || state.episodes_finished >= cfg.episodes
         {
-            save_checkpoint(dir, &ppo, &state)?;
+            save_checkpoint(dir, &agent, &state)?;
         }
     }
     Ok(state)
@@ -264,18 +449,12 @@ fn latest_checkpoint(dir: &Path) -> Result<Option<PathBuf>, TrainError> {
 }
 
 /// Writes `ckpt-NNNNNN/` in full, then points `checkpoint` at it, then removes older ones.
-pub fn save_checkpoint(dir: &Path, ppo: &Ppo, state: &RunState) -> Result<(), TrainError> {
+pub fn save_checkpoint(dir: &Path, agent: &Agent, state: &RunState) -> Result<(), TrainError> {
     let name = format!("ckpt-{:06}", state.updates);
     let tmp = dir.join(format!(".{name}.tmp"));
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).map_err(|e| file_err(&tmp, e))?;
-    ppo.model
-        .clone()
-        .save_file(tmp.join("model.bpk"))
-        .map_err(|e| file_err(&tmp.join("model.bpk"), format!("{e:?}")))?;
-    ppo.optim
-        .save(tmp.join("optim.bpk"))
-        .map_err(|e| file_err(&tmp.join("optim.bpk"), format!("{e:?}")))?;
+    agent.save(&tmp)?;
     let st = serde_json::to_vec_pretty(state).expect("state serialises");
     write_atomic(&tmp.join("state.json"), &st).map_err(|e| file_err(&tmp, e))?;
     let fin = dir.join(&name);
@@ -295,22 +474,13 @@ pub fn save_checkpoint(dir: &Path, ppo: &Ppo, state: &RunState) -> Result<(), Tr
     Ok(())
 }
 
-fn load_checkpoint(ck: &Path, ppo: &mut Ppo) -> Result<RunState, TrainError> {
+fn load_checkpoint(ck: &Path, agent: &mut Agent) -> Result<RunState, TrainError> {
     let sp = ck.join("state.json");
     let st: RunState =
         serde_json::from_str(&std::fs::read_to_string(&sp).map_err(|e| file_err(&sp, e))?)
             .map_err(|e| file_err(&sp, e))?;
-    let mp = ck.join("model.bpk");
-    let model = ppo
-        .model
-        .clone()
-        .try_load_file(&mp)
-        .map_err(|e| file_err(&mp, format!("{e:?}")))?;
-    ppo.model = model;
-    let op = ck.join("optim.bpk");
-    ppo.optim = optimiser(&ppo.cfg)
-        .load(&op)
-        .map_err(|e| file_err(&op, format!("{e:?}")))?;
+    agent.load(ck)?;
+    agent.import_state(&st);
     Ok(st)
 }
 
@@ -333,7 +503,7 @@ fn truncate_csv(path: &Path, n: u64) -> Result<(), TrainError> {
 /// A trained run, loaded for acting.
 pub struct TrainedRun {
     pub config: RunConfig,
-    pub ppo: Ppo,
+    pub agent: Agent,
     pub state: RunState,
 }
 
@@ -344,23 +514,27 @@ pub fn load_run(dir: &Path) -> Result<TrainedRun, TrainError> {
         &std::fs::read_to_string(&cfg_path).map_err(|e| file_err(&cfg_path, e))?,
     )
     .map_err(|e| file_err(&cfg_path, e))?;
-    let mut ppo = Ppo::new(config.ppo.clone(), config.net, 2, config.seed);
+    let mut agent = Agent::new(&config.agent, config.net, config.seed);
     let ck = latest_checkpoint(dir)?.ok_or_else(|| TrainError::File {
         path: dir.to_path_buf(),
         msg: "no checkpoint yet (train first, or wait for the first update)".into(),
     })?;
-    let state = load_checkpoint(&ck, &mut ppo)?;
-    Ok(TrainedRun { config, ppo, state })
+    let state = load_checkpoint(&ck, &mut agent)?;
+    Ok(TrainedRun {
+        config,
+        agent,
+        state,
+    })
 }
 
 /// The greedy policy of a run on `world`, one episode per seed, at curriculum index `episode`.
 pub fn evaluate(
-    ppo: &Ppo,
+    agent: &Agent,
     world: Arc<World>,
     seeds: &[u64],
     episode: u64,
 ) -> Result<Vec<EpisodeMetrics>, EnvError> {
-    if net_for(&world) != ppo.net {
+    if net_for(&world) != agent.net() {
         return Err(EnvError::Traffic(
             "the scenario's observation differs from the one the run was trained on".into(),
         ));
@@ -373,7 +547,7 @@ pub fn evaluate(
         env.reset(seed, episode)?;
         loop {
             let o = Env::observation(&env);
-            let u = ppo.greedy(o.state, o.image);
+            let u = agent.greedy(o.state, o.image);
             space.from_unit(&u, &mut act);
             let t = Env::step(&mut env, &act)?;
             if t.done() {

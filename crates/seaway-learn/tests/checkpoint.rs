@@ -15,6 +15,7 @@ fn checkpoint_round_trip_gives_the_same_actions() {
         updates: 3,
         ..Default::default()
     };
+    let a = seaway_learn::train::Agent::Pg(Box::new(a));
     save_checkpoint(&dir, &a, &state).unwrap();
     assert_eq!(
         std::fs::read_to_string(dir.join("checkpoint")).unwrap(),
@@ -36,7 +37,7 @@ fn checkpoint_round_trip_gives_the_same_actions() {
                 true,
                 10,
                 2,
-                PpoConfig::default(),
+                seaway_learn::train::AgentConfig::Ppo(PpoConfig::default()),
             )
             .unwrap(),
         )
@@ -47,10 +48,17 @@ fn checkpoint_round_trip_gives_the_same_actions() {
     assert_eq!(loaded.state, state);
     assert_eq!(
         a.greedy(&states, &images),
-        loaded.ppo.greedy(&states, &images),
+        loaded.agent.greedy(&states, &images),
         "same weights, same actions"
     );
-    let (_, _, va) = a.infer(&states, &images);
-    let (_, _, vb) = loaded.ppo.infer(&states, &images);
-    assert_eq!(va, vb, "same critic");
+    let (seaway_learn::train::Agent::Pg(a), seaway_learn::train::Agent::Pg(b)) =
+        (&a, &loaded.agent)
+    else {
+        panic!("a PPO run loads as PPO");
+    };
+    assert_eq!(
+        a.infer(&states, &images),
+        b.infer(&states, &images),
+        "same actor and critic"
+    );
 }

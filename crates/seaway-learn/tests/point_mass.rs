@@ -63,3 +63,49 @@ fn ppo_learns_to_reach_the_goal() {
     );
     assert!(arrival >= 0.9, "arrival {arrival:.2}");
 }
+
+#[test]
+fn ddpg_learns_to_reach_the_goal() {
+    use seaway_learn::offpolicy::{iter_rng, Ddpg, DdpgConfig};
+    let t0 = std::time::Instant::now();
+    let cfg = DdpgConfig {
+        n_envs: 4,
+        buffer_size: 20_000,
+        batch_size: 64,
+        learning_rate: 1e-3,
+        noise_std: 0.2,
+        gamma: 0.95,
+        learning_starts: 400,
+        steps_per_update: 2,
+        iteration_steps: 100,
+        ..DdpgConfig::default()
+    };
+    let mut agent = Ddpg::new(cfg.clone(), NetConfig::new(2, None), 2, 5);
+    let mut envs = Envs::new(
+        cfg.n_envs,
+        || Ok(Box::new(PointMass::default()) as Box<dyn Env>),
+        0,
+        0,
+        0,
+    )
+    .unwrap();
+    let (before, _) = greedy_score(|s| agent.greedy(s, &[]));
+    for k in 0..25 {
+        agent
+            .run(
+                &mut envs,
+                cfg.iteration_steps,
+                &mut iter_rng(5, k),
+                &mut |_| {},
+            )
+            .unwrap();
+    }
+    let (after, arrival) = greedy_score(|s| agent.greedy(s, &[]));
+    let secs = t0.elapsed().as_secs_f64();
+    eprintln!("DDPG point mass: greedy return {before:.2} → {after:.2}, arrival {arrival:.2}, {secs:.1} s");
+    assert!(
+        after >= 1.3,
+        "greedy return {after:.2} (before {before:.2})"
+    );
+    assert!(arrival >= 0.9, "arrival {arrival:.2}");
+}

@@ -428,7 +428,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         (Some(run), _) => {
             let r = seaway_learn::train::load_run(run)?;
             (
-                seaway_learn::train::evaluate(&r.ppo, world.clone(), &seeds, episode)?,
+                seaway_learn::train::evaluate(&r.agent, world.clone(), &seeds, episode)?,
                 format!("{} ({})", run.display(), r.config.algo),
             )
         }

@@ -4,7 +4,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use seaway_learn::envs::{Envs, Finished};
 use seaway_learn::nets::NetConfig;
-use seaway_learn::ppo::{update_rng, Ppo, PpoConfig, UpdateStats};
+use seaway_learn::ppo::{update_rng, Ppo, PpoConfig};
 use seaway_learn::train::{default_nav_config, new_run_config, train, Progress, RunState};
 use seaway_sim::env::{NavEnv, World};
 use seaway_sim::gym::Env;
@@ -16,8 +16,9 @@ use std::time::Instant;
 
 #[derive(Args)]
 pub struct TrainArgs {
-    /// ppo (the paper's CRL with the curriculum on) or a2c (CL-A2C); ddpg and abddqn are
-    /// refused for now.
+    /// ppo (the paper's CRL with the curriculum on), a2c (CL-A2C), ddpg, or abddqn
+    /// (CL-ABDDQN: action-branching dueling double DQN). For ddpg and abddqn, --n-steps is the
+    /// number of vectorised steps between checkpoints.
     #[arg(long, default_value = "ppo")]
     pub algo: String,
     /// Train with ω fixed at ω_f (the paper's "CRL w/o CL").
@@ -71,7 +72,7 @@ impl Progress for Bar {
             self.recent.pop_front();
         }
     }
-    fn update(&mut self, s: &RunState, _u: &UpdateStats) {
+    fn update(&mut self, s: &RunState) {
         if self.quiet
             || (self.last_print.elapsed().as_secs_f64() < 2.0 && s.episodes_finished < self.total)
         {
@@ -112,26 +113,82 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
     };
     if !resume {
         let scenario = Scenario::load(&a.scenario)?;
-        let mut ppo = default_nav_config(&a.algo);
-        if let Some(v) = a.envs {
-            ppo.n_envs = v;
+        let mut agent = default_nav_config(&a.algo)?;
+        use seaway_learn::train::AgentConfig;
+        let bad = |what: &str| anyhow::anyhow!("--{what} does not apply to --algo {}", a.algo);
+        match &mut agent {
+            AgentConfig::Ppo(c) | AgentConfig::A2c(c) => {
+                if let Some(v) = a.envs {
+                    c.n_envs = v;
+                }
+                if let Some(v) = a.n_steps {
+                    c.n_steps = v;
+                }
+                if let Some(v) = a.epochs {
+                    c.epochs = v;
+                }
+                if let Some(v) = a.learning_rate {
+                    c.learning_rate = v;
+                }
+                c.batch_size = match (a.batch_size, a.algo.as_str()) {
+                    (Some(v), _) => v,
+                    // A2C steps once on the whole rollout.
+                    (None, "a2c") => c.n_steps * c.n_envs,
+                    (None, _) => c.batch_size,
+                };
+                if c.n_envs == 0 || c.n_steps == 0 || c.batch_size == 0 || c.epochs == 0 {
+                    bail!("--envs, --n-steps, --batch-size and --epochs must be at least 1");
+                }
+            }
+            AgentConfig::Ddpg(c) => {
+                if a.epochs.is_some() {
+                    return Err(bad("epochs"));
+                }
+                if let Some(v) = a.envs {
+                    c.n_envs = v;
+                }
+                if let Some(v) = a.n_steps {
+                    c.iteration_steps = v;
+                }
+                if let Some(v) = a.batch_size {
+                    c.batch_size = v;
+                }
+                if let Some(v) = a.learning_rate {
+                    c.learning_rate = v;
+                }
+                if c.n_envs == 0 || c.iteration_steps == 0 || c.batch_size == 0 {
+                    bail!("--envs, --n-steps and --batch-size must be at least 1");
+                }
+            }
+            AgentConfig::Abddqn(c) => {
+                if a.epochs.is_some() {
+                    return Err(bad("epochs"));
+                }
+                if let Some(v) = a.envs {
+                    c.n_envs = v;
+                }
+                if let Some(v) = a.n_steps {
+                    c.iteration_steps = v;
+                }
+                if let Some(v) = a.batch_size {
+                    c.batch_size = v;
+                }
+                if let Some(v) = a.learning_rate {
+                    c.learning_rate = v;
+                }
+                if c.n_envs == 0 || c.iteration_steps == 0 || c.batch_size == 0 {
+                    bail!("--envs, --n-steps and --batch-size must be at least 1");
+                }
+            }
         }
-        if let Some(v) = a.n_steps {
-            ppo.n_steps = v;
-        }
-        if let Some(v) = a.batch_size {
-            ppo.batch_size = v;
-        }
-        if let Some(v) = a.epochs {
-            ppo.epochs = v;
-        }
-        if let Some(v) = a.learning_rate {
-            ppo.learning_rate = v;
-        }
-        if ppo.n_envs == 0 || ppo.n_steps == 0 || ppo.batch_size == 0 || ppo.epochs == 0 {
-            bail!("--envs, --n-steps, --batch-size and --epochs must be at least 1");
-        }
-        let cfg = new_run_config(&a.algo, scenario, !a.no_curriculum, a.episodes, a.seed, ppo)?;
+        let cfg = new_run_config(
+            &a.algo,
+            scenario,
+            !a.no_curriculum,
+            a.episodes,
+            a.seed,
+            agent,
+        )?;
         if dir.join("config.json").exists() {
             bail!(
                 "{} already holds a run (continue it with --resume {0}, or pick another --out)",
