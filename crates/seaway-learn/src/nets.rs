@@ -3,11 +3,11 @@
 //! layer, then the head. Sizes are the defaults: depthwise 3×3 stride 2 → pointwise 16,
 //! ReLU, depthwise 3×3 stride 2 → pointwise 32, ReLU, flatten (32×16×16 for a 64-pixel image)
 //! → 64; state → 64 → 64; concat → 64 tanh. Environments without an image use the state branch
-//! alone.
+//! alone. The image branch runs channels-last with its own depthwise and pointwise layers
+//! (see [`Depthwise`] and [`Pointwise`] for why).
 
 use burn::module::{Module, Param};
-use burn::nn::conv::{Conv2d, Conv2dConfig};
-use burn::nn::{Linear, LinearConfig, PaddingConfig2d};
+use burn::nn::{Linear, LinearConfig};
 use burn::tensor::{Device, Tensor};
 
 /// Layer sizes of the trunk.
@@ -33,22 +33,113 @@ impl NetConfig {
     }
 }
 
-/// Depthwise 3×3 (stride 2, padding 1) then pointwise 1×1.
+/// A 1×1 convolution on channels-last `[B, H, W, C]` data: one matrix product
+/// `[B·H·W, C] · [C, O]`. burn's general convolution (im2col through conv3d plus layout copies)
+/// spent most of the update on these.
+#[derive(Module, Debug)]
+pub struct Pointwise {
+    /// `[C, O]`.
+    pub weight: Param<Tensor<2>>,
+    pub bias: Param<Tensor<1>>,
+}
+
+impl Pointwise {
+    fn new(c_in: usize, c_out: usize, device: &Device) -> Self {
+        // Conv2d's default: uniform in ±1/√fan_in for weights and bias.
+        let bound = 1.0 / (c_in as f64).sqrt();
+        let dist = burn::tensor::Distribution::Uniform(-bound, bound);
+        Self {
+            weight: Param::from_tensor(Tensor::random([c_in, c_out], dist, device)),
+            bias: Param::from_tensor(Tensor::random([c_out], dist, device)),
+        }
+    }
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let [b, h, w, c] = x.dims();
+        let o = self.weight.dims()[1];
+        let y = x.reshape([b * h * w, c]).matmul(self.weight.val());
+        (y + self.bias.val().unsqueeze_dim(0)).reshape([b, h, w, o])
+    }
+}
+
+/// A depthwise 3×3 convolution with stride 2 and padding 1 on channels-last `[B, H, W, C]`
+/// data (H and W even), as nine shifted views of the input's four stride-2 phases, each
+/// scaled per channel: no im2col, and the channel axis stays innermost for the arithmetic.
+#[derive(Module, Debug)]
+pub struct Depthwise {
+    /// `[9, C]`: tap `3·dy + dx`.
+    pub weight: Param<Tensor<2>>,
+    pub bias: Param<Tensor<1>>,
+}
+
+impl Depthwise {
+    fn new(c: usize, device: &Device) -> Self {
+        // Conv2d's default for a depthwise 3×3: fan_in = 9.
+        let dist = burn::tensor::Distribution::Uniform(-1.0 / 3.0, 1.0 / 3.0);
+        Self {
+            weight: Param::from_tensor(Tensor::random([9, c], dist, device)),
+            bias: Param::from_tensor(Tensor::random([c], dist, device)),
+        }
+    }
+
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let [b, h, w, c] = x.dims();
+        let (h2, w2) = (h / 2, w / 2);
+        let xs: Tensor<6> = x.reshape([b, h2, 2, w2, 2, c]);
+        // phase(py, px)[i, j] = x[2i + py, 2j + px]
+        let phase = |py: usize, px: usize| -> Tensor<4> {
+            xs.clone()
+                .slice([0..b, 0..h2, py..py + 1, 0..w2, px..px + 1, 0..c])
+                .reshape([b, h2, w2, c])
+        };
+        let dev = self.weight.device();
+        // Shift down one row (or right one column), filling with the zero padding.
+        let down = |t: Tensor<4>| {
+            let z = Tensor::zeros([b, 1, w2, c], &dev);
+            Tensor::cat(vec![z, t.slice([0..b, 0..h2 - 1, 0..w2, 0..c])], 1)
+        };
+        let right = |t: Tensor<4>| {
+            let z = Tensor::zeros([b, h2, 1, c], &dev);
+            Tensor::cat(vec![z, t.slice([0..b, 0..h2, 0..w2 - 1, 0..c])], 2)
+        };
+        let (p00, p01, p10, p11) = (phase(0, 0), phase(0, 1), phase(1, 0), phase(1, 1));
+        // Tap (dy, dx) reads x[2i + dy − 1, 2j + dx − 1].
+        let taps = [
+            (0, down(right(p11.clone()))),
+            (1, down(p10.clone())),
+            (2, down(p11.clone())),
+            (3, right(p01.clone())),
+            (4, p00),
+            (5, p01),
+            (6, right(p11.clone())),
+            (7, p10),
+            (8, p11),
+        ];
+        let wv = self.weight.val();
+        let mut out: Option<Tensor<4>> = None;
+        for (k, t) in taps {
+            let wk: Tensor<4> = wv.clone().slice([k..k + 1, 0..c]).reshape([1, 1, 1, c]);
+            let term = t * wk;
+            out = Some(match out {
+                Some(o) => o + term,
+                None => term,
+            });
+        }
+        out.expect("nine taps") + self.bias.val().reshape([1, 1, 1, c])
+    }
+}
+
+/// Depthwise 3×3 (stride 2, padding 1) then pointwise 1×1, channels-last.
 #[derive(Module, Debug)]
 pub struct SeparableConv {
-    pub depthwise: Conv2d,
-    pub pointwise: Conv2d,
+    pub depthwise: Depthwise,
+    pub pointwise: Pointwise,
 }
 
 impl SeparableConv {
     fn new(c_in: usize, c_out: usize, device: &Device) -> Self {
         Self {
-            depthwise: Conv2dConfig::new([c_in, c_in], [3, 3])
-                .with_stride([2, 2])
-                .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
-                .with_groups(c_in)
-                .init(device),
-            pointwise: Conv2dConfig::new([c_in, c_out], [1, 1]).init(device),
+            depthwise: Depthwise::new(c_in, device),
+            pointwise: Pointwise::new(c_in, c_out, device),
         }
     }
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
@@ -76,8 +167,11 @@ impl Trunk {
     pub fn new(c: &NetConfig, device: &Device) -> Self {
         let h = c.hidden;
         let image = c.image.map(|[ch, hh, ww]| {
-            // Two stride-2 convolutions with padding 1 and kernel 3: ⌈n/2⌉ each time.
-            let (oh, ow) = (hh.div_ceil(2).div_ceil(2), ww.div_ceil(2).div_ceil(2));
+            assert!(
+                hh % 4 == 0 && ww % 4 == 0,
+                "the image branch needs sides divisible by 4 (two stride-2 layers), got {hh}×{ww}"
+            );
+            let (oh, ow) = (hh / 4, ww / 4);
             ImageBranch {
                 conv1: SeparableConv::new(ch, c.conv1_channels, device),
                 conv2: SeparableConv::new(c.conv1_channels, c.conv2_channels, device),
@@ -93,7 +187,8 @@ impl Trunk {
         }
     }
 
-    /// `state` is `[B, state_dim]`; `image` is `[B, C, H, W]` when the net has an image branch.
+    /// `state` is `[B, state_dim]`; `image` is `[B, H, W, C]` (from [`batch_tensors`]) when the
+    /// net has an image branch.
     pub fn forward(&self, state: Tensor<2>, image: Option<Tensor<4>>) -> Tensor<2> {
         use burn::tensor::activation::{relu, tanh};
         let s = relu(self.state2.forward(relu(self.state1.forward(state))));
@@ -161,7 +256,9 @@ pub struct ActorCritic {
     pub critic: Critic,
 }
 
-/// Builds `[B, D]` and `[B, C, H, W]` tensors from flat row-major batches.
+/// Builds `[B, D]` state and `[B, H, W, C]` (channels-last) image tensors from flat batches;
+/// the environment's images are channel-major (`[B][C][H][W]`) and are transposed here, on
+/// the way in, for the channels-last convolutions.
 pub fn batch_tensors(
     c: &NetConfig,
     states: Vec<f32>,
@@ -174,7 +271,22 @@ pub fn batch_tensors(
         device,
     );
     let i = c.image.map(|[ch, h, w]| {
-        Tensor::from_data(burn::tensor::TensorData::new(images, [b, ch, h, w]), device)
+        let plane = h * w;
+        let mut hwc = vec![0f32; images.len()];
+        for (src, dst) in images
+            .chunks_exact(ch * plane)
+            .zip(hwc.chunks_exact_mut(ch * plane))
+        {
+            for (k, chan) in src.chunks_exact(plane).enumerate() {
+                for (p, &v) in chan.iter().enumerate() {
+                    // Most pixels are empty sea.
+                    if v != 0.0 {
+                        dst[p * ch + k] = v;
+                    }
+                }
+            }
+        }
+        Tensor::from_data(burn::tensor::TensorData::new(hwc, [b, h, w, ch]), device)
     });
     (s, i)
 }
@@ -184,4 +296,74 @@ pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data()
         .try_to_vec::<f32>()
         .expect("f32 tensors hold f32 data")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::TensorData;
+
+    /// Direct loops: y[b,i,j,c] = bias[c] + Σ_{dy,dx} w[3dy+dx, c] · x[b, 2i+dy−1, 2j+dx−1, c].
+    fn depthwise_naive(x: &[f32], [b, h, w, c]: [usize; 4], wt: &[f32], bias: &[f32]) -> Vec<f32> {
+        let (h2, w2) = (h / 2, w / 2);
+        let mut y = vec![0f32; b * h2 * w2 * c];
+        for n in 0..b {
+            for i in 0..h2 {
+                for j in 0..w2 {
+                    for ch in 0..c {
+                        let mut acc = bias[ch];
+                        for dy in 0..3 {
+                            for dx in 0..3 {
+                                let (r, q) = (2 * i + dy, 2 * j + dx);
+                                if r == 0 || q == 0 || r > h || q > w {
+                                    continue;
+                                }
+                                let (r, q) = (r - 1, q - 1);
+                                acc +=
+                                    wt[(3 * dy + dx) * c + ch] * x[((n * h + r) * w + q) * c + ch];
+                            }
+                        }
+                        y[((n * h2 + i) * w2 + j) * c + ch] = acc;
+                    }
+                }
+            }
+        }
+        y
+    }
+
+    #[test]
+    fn depthwise_and_pointwise_match_direct_loops() {
+        let dev = crate::device();
+        let dims = [2usize, 8, 6, 3];
+        let x: Vec<f32> = (0..dims.iter().product::<usize>())
+            .map(|i| ((i * 37 % 101) as f32 / 50.0) - 1.0)
+            .collect();
+        let dw = Depthwise::new(3, &dev);
+        let y = to_vec(dw.forward(Tensor::from_data(TensorData::new(x.clone(), dims), &dev)));
+        let want = depthwise_naive(&x, dims, &to_vec(dw.weight.val()), &to_vec(dw.bias.val()));
+        assert_eq!(y.len(), want.len());
+        for (a, b) in y.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+
+        let pw = Pointwise::new(3, 4, &dev);
+        let y = to_vec(pw.forward(Tensor::from_data(TensorData::new(x.clone(), dims), &dev)));
+        let (wt, bias) = (to_vec(pw.weight.val()), to_vec(pw.bias.val()));
+        for p in 0..dims[0] * dims[1] * dims[2] {
+            for o in 0..4 {
+                let want: f32 = bias[o] + (0..3).map(|c| x[p * 3 + c] * wt[c * 4 + o]).sum::<f32>();
+                assert!((y[p * 4 + o] - want).abs() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn batch_images_go_channels_last() {
+        let dev = crate::device();
+        let c = NetConfig::new(1, Some([2, 2, 2]));
+        // One sample, channel-major: channel 0 = [1 2; 3 4], channel 1 = [5 6; 7 8].
+        let img = vec![1., 2., 3., 4., 5., 6., 7., 8.];
+        let (_, i) = batch_tensors(&c, vec![0.0], img, &dev);
+        assert_eq!(to_vec(i.unwrap()), vec![1., 5., 2., 6., 3., 7., 4., 8.]);
+    }
 }
