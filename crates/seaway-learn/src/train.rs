@@ -268,7 +268,8 @@ pub fn default_nav_ppo() -> PpoConfig {
         epochs: 4,
         learning_rate: 3e-4,
         gamma: 0.99,
-        ent_coef: 0.0,
+        // A little entropy keeps the policy exploring past the first coast it meets.
+        ent_coef: 0.005,
         log_std_init: -0.5,
         normalize_reward: true,
         ..PpoConfig::default()
