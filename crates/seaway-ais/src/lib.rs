@@ -16,6 +16,7 @@ pub mod gpsd;
 pub mod import;
 pub mod message;
 pub mod nmea;
+pub mod quality;
 pub mod synth;
 pub mod tracks;
 

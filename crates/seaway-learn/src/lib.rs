@@ -8,10 +8,12 @@
 //! One framework for all learning code: burn, with its pure-Rust `flex` CPU backend by default
 //! and its CUDA backend behind the `cuda` feature.
 
+pub mod diffusion;
 pub mod envs;
 pub mod nets;
 pub mod offpolicy;
 pub mod ppo;
+pub mod traffic;
 pub mod train;
 
 /// The device learning code runs on: CUDA device 0 with the `cuda` feature, else burn's flex

@@ -5,6 +5,7 @@ mod ais_cmd;
 mod demo;
 mod env_cmd;
 mod fuel_cmd;
+mod traffic_cmd;
 mod train_cmd;
 
 use clap::{Parser, Subcommand};
@@ -28,6 +29,9 @@ enum Command {
     /// The navigation environment: currents at points, speed benchmark.
     #[command(subcommand)]
     Env(env_cmd::EnvCommand),
+    /// The traffic diffusion model: train on tracks, sample new ones, judge their plausibility.
+    #[command(subcommand)]
+    Traffic(traffic_cmd::TrafficCommand),
     /// Evaluate a reference policy or a trained run on a scenario over several traffic seeds.
     Eval(env_cmd::EvalArgs),
     /// Train an agent on a scenario into a run folder (or resume one).
@@ -52,6 +56,7 @@ fn main() -> ExitCode {
         Command::Ais(c) => ais_cmd::run(c),
         Command::Fuel(c) => fuel_cmd::run(c),
         Command::Env(c) => env_cmd::run(c),
+        Command::Traffic(c) => traffic_cmd::run(c),
         Command::Eval(a) => env_cmd::eval(a),
         Command::Train(a) => train_cmd::run_train(a),
         Command::Bench(c) => train_cmd::run_bench(c),

@@ -1,0 +1,662 @@
+//! The traffic diffusion model (SPEC.md section 4, paper eqs. 2–6): a DDPM over trajectories of
+//! T points × (latitude, longitude, SOG), normalised per feature over the region.
+//!
+//! - Forward process `q(x_t | x_0) = N(√ᾱ_t x_0, (1 − ᾱ_t) I)`, N steps, linear β (or cosine).
+//! - Denoiser ε_θ(x_t, t): a 1-D temporal convolutional residual network with a sinusoidal step
+//!   embedding, channels-last `[B, T, C]`, each kernel-3 convolution one matrix product over the
+//!   three shifted copies of its input.
+//! - Sampling: the ancestral update with σ_t² = β_t, or DDIM (deterministic, K steps).
+
+use crate::nets::to_vec;
+use burn::module::{Module, Param};
+use burn::nn::{Linear, LinearConfig};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
+use seaway_core::geo::LatLon;
+use seaway_core::track::{Track, TrackPoint, VesselStatic};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DmConfig {
+    /// Points per trajectory.
+    pub len: usize,
+    /// Diffusion steps N.
+    pub diffusion_steps: usize,
+    pub beta_start: f64,
+    pub beta_end: f64,
+    /// `linear` or `cosine`.
+    pub schedule: String,
+    pub channels: usize,
+    pub blocks: usize,
+    pub batch_size: usize,
+    pub learning_rate: f64,
+    /// Windows are cut every `stride` points along each track.
+    pub stride: usize,
+    /// `local` (positions relative to each trajectory's centroid; see [`Norm`]) or `region`
+    /// (the paper's normalisation over the region).
+    #[serde(default = "default_frame")]
+    pub frame: String,
+}
+
+fn default_frame() -> String {
+    "local".into()
+}
+
+impl Default for DmConfig {
+    fn default() -> Self {
+        Self {
+            len: 64,
+            diffusion_steps: 500,
+            beta_start: 1e-4,
+            beta_end: 0.02,
+            schedule: "linear".into(),
+            channels: 64,
+            blocks: 4,
+            batch_size: 128,
+            learning_rate: 2e-4,
+            stride: 8,
+            frame: default_frame(),
+        }
+    }
+}
+
+/// β_t, α_t = 1 − β_t and ᾱ_t = Π α_s.
+#[derive(Debug, Clone)]
+pub struct Schedule {
+    pub betas: Vec<f64>,
+    pub alpha_bar: Vec<f64>,
+}
+
+impl Schedule {
+    pub fn new(cfg: &DmConfig) -> Schedule {
+        let n = cfg.diffusion_steps.max(1);
+        let betas: Vec<f64> = if cfg.schedule == "cosine" {
+            // Nichol & Dhariwal: ᾱ(t) = cos²((t/N + s)/(1 + s) · π/2), β clipped at 0.999.
+            let s = 0.008;
+            let f = |t: f64| {
+                ((t / n as f64 + s) / (1.0 + s) * std::f64::consts::FRAC_PI_2)
+                    .cos()
+                    .powi(2)
+            };
+            (0..n)
+                .map(|t| (1.0 - f(t as f64 + 1.0) / f(t as f64)).min(0.999))
+                .collect()
+        } else if n == 1 {
+            vec![cfg.beta_start]
+        } else {
+            (0..n)
+                .map(|t| {
+                    cfg.beta_start + (cfg.beta_end - cfg.beta_start) * t as f64 / (n - 1) as f64
+                })
+                .collect()
+        };
+        let mut alpha_bar = Vec::with_capacity(n);
+        let mut p = 1.0;
+        for b in &betas {
+            p *= 1.0 - b;
+            alpha_bar.push(p);
+        }
+        Schedule { betas, alpha_bar }
+    }
+
+    pub fn len(&self) -> usize {
+        self.betas.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.betas.is_empty()
+    }
+
+    /// x_t = √ᾱ_t x_0 + √(1 − ᾱ_t) ε, the closed form of the forward process.
+    pub fn q_sample(&self, x0: &[f32], t: usize, eps: &[f32]) -> Vec<f32> {
+        let (a, b) = (
+            self.alpha_bar[t].sqrt() as f32,
+            (1.0 - self.alpha_bar[t]).sqrt() as f32,
+        );
+        x0.iter().zip(eps).map(|(x, e)| a * x + b * e).collect()
+    }
+}
+
+/// Per-feature normalisation onto [−1, 1] over the region (and SOG over 0..sog_max).
+///
+/// With `local_half_deg` set (the `local` frame), positions are instead taken relative to the
+/// trajectory's centroid and divided by that half-width: a window of an hour covers a few
+/// hundredths of the region, and in the region frame the last denoising steps cannot place
+/// consecutive points to within a step length. The centroids themselves are then drawn from
+/// the training windows' centroids (see [`Centroids`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Norm {
+    pub lat_min: f64,
+    pub lat_max: f64,
+    pub lon_min: f64,
+    pub lon_max: f64,
+    pub sog_max_kn: f64,
+    #[serde(default)]
+    pub local_half_deg: Option<f64>,
+}
+
+/// The training windows' centroids (lat, lon) and the jitter added when one is drawn.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Centroids {
+    pub points: Vec<[f64; 2]>,
+    /// Gaussian kernel bandwidth, degrees (Scott's rule on the centroids' spread).
+    pub bandwidth_deg: f64,
+}
+
+impl Centroids {
+    pub fn draw(&self, rng: &mut impl Rng) -> [f64; 2] {
+        if self.points.is_empty() {
+            return [0.0, 0.0];
+        }
+        let c = self.points[rng.random_range(0..self.points.len())];
+        let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
+        [c[0] + a * self.bandwidth_deg, c[1] + b * self.bandwidth_deg]
+    }
+}
+
+impl Norm {
+    pub fn fit(tracks: &[Track]) -> Norm {
+        let mut n = Norm {
+            lat_min: f64::INFINITY,
+            lat_max: f64::NEG_INFINITY,
+            lon_min: f64::INFINITY,
+            lon_max: f64::NEG_INFINITY,
+            sog_max_kn: 1.0,
+            local_half_deg: None,
+        };
+        for p in tracks.iter().flat_map(|t| &t.points) {
+            n.lat_min = n.lat_min.min(p.lat_deg);
+            n.lat_max = n.lat_max.max(p.lat_deg);
+            n.lon_min = n.lon_min.min(p.lon_deg);
+            n.lon_max = n.lon_max.max(p.lon_deg);
+            n.sog_max_kn = n.sog_max_kn.max(p.sog_kn);
+        }
+        // Never a zero span.
+        n.lat_max = n.lat_max.max(n.lat_min + 1e-3);
+        n.lon_max = n.lon_max.max(n.lon_min + 1e-3);
+        n
+    }
+    fn enc(v: f64, lo: f64, hi: f64) -> f32 {
+        (2.0 * (v - lo) / (hi - lo) - 1.0) as f32
+    }
+    fn dec(v: f32, lo: f64, hi: f64) -> f64 {
+        lo + (v as f64 + 1.0) / 2.0 * (hi - lo)
+    }
+    /// Encodes a point of a window whose centroid is `c` (used in the local frame only).
+    pub fn encode(&self, p: &TrackPoint, c: [f64; 2]) -> [f32; 3] {
+        let sog = Self::enc(p.sog_kn, 0.0, self.sog_max_kn);
+        match self.local_half_deg {
+            Some(h) => [
+                ((p.lat_deg - c[0]) / h) as f32,
+                ((p.lon_deg - c[1]) / h) as f32,
+                sog,
+            ],
+            None => [
+                Self::enc(p.lat_deg, self.lat_min, self.lat_max),
+                Self::enc(p.lon_deg, self.lon_min, self.lon_max),
+                sog,
+            ],
+        }
+    }
+    pub fn decode(&self, x: [f32; 3], c: [f64; 2]) -> (f64, f64, f64) {
+        let sog = Self::dec(x[2], 0.0, self.sog_max_kn).max(0.0);
+        match self.local_half_deg {
+            Some(h) => (c[0] + x[0] as f64 * h, c[1] + x[1] as f64 * h, sog),
+            None => (
+                Self::dec(x[0], self.lat_min, self.lat_max),
+                Self::dec(x[1], self.lon_min, self.lon_max),
+                sog,
+            ),
+        }
+    }
+
+    /// Switches to the local frame, sized so that 99 % of the training windows' points lie
+    /// within ±1 of their centroid.
+    pub fn localise(&mut self, tracks: &[Track], len: usize, stride: usize) {
+        let mut dev = Vec::new();
+        for w in window_slices(tracks, len, stride) {
+            let c = centroid(w);
+            for p in w {
+                dev.push((p.lat_deg - c[0]).abs().max((p.lon_deg - c[1]).abs()));
+            }
+        }
+        dev.sort_by(f64::total_cmp);
+        let q = dev.get(dev.len() * 99 / 100).copied().unwrap_or(0.01);
+        self.local_half_deg = Some(q.max(1e-4));
+    }
+}
+
+fn window_slices(tracks: &[Track], len: usize, stride: usize) -> Vec<&[TrackPoint]> {
+    let mut out = Vec::new();
+    for t in tracks {
+        let mut s = 0;
+        while s + len <= t.points.len() {
+            out.push(&t.points[s..s + len]);
+            s += stride.max(1);
+        }
+    }
+    out
+}
+
+fn centroid(w: &[TrackPoint]) -> [f64; 2] {
+    let n = w.len().max(1) as f64;
+    [
+        w.iter().map(|p| p.lat_deg).sum::<f64>() / n,
+        w.iter().map(|p| p.lon_deg).sum::<f64>() / n,
+    ]
+}
+
+/// The centroids of the training windows, for drawing where generated windows lie.
+pub fn centroids(tracks: &[Track], len: usize, stride: usize) -> Centroids {
+    let pts: Vec<[f64; 2]> = window_slices(tracks, len, stride)
+        .into_iter()
+        .map(centroid)
+        .collect();
+    let n = pts.len().max(1) as f64;
+    let sd = |k: usize| {
+        let m = pts.iter().map(|p| p[k]).sum::<f64>() / n;
+        (pts.iter().map(|p| (p[k] - m).powi(2)).sum::<f64>() / n).sqrt()
+    };
+    let spread = ((sd(0) + sd(1)) / 2.0).max(1e-6);
+    Centroids {
+        points: pts,
+        bandwidth_deg: spread * n.powf(-1.0 / 6.0),
+    }
+}
+
+impl Norm {}
+
+/// Training windows: every `stride` points, `len` consecutive points, encoded `[len][3]`, with
+/// the index of their track (for static data).
+pub fn windows(tracks: &[Track], norm: &Norm, len: usize, stride: usize) -> (Vec<f32>, Vec<usize>) {
+    let mut data = Vec::new();
+    let mut owner = Vec::new();
+    for (ti, t) in tracks.iter().enumerate() {
+        if t.points.len() < len {
+            continue;
+        }
+        let mut s = 0;
+        while s + len <= t.points.len() {
+            let c = centroid(&t.points[s..s + len]);
+            for p in &t.points[s..s + len] {
+                data.extend_from_slice(&norm.encode(p, c));
+            }
+            owner.push(ti);
+            s += stride.max(1);
+        }
+    }
+    (data, owner)
+}
+
+/// A kernel-3, padding-1 temporal convolution on `[B, T, C]`: one product of the three shifted
+/// copies (concatenated on channels) with a `[3·C, O]` kernel.
+#[derive(Module, Debug)]
+pub struct Conv1d3 {
+    pub weight: Param<Tensor<2>>,
+    pub bias: Param<Tensor<1>>,
+}
+
+impl Conv1d3 {
+    fn new(c_in: usize, c_out: usize, device: &Device) -> Self {
+        let bound = 1.0 / ((3 * c_in) as f64).sqrt();
+        let d = burn::tensor::Distribution::Uniform(-bound, bound);
+        Self {
+            weight: Param::from_tensor(Tensor::random([3 * c_in, c_out], d, device)),
+            bias: Param::from_tensor(Tensor::random([c_out], d, device)),
+        }
+    }
+    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+        let [b, t, c] = x.dims();
+        let dev = x.device();
+        let z = || Tensor::<3>::zeros([b, 1, c], &dev);
+        // prev[i] = x[i − 1], next[i] = x[i + 1], zero beyond the ends.
+        let prev = Tensor::cat(vec![z(), x.clone().slice([0..b, 0..t - 1, 0..c])], 1);
+        let next = Tensor::cat(vec![x.clone().slice([0..b, 1..t, 0..c]), z()], 1);
+        let cat = Tensor::cat(vec![prev, x, next], 2).reshape([b * t, 3 * c]);
+        let o = self.weight.dims()[1];
+        (cat.matmul(self.weight.val()) + self.bias.val().unsqueeze_dim(0)).reshape([b, t, o])
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct ResBlock {
+    pub conv1: Conv1d3,
+    pub conv2: Conv1d3,
+    pub emb: Linear,
+}
+
+/// ε_θ(x_t, t).
+#[derive(Module, Debug)]
+pub struct Denoiser {
+    pub input: Linear,
+    pub emb1: Linear,
+    pub emb2: Linear,
+    pub blocks: Vec<ResBlock>,
+    pub output: Linear,
+}
+
+/// Width of the sinusoidal step embedding.
+const EMB: usize = 64;
+
+fn step_embedding(ts: &[usize]) -> Vec<f32> {
+    let half = EMB / 2;
+    let mut out = Vec::with_capacity(ts.len() * EMB);
+    for &t in ts {
+        for k in 0..half {
+            let f = (-(10_000f64.ln()) * k as f64 / half as f64).exp();
+            out.push((t as f64 * f).sin() as f32);
+        }
+        for k in 0..half {
+            let f = (-(10_000f64.ln()) * k as f64 / half as f64).exp();
+            out.push((t as f64 * f).cos() as f32);
+        }
+    }
+    out
+}
+
+impl Denoiser {
+    pub fn new(cfg: &DmConfig, device: &Device) -> Self {
+        let c = cfg.channels;
+        Self {
+            input: LinearConfig::new(3, c).init(device),
+            emb1: LinearConfig::new(EMB, c).init(device),
+            emb2: LinearConfig::new(c, c).init(device),
+            blocks: (0..cfg.blocks)
+                .map(|_| ResBlock {
+                    conv1: Conv1d3::new(c, c, device),
+                    conv2: Conv1d3::new(c, c, device),
+                    emb: LinearConfig::new(c, c).init(device),
+                })
+                .collect(),
+            output: LinearConfig::new(c, 3).init(device),
+        }
+    }
+
+    /// `x` is `[B, T, 3]`, `ts` the step of each sample; returns predicted noise `[B, T, 3]`.
+    pub fn forward(&self, x: Tensor<3>, ts: &[usize]) -> Tensor<3> {
+        use burn::tensor::activation::silu;
+        let [b, t, _] = x.dims();
+        let dev = x.device();
+        let e = Tensor::<2>::from_data(TensorData::new(step_embedding(ts), [b, EMB]), &dev);
+        let e = silu(self.emb2.forward(silu(self.emb1.forward(e))));
+        let c = self.emb2.weight.dims()[1];
+        let mut h = self.input.forward(x.reshape([b * t, 3])).reshape([b, t, c]);
+        for blk in &self.blocks {
+            let eb: Tensor<3> = blk.emb.forward(e.clone()).unsqueeze_dim(1);
+            let y = silu(blk.conv1.forward(silu(h.clone())) + eb);
+            h = h + blk.conv2.forward(y);
+        }
+        self.output
+            .forward(silu(h).reshape([b * t, c]))
+            .reshape([b, t, 3])
+    }
+}
+
+/// The model with its schedule, normalisation and optimiser.
+pub struct Ddpm {
+    pub cfg: DmConfig,
+    pub schedule: Schedule,
+    pub norm: Norm,
+    pub model: Denoiser,
+    pub optim: ModuleOptimizer,
+    pub device: Device,
+    spare: Option<Denoiser>,
+}
+
+impl Ddpm {
+    pub fn new(cfg: DmConfig, norm: Norm, seed: u64) -> Ddpm {
+        let device = crate::device().autodiff();
+        device.seed(seed);
+        let model = Denoiser::new(&cfg, &device);
+        let tiny = DmConfig {
+            channels: 1,
+            blocks: 0,
+            ..cfg.clone()
+        };
+        Ddpm {
+            schedule: Schedule::new(&cfg),
+            spare: Some(Denoiser::new(&tiny, &device)),
+            optim: AdamConfig::new().init(),
+            model,
+            norm,
+            cfg,
+            device,
+        }
+    }
+
+    /// One gradient step on a random minibatch of `data` (`[n][len][3]`); returns the loss.
+    pub fn train_step(&mut self, data: &[f32], rng: &mut impl Rng) -> f32 {
+        let w = self.cfg.len * 3;
+        let n = data.len() / w;
+        let b = self.cfg.batch_size.min(n).max(1);
+        let mut xt = Vec::with_capacity(b * w);
+        let mut eps_all = Vec::with_capacity(b * w);
+        let mut ts = Vec::with_capacity(b);
+        for _ in 0..b {
+            let k = rng.random_range(0..n);
+            let t = rng.random_range(0..self.schedule.len());
+            let eps: Vec<f32> = (0..w).map(|_| rng.sample(StandardNormal)).collect();
+            xt.extend(self.schedule.q_sample(&data[k * w..(k + 1) * w], t, &eps));
+            eps_all.extend(eps);
+            ts.push(t);
+        }
+        let dev = &self.device;
+        let x = Tensor::<3>::from_data(TensorData::new(xt, [b, self.cfg.len, 3]), dev);
+        let e = Tensor::<3>::from_data(TensorData::new(eps_all, [b, self.cfg.len, 3]), dev);
+        let loss = (self.model.forward(x, &ts) - e).square().mean();
+        let lv = to_vec(loss.clone().detach())[0];
+        let g = GradientsParams::from_grads(loss.backward(), &self.model);
+        let s = self.spare.take().expect("spare between steps");
+        let m = std::mem::replace(&mut self.model, s);
+        let m = self.optim.step(self.cfg.learning_rate, m, g);
+        self.spare = Some(std::mem::replace(&mut self.model, m));
+        lv
+    }
+
+    fn eps(&self, m: &Denoiser, x: &[f32], b: usize, t: usize, dev: &Device) -> Vec<f32> {
+        let xt = Tensor::<3>::from_data(TensorData::new(x.to_vec(), [b, self.cfg.len, 3]), dev);
+        to_vec(m.forward(xt, &vec![t; b]))
+    }
+
+    /// `n` normalised trajectories `[n][len][3]`: the ancestral sampler (every step, σ_t² = β_t)
+    /// when `ddim_steps` is `None`, else DDIM (η = 0) over that many evenly spaced steps.
+    pub fn sample(&self, n: usize, ddim_steps: Option<usize>, seed: u64) -> Vec<f32> {
+        let m = self.model.valid();
+        let dev = self.device.clone().inner();
+        let w = self.cfg.len * 3;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let mut out = Vec::with_capacity(n * w);
+        let chunk = 256;
+        let big_n = self.schedule.len();
+        let mut left = n;
+        while left > 0 {
+            let b = left.min(chunk);
+            left -= b;
+            let mut x: Vec<f32> = (0..b * w).map(|_| rng.sample(StandardNormal)).collect();
+            match ddim_steps {
+                None => {
+                    for t in (0..big_n).rev() {
+                        let e = self.eps(&m, &x, b, t, &dev);
+                        let beta = self.schedule.betas[t];
+                        let ab = self.schedule.alpha_bar[t];
+                        let c1 = 1.0 / (1.0 - beta).sqrt();
+                        let c2 = beta / (1.0 - ab).sqrt();
+                        let sigma = beta.sqrt();
+                        for (xi, ei) in x.iter_mut().zip(&e) {
+                            let mean = c1 * (*xi as f64 - c2 * *ei as f64);
+                            let z: f64 = if t > 0 {
+                                rng.sample(StandardNormal)
+                            } else {
+                                0.0
+                            };
+                            *xi = (mean + sigma * z) as f32;
+                        }
+                    }
+                }
+                Some(k) => {
+                    let k = k.clamp(1, big_n);
+                    let taus: Vec<usize> =
+                        (0..k).map(|i| i * (big_n - 1) / (k - 1).max(1)).collect();
+                    for i in (0..taus.len()).rev() {
+                        let t = taus[i];
+                        let e = self.eps(&m, &x, b, t, &dev);
+                        let ab = self.schedule.alpha_bar[t];
+                        let ab_prev = if i > 0 {
+                            self.schedule.alpha_bar[taus[i - 1]]
+                        } else {
+                            1.0
+                        };
+                        for (xi, ei) in x.iter_mut().zip(&e) {
+                            let x0 = (*xi as f64 - (1.0 - ab).sqrt() * *ei as f64) / ab.sqrt();
+                            let x0 = x0.clamp(-1.5, 1.5);
+                            *xi =
+                                (ab_prev.sqrt() * x0 + (1.0 - ab_prev).sqrt() * *ei as f64) as f32;
+                        }
+                    }
+                }
+            }
+            out.extend(x);
+        }
+        out
+    }
+
+    /// Decodes normalised trajectories into tracks at `interval_ms` from `t0_ms`, each with the
+    /// static data of a training track drawn at random.
+    /// In the local frame each trajectory is placed at a centroid drawn from `centroids`.
+    pub fn to_tracks(
+        &self,
+        x: &[f32],
+        t0_ms: i64,
+        interval_ms: i64,
+        statics: &[VesselStatic],
+        centroids: &Centroids,
+        seed: u64,
+    ) -> Vec<Track> {
+        let w = self.cfg.len * 3;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ 0x5EED);
+        x.chunks_exact(w)
+            .enumerate()
+            .map(|(i, tr)| {
+                let c = centroids.draw(&mut rng);
+                let pos: Vec<(f64, f64, f64)> = tr
+                    .chunks_exact(3)
+                    .map(|p| self.norm.decode([p[0], p[1], p[2]], c))
+                    .collect();
+                let points = pos
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &(lat, lon, sog))| {
+                        let (a, b) = if k + 1 < pos.len() {
+                            (k, k + 1)
+                        } else {
+                            (k.saturating_sub(1), k)
+                        };
+                        let cog = LatLon::new(pos[a].0, pos[a].1)
+                            .bearing_deg(LatLon::new(pos[b].0, pos[b].1));
+                        TrackPoint {
+                            time_ms: t0_ms + k as i64 * interval_ms,
+                            lat_deg: lat,
+                            lon_deg: lon,
+                            sog_kn: sog,
+                            cog_deg: if cog.is_finite() { cog } else { 0.0 },
+                            heading_deg: None,
+                        }
+                    })
+                    .collect();
+                let vessel = if statics.is_empty() {
+                    VesselStatic::default()
+                } else {
+                    statics[rng.random_range(0..statics.len())].clone()
+                };
+                Track {
+                    track_id: i as u64,
+                    mmsi: 990_000_000 + i as u32,
+                    vessel,
+                    points,
+                }
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn forward_noising_matches_the_closed_form() {
+        // Iterating q(x_t | x_{t−1}) with the same noise budget matches q(x_t | x_0) in
+        // distribution: check mean and variance over many draws, and ᾱ against the product.
+        let cfg = DmConfig {
+            diffusion_steps: 50,
+            ..DmConfig::default()
+        };
+        let s = Schedule::new(&cfg);
+        let prod: f64 = s.betas.iter().map(|b| 1.0 - b).product();
+        assert!((s.alpha_bar[49] - prod).abs() < 1e-12);
+        assert!((s.betas[0] - 1e-4).abs() < 1e-12 && (s.betas[49] - 0.02).abs() < 1e-12);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+        let (x0, t, n) = (0.7f64, 30usize, 40_000);
+        let (mut m_iter, mut v_iter, mut m_cf, mut v_cf) = (0.0, 0.0, 0.0, 0.0);
+        for _ in 0..n {
+            let mut x = x0;
+            for b in &s.betas[..=t] {
+                let z: f64 = rng.sample(StandardNormal);
+                x = (1.0 - b).sqrt() * x + b.sqrt() * z;
+            }
+            m_iter += x;
+            v_iter += x * x;
+            let e: f32 = rng.sample(StandardNormal);
+            let y = s.q_sample(&[x0 as f32], t, &[e])[0] as f64;
+            m_cf += y;
+            v_cf += y * y;
+        }
+        let nf = n as f64;
+        let (m_iter, m_cf) = (m_iter / nf, m_cf / nf);
+        let (v_iter, v_cf) = (v_iter / nf - m_iter * m_iter, v_cf / nf - m_cf * m_cf);
+        let want_m = s.alpha_bar[t].sqrt() * x0;
+        let want_v = 1.0 - s.alpha_bar[t];
+        for (m, v) in [(m_iter, v_iter), (m_cf, v_cf)] {
+            assert!((m - want_m).abs() < 0.01, "mean {m} vs {want_m}");
+            assert!((v - want_v).abs() < 0.01, "variance {v} vs {want_v}");
+        }
+        // Cosine schedule: ᾱ decreasing to about zero.
+        let c = Schedule::new(&DmConfig {
+            schedule: "cosine".into(),
+            ..DmConfig::default()
+        });
+        assert!(c.alpha_bar.windows(2).all(|w| w[1] < w[0]));
+        assert!(c.alpha_bar[499] < 1e-3);
+    }
+
+    #[test]
+    fn temporal_conv_matches_direct_loops() {
+        let dev = crate::device();
+        let conv = Conv1d3::new(2, 3, &dev);
+        let (b, t) = (2, 5);
+        let x: Vec<f32> = (0..b * t * 2).map(|i| (i as f32 * 0.3).sin()).collect();
+        let y = to_vec(conv.forward(Tensor::from_data(
+            TensorData::new(x.clone(), [b, t, 2]),
+            &dev,
+        )));
+        let (w, bias) = (to_vec(conv.weight.val()), to_vec(conv.bias.val()));
+        for n in 0..b {
+            for i in 0..t {
+                for o in 0..3 {
+                    let mut acc = bias[o];
+                    for (k, j) in [(0, i as i64 - 1), (1, i as i64), (2, i as i64 + 1)] {
+                        if j < 0 || j >= t as i64 {
+                            continue;
+                        }
+                        for c in 0..2 {
+                            acc += w[(k * 2 + c) * 3 + o] * x[(n * t + j as usize) * 2 + c];
+                        }
+                    }
+                    assert!((y[(n * t + i) * 3 + o] - acc).abs() < 1e-5);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,385 @@
+//! `seaway traffic …`: the trajectory diffusion model.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use seaway_ais::quality::{assess, cut_windows, nn_distance_nm, random_walk, replay};
+use seaway_ais::tracks::{read_tracks, write_tracks, TracksMeta};
+use seaway_core::land::Land;
+use seaway_core::track::Track;
+use seaway_learn::diffusion::DmConfig;
+use std::io::{IsTerminal, Read};
+use std::path::{Path, PathBuf};
+
+#[derive(Subcommand)]
+pub enum TrafficCommand {
+    /// Train the DDPM on tracks into a model folder (or resume one).
+    Train(TrainArgs),
+    /// Generate tracks from a trained model (Parquet, the tracks schema).
+    Sample(SampleArgs),
+    /// Quality measures of generated tracks against real ones, beside the baselines.
+    Eval(EvalArgs),
+}
+
+#[derive(Args)]
+pub struct TrainArgs {
+    /// Resampled tracks (from `seaway ais import` or `seaway ais synth`).
+    #[arg(long, required_unless_present = "resume")]
+    pub tracks: Option<PathBuf>,
+    #[arg(long, required_unless_present = "resume")]
+    pub out: Option<PathBuf>,
+    /// Continue the model folder's training from its latest checkpoint.
+    #[arg(long, conflicts_with_all = ["tracks", "out"])]
+    pub resume: Option<PathBuf>,
+    /// Points per trajectory T.
+    #[arg(long, default_value_t = 64)]
+    pub len: usize,
+    /// Gradient steps.
+    #[arg(long, default_value_t = 3000)]
+    pub steps: u64,
+    /// Fraction of the vessels held out of training (written to heldout.parquet).
+    #[arg(long, default_value_t = 0.2)]
+    pub holdout: f64,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Diffusion steps N.
+    #[arg(long, default_value_t = 500)]
+    pub diffusion_steps: usize,
+    /// linear or cosine β schedule.
+    #[arg(long, default_value = "linear")]
+    pub schedule: String,
+    #[arg(long, default_value_t = 128)]
+    pub batch_size: usize,
+    /// Training windows start every this many points.
+    #[arg(long)]
+    pub stride: Option<usize>,
+    /// local (positions relative to each trajectory's centroid, centroids drawn from the
+    /// training windows') or region (the paper's normalisation over the region).
+    #[arg(long, default_value = "local")]
+    pub frame: String,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct SampleArgs {
+    #[arg(long)]
+    pub model: PathBuf,
+    #[arg(long, default_value_t = 300)]
+    pub n: usize,
+    /// ddpm (ancestral, every step) or ddim (deterministic, --steps steps).
+    #[arg(long, default_value = "ddim")]
+    pub sampler: String,
+    /// Steps of the DDIM sampler.
+    #[arg(long, default_value_t = 50)]
+    pub steps: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// First time of the generated tracks (default: the training data's first time).
+    #[arg(long)]
+    pub start: Option<String>,
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Real tracks to judge against (the held-out set).
+    #[arg(long)]
+    pub real: PathBuf,
+    #[arg(long)]
+    pub generated: PathBuf,
+    /// Training tracks: adds the random-walk and replay baselines and nearest-neighbour
+    /// distances.
+    #[arg(long)]
+    pub train: Option<PathBuf>,
+    /// Land polygons (GeoJSON, optionally gzipped) for the land fraction; default the
+    /// embedded Natural Earth clip of the default region.
+    #[arg(long)]
+    pub land: Option<PathBuf>,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(c: TrafficCommand) -> Result<()> {
+    match c {
+        TrafficCommand::Train(a) => train(a),
+        TrafficCommand::Sample(a) => sample(a),
+        TrafficCommand::Eval(a) => eval(a),
+    }
+}
+
+fn median_interval_ms(tracks: &[Track]) -> Option<i64> {
+    let mut d: Vec<i64> = tracks
+        .iter()
+        .flat_map(|t| t.points.windows(2).map(|w| w[1].time_ms - w[0].time_ms))
+        .filter(|d| *d > 0)
+        .collect();
+    d.sort_unstable();
+    d.get(d.len() / 2).copied()
+}
+
+fn train(a: TrainArgs) -> Result<()> {
+    let dir = match (&a.resume, &a.out) {
+        (Some(d), _) => d.clone(),
+        (None, Some(d)) => {
+            if d.join("config.json").exists() {
+                bail!(
+                    "{} already holds a model (continue it with --resume {0})",
+                    d.display()
+                );
+            }
+            let tp = a.tracks.as_ref().expect("required without --resume");
+            let (tracks, meta) = read_tracks(tp)?;
+            let interval_ms = meta
+                .interval_s
+                .map(|s| (s * 1000.0).round() as i64)
+                .or_else(|| median_interval_ms(&tracks))
+                .with_context(|| {
+                    format!(
+                        "{}: no resampling interval and too few points to infer one",
+                        tp.display()
+                    )
+                })?;
+            if a.batch_size == 0 || a.diffusion_steps == 0 {
+                bail!("--batch-size and --diffusion-steps must be at least 1");
+            }
+            if a.schedule != "linear" && a.schedule != "cosine" {
+                bail!("--schedule {}: linear or cosine", a.schedule);
+            }
+            let model = DmConfig {
+                len: a.len,
+                diffusion_steps: a.diffusion_steps,
+                schedule: a.schedule.clone(),
+                batch_size: a.batch_size,
+                stride: a.stride.unwrap_or((a.len / 8).max(1)),
+                frame: a.frame.clone(),
+                ..DmConfig::default()
+            };
+            seaway_learn::traffic::create(
+                d,
+                tracks,
+                interval_ms,
+                model,
+                a.steps,
+                a.holdout,
+                a.seed,
+                &tp.display().to_string(),
+            )?;
+            d.clone()
+        }
+        _ => bail!("give --tracks and --out, or --resume DIR"),
+    };
+    let cfg = seaway_learn::traffic::load_config(&dir)?;
+    let tty = std::io::stderr().is_terminal() && !a.json;
+    let total = cfg.train_steps;
+    let st = seaway_learn::traffic::train(&dir, &mut |s, loss, wall| {
+        if a.json {
+            return;
+        }
+        let width = 30usize;
+        let done = ((s as f64 / total.max(1) as f64) * width as f64) as usize;
+        let line = format!(
+            "[{}{}] step {s}/{total}  loss {loss:.4}  {:.1} steps/s  {wall:.0} s",
+            "#".repeat(done.min(width)),
+            "-".repeat(width - done.min(width)),
+            s as f64 / wall.max(1e-9)
+        );
+        if tty {
+            eprint!("\r{line}");
+        } else {
+            eprintln!("{line}");
+        }
+    })?;
+    if tty {
+        eprintln!();
+    }
+    let r = serde_json::json!({
+        "model": dir.display().to_string(),
+        "steps": st.steps,
+        "loss": st.last_loss,
+        "wall_s": st.wall_s,
+        "steps_per_s": st.steps as f64 / st.wall_s.max(1e-9),
+        "train_tracks": cfg.train_tracks,
+        "heldout_tracks": cfg.heldout_tracks,
+        "train_windows": cfg.train_windows,
+        "len": cfg.model.len,
+        "interval_s": cfg.interval_ms as f64 / 1000.0,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "trained {}: {} steps, loss {:.4}, {:.0} s; {} training tracks ({} windows of {} points at {} s), {} held out",
+            dir.display(), st.steps, st.last_loss, st.wall_s, cfg.train_tracks, cfg.train_windows,
+            cfg.model.len, cfg.interval_ms / 1000, cfg.heldout_tracks
+        );
+    }
+    Ok(())
+}
+
+fn sample(a: SampleArgs) -> Result<()> {
+    let (cfg, dm, st) = seaway_learn::traffic::load(&a.model)?;
+    if st.steps == 0 {
+        bail!(
+            "{}: the model has no checkpoint yet (train it first)",
+            a.model.display()
+        );
+    }
+    let ddim = match a.sampler.as_str() {
+        "ddpm" => None,
+        "ddim" => Some(a.steps.max(1)),
+        s => bail!("--sampler {s}: ddpm or ddim"),
+    };
+    let (train, _) = read_tracks(&a.model.join("train.parquet"))?;
+    let t0 = match &a.start {
+        Some(s) => seaway_core::time::parse_utc_ms(s)
+            .with_context(|| format!("--start: `{s}` is not an ISO 8601 UTC time"))?,
+        None => train
+            .iter()
+            .filter_map(|t| t.points.first().map(|p| p.time_ms))
+            .min()
+            .unwrap_or(0),
+    };
+    let statics: Vec<_> = train.iter().map(|t| t.vessel.clone()).collect();
+    let t = std::time::Instant::now();
+    let x = dm.sample(a.n, ddim, a.seed);
+    let secs = t.elapsed().as_secs_f64();
+    let tracks = dm.to_tracks(&x, t0, cfg.interval_ms, &statics, &cfg.centroids, a.seed);
+    let mut extra = std::collections::BTreeMap::new();
+    extra.insert(
+        "seaway.config".into(),
+        serde_json::json!({"model": a.model.display().to_string(), "n": a.n, "sampler": a.sampler, "steps": a.steps, "seed": a.seed, "start_ms": t0}).to_string(),
+    );
+    write_tracks(
+        &a.out,
+        &tracks,
+        &TracksMeta {
+            interval_s: Some(cfg.interval_ms as f64 / 1000.0),
+            source: Some(format!("seaway traffic sample ({})", a.model.display())),
+            extra,
+        },
+    )?;
+    let r = serde_json::json!({"out": a.out.display().to_string(), "tracks": tracks.len(), "len": cfg.model.len, "sampler": a.sampler, "steps": if ddim.is_some() { a.steps } else { cfg.model.diffusion_steps }, "seconds": secs});
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "wrote {}: {} tracks of {} points ({} sampler) in {secs:.2} s",
+            a.out.display(),
+            tracks.len(),
+            cfg.model.len,
+            a.sampler
+        );
+    }
+    Ok(())
+}
+
+fn load_land(p: &Path) -> Result<Land> {
+    let bytes = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
+    let text = if bytes.starts_with(&[0x1f, 0x8b]) {
+        let mut s = String::new();
+        flate2::read::MultiGzDecoder::new(&bytes[..])
+            .read_to_string(&mut s)
+            .with_context(|| format!("{}: not gzip-compressed text", p.display()))?;
+        s
+    } else {
+        String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8", p.display()))?
+    };
+    Ok(Land::from_geojson(&text, &p.display().to_string())?)
+}
+
+fn eval(a: EvalArgs) -> Result<()> {
+    let (real, _) = read_tracks(&a.real)?;
+    let (gen, gmeta) = read_tracks(&a.generated)?;
+    if real.is_empty() || gen.is_empty() {
+        bail!("both --real and --generated need tracks");
+    }
+    let len = gen.iter().map(|t| t.points.len()).max().unwrap_or(2);
+    // Judge real tracks in windows of the generated length, so step and turn statistics
+    // compare like with like.
+    let real_w = cut_windows(&real, len, len);
+    let real_ref = if real_w.is_empty() {
+        real.clone()
+    } else {
+        real_w
+    };
+    let mut bbox = seaway_core::geo::BBox::empty();
+    for p in real.iter().chain(&gen).flat_map(|t| &t.points) {
+        bbox.extend(seaway_core::geo::LatLon::new(p.lat_deg, p.lon_deg));
+    }
+    let land = match &a.land {
+        Some(p) => Some(load_land(p)?.mask(bbox, 0.01)),
+        None => {
+            let e = seaway_core::land::DEFAULT_REGION;
+            bbox.intersects(&e).then(|| Land::embedded().mask(e, 0.01))
+        }
+    };
+    let train = match &a.train {
+        Some(p) => Some(read_tracks(p)?.0),
+        None => None,
+    };
+    let train_w = train
+        .as_ref()
+        .map(|t| cut_windows(t, len, (len / 8).max(1)))
+        .unwrap_or_default();
+    let interval_ms = gmeta
+        .interval_s
+        .map(|s| (s * 1000.0) as i64)
+        .unwrap_or(60_000);
+    let mut out = serde_json::Map::new();
+    out.insert(
+        "generated".into(),
+        serde_json::to_value(assess(&real_ref, &gen, &train_w, land.as_ref()))?,
+    );
+    if let Some(tr) = &train {
+        let rw = random_walk(tr, gen.len(), len, interval_ms, a.seed);
+        out.insert(
+            "random_walk".into(),
+            serde_json::to_value(assess(&real_ref, &rw, &train_w, land.as_ref()))?,
+        );
+        let rp = replay(&train_w, gen.len(), a.seed);
+        out.insert(
+            "replay".into(),
+            serde_json::to_value(assess(&real_ref, &rp, &train_w, land.as_ref()))?,
+        );
+        out.insert(
+            "heldout_nn_dist_nm".into(),
+            serde_json::to_value(nn_distance_nm(&real_ref, &train_w))?,
+        );
+    }
+    out.insert("len".into(), len.into());
+    out.insert("real_windows".into(), real_ref.len().into());
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!("| source | tracks | JSD SOG | JSD step | JSD turn | JSD density | on land | NN dist to train (nm) |");
+        println!("|---|---|---|---|---|---|---|---|");
+        for k in ["generated", "random_walk", "replay"] {
+            if let Some(q) = out.get(k) {
+                let f = |n: &str| {
+                    q[n].as_f64()
+                        .map(|v| format!("{v:.3}"))
+                        .unwrap_or_else(|| "–".into())
+                };
+                println!(
+                    "| {k} | {} | {} | {} | {} | {} | {} | {} |",
+                    q["tracks"],
+                    f("jsd_sog"),
+                    f("jsd_step"),
+                    f("jsd_turn"),
+                    f("jsd_density"),
+                    f("land_fraction"),
+                    f("nn_dist_nm")
+                );
+            }
+        }
+        if let Some(h) = out.get("heldout_nn_dist_nm").and_then(|v| v.as_f64()) {
+            println!("held-out real tracks: NN distance to train {h:.3} nm");
+        }
+    }
+    Ok(())
+}
