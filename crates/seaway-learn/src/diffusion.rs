@@ -6,6 +6,11 @@
 //!   embedding, channels-last `[B, T, C]`, each kernel-3 convolution one matrix product over the
 //!   three shifted copies of its input.
 //! - Sampling: the ancestral update with σ_t² = β_t, or DDIM (deterministic, K steps).
+//!
+//! Denoiser layout: input projection 3 → C, then `blocks` residual blocks
+//! `h += conv(relu(conv(relu(h)) + W_b·e(t)))` with kernel-3 temporal convolutions, then
+//! relu and a projection C → 3; e(t) is the 64-wide sinusoidal embedding through two dense
+//! layers with ReLU.
 
 use crate::nets::to_vec;
 use burn::module::{Module, Param};
@@ -248,25 +253,43 @@ fn centroid(w: &[TrackPoint]) -> [f64; 2] {
     ]
 }
 
-/// The centroids of the training windows, for drawing where generated windows lie.
+/// The centroids of the training windows, for drawing where generated windows lie. The jitter
+/// is the spread between vessels: the median distance from a window's centroid to the nearest
+/// centroid of another vessel's windows (over √2, per axis), so generated tracks sit about as
+/// far from any training track as another real vessel in the same lane would.
 pub fn centroids(tracks: &[Track], len: usize, stride: usize) -> Centroids {
-    let pts: Vec<[f64; 2]> = window_slices(tracks, len, stride)
-        .into_iter()
-        .map(centroid)
+    let mut pts: Vec<[f64; 2]> = Vec::new();
+    let mut owner: Vec<u32> = Vec::new();
+    for t in tracks {
+        let mut s = 0;
+        while s + len <= t.points.len() {
+            pts.push(centroid(&t.points[s..s + len]));
+            owner.push(t.mmsi);
+            s += stride.max(1);
+        }
+    }
+    // Subsample the queries to keep the all-pairs search small.
+    let step = (pts.len() / 2000).max(1);
+    let mut nn: Vec<f64> = (0..pts.len())
+        .step_by(step)
+        .filter_map(|i| {
+            let c = pts[i][0].to_radians().cos();
+            pts.iter()
+                .zip(&owner)
+                .filter(|(_, o)| **o != owner[i])
+                .map(|(q, _)| {
+                    ((q[0] - pts[i][0]).powi(2) + ((q[1] - pts[i][1]) * c).powi(2)).sqrt()
+                })
+                .min_by(f64::total_cmp)
+        })
         .collect();
-    let n = pts.len().max(1) as f64;
-    let sd = |k: usize| {
-        let m = pts.iter().map(|p| p[k]).sum::<f64>() / n;
-        (pts.iter().map(|p| (p[k] - m).powi(2)).sum::<f64>() / n).sqrt()
-    };
-    let spread = ((sd(0) + sd(1)) / 2.0).max(1e-6);
+    nn.sort_by(f64::total_cmp);
+    let bandwidth_deg = nn.get(nn.len() / 2).copied().unwrap_or(0.0) / std::f64::consts::SQRT_2;
     Centroids {
         points: pts,
-        bandwidth_deg: spread * n.powf(-1.0 / 6.0),
+        bandwidth_deg,
     }
 }
-
-impl Norm {}
 
 /// Training windows: every `stride` points, `len` consecutive points, encoded `[len][3]`, with
 /// the index of their track (for static data).
@@ -376,7 +399,9 @@ impl Denoiser {
 
     /// `x` is `[B, T, 3]`, `ts` the step of each sample; returns predicted noise `[B, T, 3]`.
     pub fn forward(&self, x: Tensor<3>, ts: &[usize]) -> Tensor<3> {
-        use burn::tensor::activation::silu;
+        // ReLU, not SiLU: burn's flex backend evaluates exp element by element in scalar
+        // code, which was a fifth of a training step.
+        use burn::tensor::activation::relu as silu;
         let [b, t, _] = x.dims();
         let dev = x.device();
         let e = Tensor::<2>::from_data(TensorData::new(step_embedding(ts), [b, EMB]), &dev);

@@ -247,6 +247,29 @@ pub enum BenchCommand {
     /// PPO training throughput on case1 with the paper's network: env steps/s including the
     /// updates, and the update alone (samples/s).
     Ppo(PpoBenchArgs),
+    /// Traffic diffusion model: training steps/s on one batch, and the time to generate 1,000
+    /// tracks with the fast sampler.
+    Dm(DmBenchArgs),
+}
+
+#[derive(Args)]
+pub struct DmBenchArgs {
+    /// Points per trajectory.
+    #[arg(long, default_value_t = 64)]
+    pub len: usize,
+    #[arg(long, default_value_t = 128)]
+    pub batch_size: usize,
+    /// Training steps to time.
+    #[arg(long, default_value_t = 30)]
+    pub steps: usize,
+    /// Tracks to generate with DDIM.
+    #[arg(long, default_value_t = 1000)]
+    pub n: usize,
+    /// DDIM steps.
+    #[arg(long, default_value_t = 50)]
+    pub ddim_steps: usize,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args)]
@@ -270,7 +293,71 @@ pub struct PpoBenchArgs {
 }
 
 pub fn run_bench(c: BenchCommand) -> Result<()> {
-    let BenchCommand::Ppo(a) = c;
+    match c {
+        BenchCommand::Ppo(a) => bench_ppo(a),
+        BenchCommand::Dm(a) => bench_dm(a),
+    }
+}
+
+fn bench_dm(a: DmBenchArgs) -> Result<()> {
+    use seaway_learn::diffusion::{Ddpm, DmConfig, Norm};
+    if a.len < 2 || a.batch_size == 0 || a.steps == 0 {
+        bail!("--len must be at least 2, --batch-size and --steps at least 1");
+    }
+    let cfg = DmConfig {
+        len: a.len,
+        batch_size: a.batch_size,
+        ..DmConfig::default()
+    };
+    let norm = Norm {
+        lat_min: 0.0,
+        lat_max: 1.0,
+        lon_min: 0.0,
+        lon_max: 1.0,
+        sog_max_kn: 30.0,
+        local_half_deg: None,
+    };
+    let mut dm = Ddpm::new(cfg.clone(), norm, 0);
+    // One fixed batch of smooth trajectories, as the PyTorch side uses.
+    let data: Vec<f32> = (0..a.batch_size * a.len * 3)
+        .map(|i| ((i as f32) * 0.013).sin() * 0.8)
+        .collect();
+    let mut rng = seaway_learn::ppo::update_rng(0, 0);
+    dm.train_step(&data, &mut rng);
+    let t = Instant::now();
+    for _ in 0..a.steps {
+        dm.train_step(&data, &mut rng);
+    }
+    let train_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let x = dm.sample(a.n, Some(a.ddim_steps), 1);
+    let sample_s = t.elapsed().as_secs_f64();
+    let r = serde_json::json!({
+        "train_steps_per_s": a.steps as f64 / train_s,
+        "batch_size": a.batch_size,
+        "len": a.len,
+        "channels": cfg.channels,
+        "blocks": cfg.blocks,
+        "sample_n": a.n,
+        "sample_ddim_steps": a.ddim_steps,
+        "sample_s": sample_s,
+        "sampled_values": x.len(),
+        "threads": rayon::current_num_threads(),
+        "backend": if cfg!(feature = "cuda") { "burn cuda" } else { "burn flex (CPU)" },
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "DDPM denoiser (T = {}, batch {}, {} channels × {} blocks): {:.1} training steps/s; {} tracks by DDIM-{} in {:.2} s",
+            a.len, a.batch_size, cfg.channels, cfg.blocks,
+            r["train_steps_per_s"].as_f64().unwrap_or(0.0), a.n, a.ddim_steps, sample_s
+        );
+    }
+    Ok(())
+}
+
+fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
     if a.n_steps == 0 || a.batch_size == 0 || a.epochs == 0 || a.envs == 0 || a.rollouts == 0 {
         bail!("--n-steps, --batch-size, --epochs, --envs and --rollouts must be at least 1");
     }

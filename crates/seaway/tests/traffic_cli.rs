@@ -1,0 +1,148 @@
+//! `seaway traffic train | sample | eval` as a user runs them, on a small generated set.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn seaway(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_seaway"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn ok_json(o: &Output) -> Value {
+    assert!(
+        o.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+#[test]
+fn train_sample_eval_and_resume() {
+    let d = std::env::temp_dir().join(format!("seaway-traffic-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let p = |n: &str| d.join(n).display().to_string();
+    ok_json(&seaway(&[
+        "ais",
+        "synth",
+        "--hours",
+        "8",
+        "--vessels",
+        "40",
+        "--seed",
+        "1",
+        "--out",
+        &p("t.parquet"),
+        "--json",
+    ]));
+    let t = ok_json(&seaway(&[
+        "traffic",
+        "train",
+        "--tracks",
+        &p("t.parquet"),
+        "--out",
+        &p("dm"),
+        "--len",
+        "16",
+        "--steps",
+        "30",
+        "--diffusion-steps",
+        "50",
+        "--batch-size",
+        "32",
+        "--holdout",
+        "0.25",
+        "--seed",
+        "2",
+        "--json",
+    ]));
+    assert_eq!(t["steps"], 30);
+    assert!(t["heldout_tracks"].as_u64().unwrap() > 0);
+    for f in [
+        "config.json",
+        "train.parquet",
+        "heldout.parquet",
+        "losses.csv",
+        "checkpoint",
+    ] {
+        assert!(d.join("dm").join(f).exists(), "{f}");
+    }
+    // Resuming a finished run is a no-op that keeps its state.
+    let r = ok_json(&seaway(&[
+        "traffic",
+        "train",
+        "--resume",
+        &p("dm"),
+        "--json",
+    ]));
+    assert_eq!(r["steps"], 30);
+
+    let s = ok_json(&seaway(&[
+        "traffic",
+        "sample",
+        "--model",
+        &p("dm"),
+        "--n",
+        "12",
+        "--sampler",
+        "ddim",
+        "--steps",
+        "5",
+        "--seed",
+        "3",
+        "--out",
+        &p("g.parquet"),
+        "--json",
+    ]));
+    assert_eq!(s["tracks"], 12);
+    // The generated file is a tracks file like any other.
+    let st = ok_json(&seaway(&["ais", "stats", &p("g.parquet"), "--json"]));
+    assert_eq!(st["tracks"], 12);
+
+    let e = ok_json(&seaway(&[
+        "traffic",
+        "eval",
+        "--real",
+        &p("dm/heldout.parquet"),
+        "--generated",
+        &p("g.parquet"),
+        "--train",
+        &p("dm/train.parquet"),
+        "--json",
+    ]));
+    for src in ["generated", "random_walk", "replay"] {
+        for k in [
+            "jsd_sog",
+            "jsd_step",
+            "jsd_turn",
+            "jsd_density",
+            "land_fraction",
+            "nn_dist_nm",
+        ] {
+            assert!(e[src].get(k).is_some(), "{src}.{k}");
+        }
+        let j = e[src]["jsd_sog"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&j));
+    }
+    assert_eq!(
+        e["replay"]["nn_dist_nm"], 0.0,
+        "replayed windows are copies"
+    );
+    assert!(e["heldout_nn_dist_nm"].as_f64().unwrap() > 0.0);
+
+    let o = seaway(&[
+        "traffic",
+        "sample",
+        "--model",
+        &p("dm"),
+        "--sampler",
+        "gan",
+        "--out",
+        &p("x.parquet"),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("ddpm or ddim"));
+}
