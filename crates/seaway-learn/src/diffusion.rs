@@ -493,7 +493,9 @@ impl Ddpm {
         let w = self.cfg.len * 3;
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let mut out = Vec::with_capacity(n * w);
-        let chunk = 256;
+        // Measured on 2 cores: 128 rows of trajectories per forward beat 256 and 1,024
+        // (23.5 s, 25.4 s and 34.9 s for 1,000 tracks by DDIM-50): larger batches spill the cache.
+        let chunk = 128;
         let big_n = self.schedule.len();
         let mut left = n;
         while left > 0 {
