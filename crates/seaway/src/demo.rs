@@ -22,7 +22,7 @@ pub struct DemoArgs {
 pub fn run(a: DemoArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out)?;
     let tracks = a.out.join("traffic.parquet");
-    println!("seaway demo, step 1/2: the AIS pipeline on the embedded default traffic");
+    println!("seaway demo, step 1/5: the AIS pipeline on the embedded default traffic");
     println!(
         "  generating 24 h of traffic south of Sri Lanka (300 vessels at a time, seed {})",
         a.seed
@@ -39,7 +39,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     })?;
 
     println!();
-    println!("seaway demo, step 2/2: the fuel model");
+    println!("seaway demo, step 2/5: the fuel model");
     let cfg = FleetConfig {
         vessels: 120,
         days: 30.0,
@@ -83,12 +83,93 @@ pub fn run(a: DemoArgs) -> Result<()> {
         mt.mae, mt.rmse, mt.r2
     );
     println!("  model: {}", model.display());
+
     println!();
     println!(
-        "The traffic diffusion model, environment, agents and report are not built yet; the demo"
+        "seaway demo, step 3/5: the environment with that fuel model, and the reference policies"
     );
-    println!("will run them here as they land. Look further with:");
+    let world = crate::env_cmd::load_world("case2", Some(&model))?;
+    let mut env = seaway_sim::env::NavEnv::new(world.clone())?;
+    let omega_f = world.scenario.curriculum.episodes;
+    for (name, mut policy) in [
+        (
+            "straight",
+            Box::new(seaway_sim::policy::Straight) as Box<dyn seaway_sim::policy::Policy>,
+        ),
+        ("planner", Box::new(seaway_sim::policy::Planner::default())),
+    ] {
+        let m = seaway_sim::policy::run_episode(&mut env, policy.as_mut(), a.seed, omega_f)?;
+        println!(
+            "  case2 (round Sri Lanka), {name:<8}: {:?} after {} steps, AR {:.1}, fuel {:.1} t, CO2 {:.1} t",
+            m.outcome, m.steps, m.ar, m.afc, m.co2_t
+        );
+    }
+    let frame = a.out.join("frame.png");
+    crate::env_cmd::render_png("case1", a.seed, 60, &frame)?;
+    println!(
+        "  observation channels and scene at step 60 of case1: {}",
+        frame.display()
+    );
+
+    println!();
+    println!("seaway demo, step 4/5: the traffic diffusion model (a short training run)");
+    let dm = a.out.join("dm");
+    let _ = std::fs::remove_dir_all(&dm);
+    crate::traffic_cmd::train_quiet(&tracks, &dm, 32, 150, a.seed)?;
+    let synth = a.out.join("generated.parquet");
+    let q = crate::traffic_cmd::sample_and_eval(&dm, 100, &synth, a.seed)?;
+    println!(
+        "  150 steps on {} windows of 32 points; 100 generated tracks: {}",
+        q.1,
+        synth.display()
+    );
+    println!(
+        "  against held-out vessels: JSD SOG {:.3}, step {:.3}, turn {:.3}, density {:.3}; on land {:.3}",
+        q.0.jsd_sog, q.0.jsd_step, q.0.jsd_turn, q.0.jsd_density, q.0.land_fraction.unwrap_or(f64::NAN)
+    );
+
+    println!();
+    println!("seaway demo, step 5/5: CRL (PPO with the curriculum) on case1 (a short run)");
+    let run = a.out.join("run-crl");
+    let _ = std::fs::remove_dir_all(&run);
+    let cfg = seaway_learn::train::new_run_config(
+        "ppo",
+        seaway_sim::scenario::Scenario::named("case1")?,
+        true,
+        16,
+        a.seed,
+        seaway_learn::train::default_nav_config("ppo")?,
+    )?;
+    std::fs::create_dir_all(&run)?;
+    seaway_core::io::write_atomic(run.join("config.json"), &serde_json::to_vec_pretty(&cfg)?)?;
+    let st = seaway_learn::train::train(&run, false, &mut ())?;
+    let r = seaway_learn::train::load_run(&run)?;
+    let eps = seaway_learn::train::evaluate(&r.agent, world_case1()?, &[0, 1], omega_f)?;
+    println!(
+        "  {} episodes, {} env steps in {:.0} s; greedy policy on 2 seeds: {}",
+        st.episodes_finished.min(16),
+        st.env_steps,
+        st.wall_s,
+        eps.iter()
+            .map(|m| format!("{:?} (AR {:.1})", m.outcome, m.ar))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "  run folder: {} (the default budget: seaway train --scenario case1 --episodes 1000)",
+        run.display()
+    );
+    println!();
+    println!("The report is not built yet. Look further with:");
     println!("  seaway ais stats {}", tracks.display());
     println!("  seaway fuel compare --data {}", records.display());
+    println!("  seaway eval --policy planner --scenario case2 --seeds 5");
+    println!("  seaway train --scenario case1 --episodes 1000 --out runs/crl-case1");
     Ok(())
+}
+
+fn world_case1() -> Result<std::sync::Arc<seaway_sim::env::World>> {
+    Ok(seaway_sim::env::World::new(
+        seaway_sim::scenario::Scenario::named("case1")?,
+    )?)
 }

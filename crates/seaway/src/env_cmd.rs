@@ -225,6 +225,24 @@ fn policy_named(name: &str) -> Result<Box<dyn Policy>> {
     })
 }
 
+/// Sails `step` steps of `scenario` with the route planner and draws the scene.
+pub fn render_png(scenario: &str, seed: u64, step: usize, out: &std::path::Path) -> Result<()> {
+    let world = load_world(scenario, None)?;
+    let mut env = NavEnv::new(world)?;
+    let mut policy = Planner::default();
+    env.reset(seed, 0)?;
+    policy.start(&env);
+    while env.k < step {
+        let st = env.step(policy.act(&env));
+        if st.terminated || st.truncated {
+            break;
+        }
+    }
+    seaway_sim::render::scene(&env)
+        .save_png(out)
+        .with_context(|| format!("writing {}", out.display()))
+}
+
 fn render(a: RenderArgs) -> Result<()> {
     let world = load_world(&a.scenario, None)?;
     let mut env = NavEnv::new(world.clone())?;

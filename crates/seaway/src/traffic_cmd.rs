@@ -383,3 +383,69 @@ fn eval(a: EvalArgs) -> Result<()> {
     }
     Ok(())
 }
+
+/// A short training run without progress output (for the demo).
+pub fn train_quiet(tracks: &Path, out: &Path, len: usize, steps: u64, seed: u64) -> Result<()> {
+    let (t, meta) = read_tracks(tracks)?;
+    let interval_ms = meta
+        .interval_s
+        .map(|s| (s * 1000.0).round() as i64)
+        .or_else(|| median_interval_ms(&t))
+        .context("tracks without an interval")?;
+    let model = DmConfig {
+        len,
+        stride: (len / 8).max(1),
+        ..DmConfig::default()
+    };
+    seaway_learn::traffic::create(
+        out,
+        t,
+        interval_ms,
+        model,
+        steps,
+        0.2,
+        seed,
+        &tracks.display().to_string(),
+    )?;
+    seaway_learn::traffic::train(out, &mut |_, _, _| {})?;
+    Ok(())
+}
+
+/// Samples `n` tracks by DDIM-20 into `out` and judges them against the held-out tracks;
+/// returns the measures and the number of training windows.
+pub fn sample_and_eval(
+    dm_dir: &Path,
+    n: usize,
+    out: &Path,
+    seed: u64,
+) -> Result<(seaway_ais::quality::Quality, usize)> {
+    let (cfg, dm, _) = seaway_learn::traffic::load(dm_dir)?;
+    let (train, _) = read_tracks(&dm_dir.join("train.parquet"))?;
+    let (held, _) = read_tracks(&dm_dir.join("heldout.parquet"))?;
+    let t0 = train
+        .iter()
+        .filter_map(|t| t.points.first().map(|p| p.time_ms))
+        .min()
+        .unwrap_or(0);
+    let statics: Vec<_> = train.iter().map(|t| t.vessel.clone()).collect();
+    let x = dm.sample(n, Some(20), seed);
+    let gen = dm.to_tracks(&x, t0, cfg.interval_ms, &statics, &cfg.centroids, seed);
+    write_tracks(
+        out,
+        &gen,
+        &TracksMeta {
+            interval_s: Some(cfg.interval_ms as f64 / 1000.0),
+            source: Some("seaway demo".into()),
+            extra: Default::default(),
+        },
+    )?;
+    let len = cfg.model.len;
+    let land = Land::embedded().mask(seaway_core::land::DEFAULT_REGION, 0.01);
+    let q = assess(
+        &cut_windows(&held, len, len),
+        &gen,
+        &cut_windows(&train, len, (len / 8).max(1)),
+        Some(&land),
+    );
+    Ok((q, cfg.train_windows))
+}
