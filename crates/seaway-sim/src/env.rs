@@ -496,10 +496,16 @@ impl NavEnv {
         let late = self.time_ms > s.deadline_ms();
         let grounded = w.mask.leg_touches_land(prev, self.state.pos, 0.25);
         laps.lap(&mut prof.land_ns);
+        let d_arrive = if s.episode.arrival_on_leg {
+            leg_closest_nm(prev, self.state.pos, dest)
+        } else {
+            d_cur
+        };
         let (mut reward, case) = step_reward(
             &s.reward,
             d_pre,
             d_cur,
+            d_arrive,
             fuel_term,
             safety,
             late,
@@ -558,9 +564,9 @@ impl NavEnv {
     fn observe(&mut self) {
         let w = &self.world;
         let s = &w.scenario;
-        let r = &s.region;
-        let nx = |lat: f64| ((lat - r.lat_min) / (r.lat_max - r.lat_min)) as f32;
-        let ny = |lon: f64| ((lon - r.lon_min) / (r.lon_max - r.lon_min)) as f32;
+        let (lat0, lon0, slat, slon) = position_frame(s);
+        let nx = |lat: f64| ((lat - lat0) / slat) as f32;
+        let ny = |lon: f64| ((lon - lon0) / slon) as f32;
         let cur = w.currents.current(self.state.pos, self.time_ms);
         let cdir = cur.dir_to_deg().to_radians();
         let h = self.state.heading_deg.to_radians();
@@ -586,6 +592,60 @@ impl NavEnv {
             &mut self.near,
         );
     }
+}
+
+/// The closest distance (nm) from `p` to the leg `a → b`, in the flat local frame at `a` (legs
+/// are a few nautical miles long).
+pub fn leg_closest_nm(a: LatLon, b: LatLon, p: LatLon) -> f64 {
+    let (bx, by) = local_nm(a, b);
+    let (px, py) = local_nm(a, p);
+    let len2 = bx * bx + by * by;
+    let f = if len2 > 0.0 {
+        ((px * bx + py * by) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ((px - f * bx).powi(2) + (py - f * by).powi(2)).sqrt()
+}
+
+/// Where the state's positions are normalised: `(lat0, lon0, span_deg)` with
+/// `x = (lat − lat0) / span`, the same span on both axes in the route frame.
+fn position_frame(s: &Scenario) -> (f64, f64, f64, f64) {
+    let r = &s.region;
+    if s.observation.position_frame == "region" {
+        return (
+            r.lat_min,
+            r.lon_min,
+            r.lat_max - r.lat_min,
+            r.lon_max - r.lon_min,
+        );
+    }
+    let (a, b) = (s.from(), s.to());
+    let half = (a.lat_deg - b.lat_deg)
+        .abs()
+        .max((a.lon_deg - b.lon_deg).abs())
+        / 2.0
+        + 1.0;
+    let (clat, clon) = ((a.lat_deg + b.lat_deg) / 2.0, (a.lon_deg + b.lon_deg) / 2.0);
+    (clat - half, clon - half, 2.0 * half, 2.0 * half)
+}
+
+/// Bounds of the normalised positions over the whole region (a step outside it, which ends
+/// the episode, may reach a little beyond).
+pub fn position_bounds(s: &Scenario) -> ([f32; 2], [f32; 2]) {
+    let (lat0, lon0, slat, slon) = position_frame(s);
+    let r = &s.region;
+    let m = 0.05;
+    (
+        [
+            ((r.lat_min - lat0) / slat - m) as f32,
+            ((r.lat_max - lat0) / slat + m) as f32,
+        ],
+        [
+            ((r.lon_min - lon0) / slon - m) as f32,
+            ((r.lon_max - lon0) / slon + m) as f32,
+        ],
+    )
 }
 
 fn empty_metrics(seed: u64) -> EpisodeMetrics {

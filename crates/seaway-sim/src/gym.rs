@@ -144,11 +144,9 @@ fn bad_action(n: usize, want: usize) -> EnvError {
 impl Env for NavEnv {
     fn observation_space(&self) -> ObservationSpace {
         let p = self.world.scenario.observation.pixels;
-        // Positions are normalised over the region; the step that leaves it may end up to
-        // one step outside, hence the margin.
-        let pos = (-0.05, 1.05);
-        let low = vec![pos.0, pos.0, 0.0, 0.0, -1.0, -1.0, -1.0, -1.0, 0.0];
-        let high = vec![pos.1, pos.1, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0];
+        let (la, lo) = crate::env::position_bounds(&self.world.scenario);
+        let low = vec![la[0], lo[0], la[0], lo[0], -1.0, -1.0, -1.0, -1.0, 0.0];
+        let high = vec![la[1], lo[1], la[1], lo[1], 1.0, 1.0, 1.0, 1.0, 1.0];
         ObservationSpace {
             state: BoxSpace { low, high },
             image_shape: Some([3, p, p]),

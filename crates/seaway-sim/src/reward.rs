@@ -45,17 +45,21 @@ pub enum RewardCase {
 
 /// The reward of one step, cases checked in SPEC.md's order: arrival, moving away, late,
 /// otherwise. `fuel` is `f`, `safety` is `s`, distances in nm.
+/// `d_arrive_nm` is the distance arrival is judged by: `d_cur_nm` in the paper, or the step
+/// leg's closest approach to the destination (see `Episode::arrival_on_leg`).
+#[allow(clippy::too_many_arguments)]
 pub fn step_reward(
     cfg: &RewardConfig,
     d_pre_nm: f64,
     d_cur_nm: f64,
+    d_arrive_nm: f64,
     fuel: f64,
     safety: f64,
     late: bool,
     omega_nm: f64,
 ) -> (f64, RewardCase) {
     let base = cfg.progress_weight * (d_pre_nm - d_cur_nm) - fuel - safety;
-    if d_cur_nm < omega_nm {
+    if d_arrive_nm < omega_nm {
         (cfg.arrival_bonus + base, RewardCase::Arrival)
     } else if d_cur_nm > d_pre_nm {
         (base - cfg.away_penalty, RewardCase::MovingAway)
@@ -115,11 +119,11 @@ mod tests {
     fn each_reward_case_by_hand() {
         let c = RewardConfig::default();
         // Arrival: 30 + 1.5 · (1.2 − 0.8) − 0.2 − 0.1 = 30.3.
-        let (r, k) = step_reward(&c, 1.2, 0.8, 0.2, 0.1, false, 1.0);
+        let (r, k) = step_reward(&c, 1.2, 0.8, 0.8, 0.2, 0.1, false, 1.0);
         assert_eq!(k, RewardCase::Arrival);
         assert!((r - 30.3).abs() < 1e-12);
         // Moving away: 1.5 · (10 − 10.5) − 0.2 − 0.1 − 1 = −2.05.
-        let (r, k) = step_reward(&c, 10.0, 10.5, 0.2, 0.1, true, 1.0);
+        let (r, k) = step_reward(&c, 10.0, 10.5, 10.5, 0.2, 0.1, true, 1.0);
         assert_eq!(
             k,
             RewardCase::MovingAway,
@@ -127,13 +131,18 @@ mod tests {
         );
         assert!((r + 2.05).abs() < 1e-12);
         // Late: 1.5 · 2 − 0.2 − 0 − 0.1 · 8 = 2.0.
-        let (r, k) = step_reward(&c, 10.0, 8.0, 0.2, 0.0, true, 1.0);
+        let (r, k) = step_reward(&c, 10.0, 8.0, 8.0, 0.2, 0.0, true, 1.0);
         assert_eq!(k, RewardCase::Late);
         assert!((r - 2.0).abs() < 1e-12);
         // Otherwise: 1.5 · 2 − 0.25 − 0.5 = 2.25.
-        let (r, k) = step_reward(&c, 10.0, 8.0, 0.25, 0.5, false, 1.0);
+        let (r, k) = step_reward(&c, 10.0, 8.0, 8.0, 0.25, 0.5, false, 1.0);
         assert_eq!(k, RewardCase::Normal);
         assert!((r - 2.25).abs() < 1e-12);
+        // A leg that passed within ω of the destination arrives although the step ended 1.5 nm
+        // past it: 30 + 1.5 · (2.2 − 1.5) − 0.2 − 0.1 = 30.75.
+        let (r, k) = step_reward(&c, 2.2, 1.5, 0.4, 0.2, 0.1, false, 1.0);
+        assert_eq!(k, RewardCase::Arrival);
+        assert!((r - 30.75).abs() < 1e-12);
     }
 
     #[test]

@@ -204,6 +204,10 @@ pub struct Observation {
     pub heading_up: bool,
     /// Mark land in the occupancy channel too (beyond the paper: land avoidance).
     pub land_in_occupancy: bool,
+    /// How the state's four positions are normalised: `route` (the default) over a square box
+    /// around the route (its larger extent plus 1° on each side), so that a nautical mile is
+    /// several times larger in the state than over the whole region; `region` over the region.
+    pub position_frame: String,
 }
 
 impl Default for Observation {
@@ -213,6 +217,7 @@ impl Default for Observation {
             pixels: 64,
             heading_up: false,
             land_in_occupancy: true,
+            position_frame: "route".into(),
         }
     }
 }
@@ -222,12 +227,18 @@ impl Default for Observation {
 pub struct Episode {
     /// Truncate at the deadline plus this fraction of the window.
     pub overtime_fraction: f64,
+    /// Judge arrival by the closest approach of the step's leg to the destination, not only
+    /// by the distance at the end of the step: with 10-minute steps a ship covers about
+    /// 2 nm, so the paper's end-of-step test against ω_f = 1 nm depends on where the steps
+    /// happen to fall. `false` gives the paper's literal test.
+    pub arrival_on_leg: bool,
 }
 
 impl Default for Episode {
     fn default() -> Self {
         Self {
             overtime_fraction: 0.5,
+            arrival_on_leg: true,
         }
     }
 }
@@ -419,6 +430,13 @@ impl Scenario {
             return bad(
                 "own_ship.max_turn_deg",
                 format!("must be in (0, 180], got {}", o.max_turn_deg),
+            );
+        }
+        if self.observation.position_frame != "route" && self.observation.position_frame != "region"
+        {
+            return bad(
+                "observation.position_frame",
+                format!("`{}`: route or region", self.observation.position_frame),
             );
         }
         if self.traffic.seed_pool == 0 {
