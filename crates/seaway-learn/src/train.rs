@@ -386,7 +386,7 @@ pub fn train(
         if let Some(ck) = latest_checkpoint(dir)? {
             state = load_checkpoint(&ck, &mut agent)?;
         }
-        truncate_csv(&csv_path, state.episodes_finished.min(cfg.episodes))?;
+        truncate_csv(&csv_path, state.episodes_finished)?;
     } else {
         write_atomic(&csv_path, format!("{CSV_HEADER}\n").as_bytes())
             .map_err(|e| file_err(&csv_path, e))?;
@@ -408,10 +408,10 @@ pub fn train(
     while state.episodes_finished < cfg.episodes {
         let mut rows = Vec::new();
         let mut finished_now = state.episodes_finished;
+        // Every finished episode gets its row (the last iteration may finish a few beyond the
+        // budget), so rows and the episode counter always agree.
         let steps = agent.iterate(&mut envs, cfg.seed, state.updates, &mut |f| {
-            if finished_now < cfg.episodes {
-                rows.push((finished_now, f.clone()));
-            }
+            rows.push((finished_now, f.clone()));
             finished_now += 1;
         })?;
         let steps_now = state.env_steps + steps;

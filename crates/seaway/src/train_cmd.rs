@@ -26,9 +26,10 @@ pub struct TrainArgs {
     pub no_curriculum: bool,
     #[arg(long, default_value = "case1")]
     pub scenario: String,
-    /// Finished episodes to train for.
-    #[arg(long, default_value_t = 1000)]
-    pub episodes: u64,
+    /// Finished episodes to train for (default 1000; the last update may finish a few more,
+    /// which are recorded too). With --resume, raises the run's budget.
+    #[arg(long)]
+    pub episodes: Option<u64>,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Environment copies stepped together.
@@ -47,7 +48,7 @@ pub struct TrainArgs {
     #[arg(long, required_unless_present = "resume")]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder from its latest checkpoint.
-    #[arg(long, conflicts_with_all = ["out", "scenario", "episodes", "no_curriculum"])]
+    #[arg(long, conflicts_with_all = ["out", "scenario", "no_curriculum"])]
     pub resume: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
@@ -59,7 +60,8 @@ struct Bar {
     recent: VecDeque<(f64, bool)>,
     last_print: Instant,
     start: Instant,
-    steps0: u64,
+    /// Env steps at the first update of this process (a resumed run starts above zero).
+    steps0: Option<u64>,
     tty: bool,
     quiet: bool,
 }
@@ -82,7 +84,8 @@ impl Progress for Bar {
         let n = self.recent.len().max(1) as f64;
         let r = self.recent.iter().map(|x| x.0).sum::<f64>() / n;
         let a = self.recent.iter().filter(|x| x.1).count() as f64 / n;
-        let sps = (s.env_steps - self.steps0) as f64 / self.start.elapsed().as_secs_f64();
+        let steps0 = *self.steps0.get_or_insert(s.env_steps);
+        let sps = (s.env_steps - steps0) as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
         let width = 30usize;
         let done = ((s.episodes_finished.min(self.total) as f64 / self.total.max(1) as f64)
             * width as f64) as usize;
@@ -185,7 +188,7 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
             &a.algo,
             scenario,
             !a.no_curriculum,
-            a.episodes,
+            a.episodes.unwrap_or(1000),
             a.seed,
             agent,
         )?;
@@ -199,6 +202,19 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
         seaway_core::io::write_atomic(dir.join("config.json"), &serde_json::to_vec_pretty(&cfg)?)
             .with_context(|| format!("writing {}", dir.join("config.json").display()))?;
     }
+    if let (true, Some(n)) = (resume, a.episodes) {
+        // A larger budget for a resumed run: rewrite the configuration's episode count.
+        let p = dir.join("config.json");
+        let t = std::fs::read_to_string(&p)
+            .with_context(|| format!("{}: not a run folder", dir.display()))?;
+        let mut v: serde_json::Value = serde_json::from_str(&t)?;
+        let had = v["episodes"].as_u64().unwrap_or(0);
+        if n < had {
+            bail!("--episodes {n}: the run already has a budget of {had}");
+        }
+        v["episodes"] = n.into();
+        seaway_core::io::write_atomic(&p, &serde_json::to_vec_pretty(&v)?)?;
+    }
     let total: u64 = {
         let t = std::fs::read_to_string(dir.join("config.json"))
             .with_context(|| format!("{}: not a run folder", dir.display()))?;
@@ -210,7 +226,7 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
         recent: VecDeque::new(),
         last_print: Instant::now(),
         start: Instant::now(),
-        steps0: 0,
+        steps0: None,
         tty: std::io::stderr().is_terminal(),
         quiet: a.json,
     };
@@ -221,7 +237,7 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
     }
     let r = serde_json::json!({
         "run": dir.display().to_string(),
-        "episodes": st.episodes_finished.min(total),
+        "episodes": st.episodes_finished,
         "updates": st.updates,
         "env_steps": st.env_steps,
         "wall_s": st.wall_s,

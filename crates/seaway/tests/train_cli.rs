@@ -85,19 +85,36 @@ fn a_run_killed_mid_way_resumes_without_losing_or_repeating_episodes() {
     assert!(before < episodes, "killed after all {before} episodes");
 
     let v = ok_json(&seaway(&["train", "--resume", &d, "--json"]));
-    assert_eq!(v["episodes"], episodes as u64);
-    let rows = rows(&dir);
+    let done = v["episodes"].as_u64().unwrap();
+    assert!(done >= episodes as u64, "{done}");
+    let rows = self::rows(&dir);
     let ids: Vec<u64> = rows.iter().map(|r| r[0].parse().unwrap()).collect();
     assert_eq!(
         ids,
-        (0..episodes as u64).collect::<Vec<_>>(),
+        (0..done).collect::<Vec<_>>(),
         "each episode once, in order"
     );
     // Traffic seeds are never reused: resumed episodes start from the saved counters.
     let mut seeds: Vec<&String> = rows.iter().map(|r| &r[2]).collect();
     seeds.sort();
     seeds.dedup();
-    assert_eq!(seeds.len(), episodes);
+    assert_eq!(seeds.len(), rows.len());
+    // A larger budget continues the same run.
+    let v = ok_json(&seaway(&[
+        "train",
+        "--resume",
+        &d,
+        "--episodes",
+        &(done + 2).to_string(),
+        "--json",
+    ]));
+    let more = v["episodes"].as_u64().unwrap();
+    assert!(more >= done + 2);
+    let ids: Vec<u64> = self::rows(&dir)
+        .iter()
+        .map(|r| r[0].parse().unwrap())
+        .collect();
+    assert_eq!(ids, (0..more).collect::<Vec<_>>());
     let cfg: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("config.json")).unwrap()).unwrap();
     assert_eq!(cfg["algo"], "ppo");
