@@ -26,7 +26,7 @@ enum Command {
     /// Fuel consumption: generate operational records, train, evaluate, compare the paper's models.
     #[command(subcommand)]
     Fuel(fuel_cmd::FuelCommand),
-    /// The navigation environment: currents at points, speed benchmark.
+    /// The navigation environment: currents at points, scene pictures, speed benchmark.
     #[command(subcommand)]
     Env(env_cmd::EnvCommand),
     /// The traffic diffusion model: train on tracks, sample new ones, judge their plausibility.
