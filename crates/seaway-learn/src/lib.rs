@@ -8,6 +8,7 @@
 //! One framework for all learning code: burn, with its pure-Rust `flex` CPU backend by default
 //! and its CUDA backend behind the `cuda` feature.
 
+pub mod checkpoint;
 pub mod diffusion;
 pub mod envs;
 pub mod nets;

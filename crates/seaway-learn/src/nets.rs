@@ -22,6 +22,18 @@ pub struct NetConfig {
 }
 
 impl NetConfig {
+    /// One unit everywhere: the stand-in module that holds an optimiser's slot while the real
+    /// one is being stepped.
+    pub fn tiny() -> Self {
+        Self {
+            state_dim: 1,
+            image: None,
+            conv1_channels: 1,
+            conv2_channels: 1,
+            hidden: 1,
+        }
+    }
+
     pub fn new(state_dim: usize, image: Option<[usize; 3]>) -> Self {
         Self {
             state_dim,

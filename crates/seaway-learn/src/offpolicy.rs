@@ -218,6 +218,31 @@ fn step_in_place<M: Module>(
     *spare = Some(std::mem::replace(slot, m));
 }
 
+/// After a vectorised step taken from `(states, images)` with `actions`: stores its transitions,
+/// reports finished episodes, advances the step counter, and returns how many gradient steps
+/// are now due (one per `steps_per_update` environment steps, once the buffer holds
+/// `max(learning_starts, batch_size)` transitions).
+fn record_step(
+    replay: &mut Replay,
+    (states, images, actions): (&[f32], &[f32], &[f32]),
+    envs: &Envs,
+    on_finished: &mut dyn FnMut(&Finished),
+    steps: &mut u64,
+    (learning_starts, batch_size, steps_per_update): (usize, usize, usize),
+) -> u64 {
+    replay.push_step(states, images, actions, envs);
+    for f in &envs.finished {
+        on_finished(f);
+    }
+    let before = *steps;
+    *steps += envs.len() as u64;
+    if replay.len() < learning_starts.max(batch_size) {
+        return 0;
+    }
+    let per = steps_per_update.max(1) as u64;
+    *steps / per - before / per
+}
+
 // ---------------------------------------------------------------------------------------------
 // DDPG
 
@@ -317,17 +342,6 @@ pub struct Ddpg {
     steps: u64,
 }
 
-fn tiny(device: &Device) -> NetConfig {
-    let _ = device;
-    NetConfig {
-        state_dim: 1,
-        image: None,
-        conv1_channels: 1,
-        conv2_channels: 1,
-        hidden: 1,
-    }
-}
-
 impl Ddpg {
     pub fn new(cfg: DdpgConfig, net: NetConfig, ad: usize, seed: u64) -> Ddpg {
         let device = crate::device().autodiff();
@@ -335,7 +349,7 @@ impl Ddpg {
         let actor = DetActor::new(&net, ad, &device);
         let critic = QCritic::new(&net, ad, &device);
         let il = net.image.map_or(0, |[c, h, w]| c * h * w);
-        let t = tiny(&device);
+        let t = NetConfig::tiny();
         Ddpg {
             actor_t: actor.clone(),
             critic_t: critic.clone(),
@@ -457,20 +471,23 @@ impl Ddpg {
                     .collect()
             };
             envs.step_unit(&acts)?;
-            self.replay.push_step(&states, &images, &acts, envs);
-            for f in &envs.finished {
-                on_finished(f);
-            }
-            let before = self.steps;
-            self.steps += n as u64;
-            if self.replay.len() >= self.cfg.learning_starts.max(self.cfg.batch_size) {
-                let per = self.cfg.steps_per_update.max(1) as u64;
-                for _ in 0..(self.steps / per - before / per) {
-                    let (c, a) = self.train_step(rng);
-                    cl += c;
-                    al += a;
-                    k += 1;
-                }
+            let due = record_step(
+                &mut self.replay,
+                (&states, &images, &acts),
+                envs,
+                on_finished,
+                &mut self.steps,
+                (
+                    self.cfg.learning_starts,
+                    self.cfg.batch_size,
+                    self.cfg.steps_per_update,
+                ),
+            );
+            for _ in 0..due {
+                let (c, a) = self.train_step(rng);
+                cl += c;
+                al += a;
+                k += 1;
             }
         }
         let k = k.max(1) as f32;
@@ -618,7 +635,7 @@ impl Bdq {
         let il = net.image.map_or(0, |[c, h, w]| c * h * w);
         Bdq {
             q_t: q.clone(),
-            spare: Some(BranchingQ::new(&tiny(&device), &[1], &device)),
+            spare: Some(BranchingQ::new(&NetConfig::tiny(), &[1], &device)),
             optim: AdamConfig::new().init(),
             replay: Replay::new(cfg.buffer_size, net.state_dim, il, cfg.bins.len()),
             q,
@@ -769,18 +786,21 @@ impl Bdq {
                 }
             }
             envs.step_unit(&acts)?;
-            self.replay.push_step(&states, &images, &acts, envs);
-            for f in &envs.finished {
-                on_finished(f);
-            }
-            let before = self.steps;
-            self.steps += n as u64;
-            if self.replay.len() >= self.cfg.learning_starts.max(self.cfg.batch_size) {
-                let per = self.cfg.steps_per_update.max(1) as u64;
-                for _ in 0..(self.steps / per - before / per) {
-                    lsum += self.train_step(rng);
-                    k += 1;
-                }
+            let due = record_step(
+                &mut self.replay,
+                (&states, &images, &acts),
+                envs,
+                on_finished,
+                &mut self.steps,
+                (
+                    self.cfg.learning_starts,
+                    self.cfg.batch_size,
+                    self.cfg.steps_per_update,
+                ),
+            );
+            for _ in 0..due {
+                lsum += self.train_step(rng);
+                k += 1;
             }
         }
         Ok(lsum / k.max(1) as f32)

@@ -218,7 +218,17 @@ impl Ppo {
 
     /// Means (unit box), log std and values for a batch, without gradients.
     pub fn infer(&self, states: &[f32], images: &[f32]) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
-        let m = self.model.valid();
+        self.infer_with(&self.model.valid(), states, images)
+    }
+
+    /// [`Ppo::infer`] with a gradient-free snapshot taken once by the caller (a rollout's
+    /// weights do not change, so it need not be taken at every step).
+    fn infer_with(
+        &self,
+        m: &ActorCritic,
+        states: &[f32],
+        images: &[f32],
+    ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
         let dev = self.device.clone().inner();
         let (s, i) = batch_tensors(&self.net, states.to_vec(), images.to_vec(), &dev);
         let mean = to_vec(m.actor.forward(s.clone(), i.clone()));
@@ -229,7 +239,10 @@ impl Ppo {
 
     /// Values only.
     pub fn values(&self, states: &[f32], images: &[f32]) -> Vec<f32> {
-        let m = self.model.valid();
+        self.values_with(&self.model.valid(), states, images)
+    }
+
+    fn values_with(&self, m: &ActorCritic, states: &[f32], images: &[f32]) -> Vec<f32> {
         let dev = self.device.clone().inner();
         let (s, i) = batch_tensors(&self.net, states.to_vec(), images.to_vec(), &dev);
         to_vec(m.critic.forward(s, i))
@@ -258,8 +271,9 @@ impl Ppo {
         let mut r = Rollout::default();
         let mut unit = vec![0f32; n * a];
         let mut clipped = vec![0f32; n * a];
+        let m = self.model.valid();
         for _ in 0..self.cfg.n_steps {
-            let (mean, log_std, values) = self.infer(&envs.states, &envs.images);
+            let (mean, log_std, values) = self.infer_with(&m, &envs.states, &envs.images);
             r.states.extend_from_slice(&envs.states);
             r.images.extend_from_slice(&envs.images);
             for i in 0..n {
@@ -300,7 +314,7 @@ impl Ppo {
                     s.extend_from_slice(fs);
                     im.extend_from_slice(fi);
                 }
-                for (k, v) in trunc.iter().zip(self.values(&s, &im)) {
+                for (k, v) in trunc.iter().zip(self.values_with(&m, &s, &im)) {
                     rewards[*k] += gamma * v;
                 }
             }
@@ -312,7 +326,7 @@ impl Ppo {
                 on_finished(f);
             }
         }
-        let last = self.values(&envs.states, &envs.images);
+        let last = self.values_with(&m, &envs.states, &envs.images);
         let (adv, ret) = gae(
             &r.rewards,
             &r.values,
@@ -456,13 +470,7 @@ pub fn optimiser(cfg: &PpoConfig) -> ModuleOptimizer {
 
 /// A one-unit model that stands in while the optimiser owns the real one.
 fn tiny_model(device: &Device) -> ActorCritic {
-    let c = NetConfig {
-        state_dim: 1,
-        image: None,
-        conv1_channels: 1,
-        conv2_channels: 1,
-        hidden: 1,
-    };
+    let c = NetConfig::tiny();
     ActorCritic {
         actor: Actor::new(&c, 1, 0.0, device),
         critic: Critic::new(&c, device),

@@ -27,6 +27,15 @@ pub enum DmError {
     Data(String),
 }
 
+impl From<crate::checkpoint::CheckpointError> for DmError {
+    fn from(e: crate::checkpoint::CheckpointError) -> Self {
+        DmError::File {
+            path: e.path,
+            msg: e.msg,
+        }
+    }
+}
+
 fn ferr(path: &Path, e: impl std::fmt::Display) -> DmError {
     DmError::File {
         path: path.to_path_buf(),
@@ -155,46 +164,23 @@ pub fn load_config(dir: &Path) -> Result<DmRunConfig, DmError> {
     serde_json::from_str(&t).map_err(|e| ferr(&p, e))
 }
 
-fn latest(dir: &Path) -> Result<Option<PathBuf>, DmError> {
-    let p = dir.join("checkpoint");
-    match std::fs::read_to_string(&p) {
-        Ok(n) => Ok(Some(dir.join(n.trim()))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(ferr(&p, e)),
-    }
-}
-
-/// Writes `ckpt-NNNNNNN/` fully, then points `checkpoint` at it, then drops older ones.
+/// Writes `ckpt-NNNNNNN/` (model, optimiser, `state.json`) and makes it the latest.
 pub fn save(dir: &Path, dm: &Ddpm, st: &DmState) -> Result<(), DmError> {
     let name = format!("ckpt-{:07}", st.steps);
-    let tmp = dir.join(format!(".{name}.tmp"));
-    let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir_all(&tmp).map_err(|e| ferr(&tmp, e))?;
-    dm.model
-        .clone()
-        .save_file(tmp.join("model.bpk"))
-        .map_err(|e| ferr(&tmp, format!("{e:?}")))?;
-    dm.optim
-        .save(tmp.join("optim.bpk"))
-        .map_err(|e| ferr(&tmp, format!("{e:?}")))?;
-    write_atomic(
-        &tmp.join("state.json"),
-        &serde_json::to_vec_pretty(st).expect("serialises"),
-    )
-    .map_err(|e| ferr(&tmp, e))?;
-    let fin = dir.join(&name);
-    let _ = std::fs::remove_dir_all(&fin);
-    std::fs::rename(&tmp, &fin).map_err(|e| ferr(&fin, e))?;
-    write_atomic(dir.join("checkpoint"), name.as_bytes()).map_err(|e| ferr(dir, e))?;
-    if let Ok(rd) = std::fs::read_dir(dir) {
-        for e in rd.flatten() {
-            let n = e.file_name().to_string_lossy().into_owned();
-            if n.starts_with("ckpt-") && n != name {
-                let _ = std::fs::remove_dir_all(e.path());
-            }
-        }
-    }
-    Ok(())
+    crate::checkpoint::commit(dir, &name, |tmp| {
+        dm.model
+            .clone()
+            .save_file(tmp.join("model.bpk"))
+            .map_err(|e| ferr(tmp, format!("{e:?}")))?;
+        dm.optim
+            .save(tmp.join("optim.bpk"))
+            .map_err(|e| ferr(tmp, format!("{e:?}")))?;
+        write_atomic(
+            tmp.join("state.json"),
+            &serde_json::to_vec_pretty(st).expect("serialises"),
+        )
+        .map_err(|e| ferr(tmp, e))
+    })
 }
 
 /// The model of a folder at its latest checkpoint (fresh weights when there is none).
@@ -202,7 +188,7 @@ pub fn load(dir: &Path) -> Result<(DmRunConfig, Ddpm, DmState), DmError> {
     let cfg = load_config(dir)?;
     let mut dm = Ddpm::new(cfg.model.clone(), cfg.norm, cfg.seed);
     let mut st = DmState::default();
-    if let Some(ck) = latest(dir)? {
+    if let Some(ck) = crate::checkpoint::latest(dir)? {
         let sp = ck.join("state.json");
         st = serde_json::from_str(&std::fs::read_to_string(&sp).map_err(|e| ferr(&sp, e))?)
             .map_err(|e| ferr(&sp, e))?;

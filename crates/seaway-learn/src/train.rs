@@ -38,6 +38,15 @@ pub enum TrainError {
     Config(String),
 }
 
+impl From<crate::checkpoint::CheckpointError> for TrainError {
+    fn from(e: crate::checkpoint::CheckpointError) -> Self {
+        TrainError::File {
+            path: e.path,
+            msg: e.msg,
+        }
+    }
+}
+
 fn file_err(path: &Path, e: impl std::fmt::Display) -> TrainError {
     TrainError::File {
         path: path.to_path_buf(),
@@ -441,38 +450,17 @@ pub fn train(
 }
 
 fn latest_checkpoint(dir: &Path) -> Result<Option<PathBuf>, TrainError> {
-    let p = dir.join("checkpoint");
-    match std::fs::read_to_string(&p) {
-        Ok(name) => Ok(Some(dir.join(name.trim()))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(file_err(&p, e)),
-    }
+    Ok(crate::checkpoint::latest(dir)?)
 }
 
-/// Writes `ckpt-NNNNNN/` in full, then points `checkpoint` at it, then removes older ones.
+/// Writes `ckpt-NNNNNN/` (networks, optimisers, `state.json`) and makes it the latest.
 pub fn save_checkpoint(dir: &Path, agent: &Agent, state: &RunState) -> Result<(), TrainError> {
     let name = format!("ckpt-{:06}", state.updates);
-    let tmp = dir.join(format!(".{name}.tmp"));
-    let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir_all(&tmp).map_err(|e| file_err(&tmp, e))?;
-    agent.save(&tmp)?;
-    let st = serde_json::to_vec_pretty(state).expect("state serialises");
-    write_atomic(&tmp.join("state.json"), &st).map_err(|e| file_err(&tmp, e))?;
-    let fin = dir.join(&name);
-    let _ = std::fs::remove_dir_all(&fin);
-    std::fs::rename(&tmp, &fin).map_err(|e| file_err(&fin, e))?;
-    let ptr = dir.join("checkpoint");
-    write_atomic(&ptr, name.as_bytes()).map_err(|e| file_err(&ptr, e))?;
-    // Older checkpoints are no longer needed.
-    if let Ok(rd) = std::fs::read_dir(dir) {
-        for e in rd.flatten() {
-            let n = e.file_name().to_string_lossy().into_owned();
-            if n.starts_with("ckpt-") && n != name {
-                let _ = std::fs::remove_dir_all(e.path());
-            }
-        }
-    }
-    Ok(())
+    crate::checkpoint::commit(dir, &name, |tmp| {
+        agent.save(tmp)?;
+        let st = serde_json::to_vec_pretty(state).expect("state serialises");
+        write_atomic(tmp.join("state.json"), &st).map_err(|e| file_err(tmp, e))
+    })
 }
 
 fn load_checkpoint(ck: &Path, agent: &mut Agent) -> Result<RunState, TrainError> {

@@ -134,7 +134,8 @@ pub struct Traffic {
     /// Vessels present at a time (embedded source).
     pub vessels: usize,
     /// Distinct traffic realisations: episode seeds map onto `seed % seed_pool`, so every copy
-    /// of the environment shares a bounded set of traffic (each about 8 MB for 300 vessels).
+    /// of the environment shares a bounded set of traffic (about 12.6 MiB each for 300
+    /// vessels over a case-1 episode, as `seaway env bench` reports).
     pub seed_pool: u64,
 }
 

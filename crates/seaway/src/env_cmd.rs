@@ -225,38 +225,39 @@ fn policy_named(name: &str) -> Result<Box<dyn Policy>> {
     })
 }
 
-/// Sails `step` steps of `scenario` with the route planner and draws the scene.
-pub fn render_png(scenario: &str, seed: u64, step: usize, out: &std::path::Path) -> Result<()> {
-    let world = load_world(scenario, None)?;
-    let mut env = NavEnv::new(world)?;
-    let mut policy = Planner::default();
-    env.reset(seed, 0)?;
+/// The environment after `policy` has sailed `steps` steps of an episode (fewer if the episode
+/// ends first), with how it ended.
+fn sail(
+    scenario: &str,
+    seed: u64,
+    episode: u64,
+    policy: &mut dyn Policy,
+    steps: usize,
+) -> Result<(NavEnv, seaway_sim::env::Outcome)> {
+    let mut env = NavEnv::new(load_world(scenario, None)?)?;
+    env.reset(seed, episode)?;
     policy.start(&env);
-    while env.k < step {
+    while env.k < steps {
         let st = env.step(policy.act(&env));
         if st.terminated || st.truncated {
-            break;
+            return Ok((env, st.outcome));
         }
     }
+    Ok((env, seaway_sim::env::Outcome::Running))
+}
+
+/// Sails `step` steps of `scenario` with the route planner and draws the scene.
+pub fn render_png(scenario: &str, seed: u64, step: usize, out: &std::path::Path) -> Result<()> {
+    let (env, _) = sail(scenario, seed, 0, &mut Planner::default(), step)?;
     seaway_sim::render::scene(&env)
         .save_png(out)
         .with_context(|| format!("writing {}", out.display()))
 }
 
 fn render(a: RenderArgs) -> Result<()> {
-    let world = load_world(&a.scenario, None)?;
-    let mut env = NavEnv::new(world.clone())?;
     let mut policy = policy_named(&a.policy)?;
-    env.reset(a.seed, a.episode)?;
-    policy.start(&env);
-    let mut outcome = seaway_sim::env::Outcome::Running;
-    while env.k < a.step {
-        let st = env.step(policy.act(&env));
-        if st.terminated || st.truncated {
-            outcome = st.outcome;
-            break;
-        }
-    }
+    let (env, outcome) = sail(&a.scenario, a.seed, a.episode, policy.as_mut(), a.step)?;
+    let world = env.world.clone();
     let pic = seaway_sim::render::scene(&env);
     pic.save_png(&a.out)
         .with_context(|| format!("writing {}", a.out.display()))?;

@@ -108,6 +108,36 @@ impl Progress for Bar {
     }
 }
 
+/// The command-line overrides shared by DDPG and the branching DQN (their settings differ, these
+/// four fields do not).
+fn off_policy_overrides(
+    a: &TrainArgs,
+    n_envs: &mut usize,
+    iteration_steps: &mut usize,
+    batch_size: &mut usize,
+    learning_rate: &mut f64,
+) -> Result<()> {
+    if a.epochs.is_some() {
+        bail!("--epochs does not apply to --algo {}", a.algo);
+    }
+    if let Some(v) = a.envs {
+        *n_envs = v;
+    }
+    if let Some(v) = a.n_steps {
+        *iteration_steps = v;
+    }
+    if let Some(v) = a.batch_size {
+        *batch_size = v;
+    }
+    if let Some(v) = a.learning_rate {
+        *learning_rate = v;
+    }
+    if *n_envs == 0 || *iteration_steps == 0 || *batch_size == 0 {
+        bail!("--envs, --n-steps and --batch-size must be at least 1");
+    }
+    Ok(())
+}
+
 pub fn run_train(a: TrainArgs) -> Result<()> {
     let (dir, resume) = match (&a.resume, &a.out) {
         (Some(d), _) => (d.clone(), true),
@@ -118,7 +148,6 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
         let scenario = Scenario::load(&a.scenario)?;
         let mut agent = default_nav_config(&a.algo)?;
         use seaway_learn::train::AgentConfig;
-        let bad = |what: &str| anyhow::anyhow!("--{what} does not apply to --algo {}", a.algo);
         match &mut agent {
             AgentConfig::Ppo(c) | AgentConfig::A2c(c) => {
                 if let Some(v) = a.envs {
@@ -143,46 +172,20 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
                     bail!("--envs, --n-steps, --batch-size and --epochs must be at least 1");
                 }
             }
-            AgentConfig::Ddpg(c) => {
-                if a.epochs.is_some() {
-                    return Err(bad("epochs"));
-                }
-                if let Some(v) = a.envs {
-                    c.n_envs = v;
-                }
-                if let Some(v) = a.n_steps {
-                    c.iteration_steps = v;
-                }
-                if let Some(v) = a.batch_size {
-                    c.batch_size = v;
-                }
-                if let Some(v) = a.learning_rate {
-                    c.learning_rate = v;
-                }
-                if c.n_envs == 0 || c.iteration_steps == 0 || c.batch_size == 0 {
-                    bail!("--envs, --n-steps and --batch-size must be at least 1");
-                }
-            }
-            AgentConfig::Abddqn(c) => {
-                if a.epochs.is_some() {
-                    return Err(bad("epochs"));
-                }
-                if let Some(v) = a.envs {
-                    c.n_envs = v;
-                }
-                if let Some(v) = a.n_steps {
-                    c.iteration_steps = v;
-                }
-                if let Some(v) = a.batch_size {
-                    c.batch_size = v;
-                }
-                if let Some(v) = a.learning_rate {
-                    c.learning_rate = v;
-                }
-                if c.n_envs == 0 || c.iteration_steps == 0 || c.batch_size == 0 {
-                    bail!("--envs, --n-steps and --batch-size must be at least 1");
-                }
-            }
+            AgentConfig::Ddpg(c) => off_policy_overrides(
+                &a,
+                &mut c.n_envs,
+                &mut c.iteration_steps,
+                &mut c.batch_size,
+                &mut c.learning_rate,
+            )?,
+            AgentConfig::Abddqn(c) => off_policy_overrides(
+                &a,
+                &mut c.n_envs,
+                &mut c.iteration_steps,
+                &mut c.batch_size,
+                &mut c.learning_rate,
+            )?,
         }
         let cfg = new_run_config(
             &a.algo,

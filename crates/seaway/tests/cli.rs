@@ -1,15 +1,11 @@
 //! The commands as a user runs them: flags, `--json` keys, exit codes, files.
 
+mod common;
+use common::{ok_json as json, seaway};
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn seaway(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_seaway"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
+use std::process::Command;
 
 fn data(name: &str) -> String {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -24,15 +20,6 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn json(o: &Output) -> Value {
-    assert!(
-        o.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_slice(&o.stdout).expect("stdout is JSON")
 }
 
 #[test]

@@ -1,23 +1,7 @@
 //! `seaway traffic train | sample | eval` as a user runs them, on a small generated set.
 
-use serde_json::Value;
-use std::process::{Command, Output};
-
-fn seaway(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_seaway"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn ok_json(o: &Output) -> Value {
-    assert!(
-        o.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
-}
+mod common;
+use common::{ok_json, seaway};
 
 #[test]
 fn train_sample_eval_and_resume() {

@@ -1,25 +1,12 @@
 //! `seaway train` as a user runs it: the run folder, SIGKILL mid-run and `--resume`, then
 //! `seaway eval --run`.
 
+mod common;
+use common::{ok_json, seaway};
+
 use serde_json::Value;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn seaway(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_seaway"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn ok_json(o: &Output) -> Value {
-    assert!(
-        o.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
-}
 
 fn rows(dir: &std::path::Path) -> Vec<Vec<String>> {
     let t = std::fs::read_to_string(dir.join("episodes.csv")).unwrap();
