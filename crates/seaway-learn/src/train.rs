@@ -70,6 +70,11 @@ pub struct RunConfig {
     pub net: NetConfig,
     /// The scenario as resolved (a built-in case or a file), in full.
     pub scenario: Scenario,
+    /// A trained fuel model the environment calls every step, a file inside the run folder
+    /// (copied there by [`attach_fuel_model`], so a run stays self-contained); the physics
+    /// formula when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fuel_model: Option<String>,
 }
 
 /// The settings of one of the four algorithms.
@@ -304,13 +309,43 @@ pub fn default_nav_config(algo: &str) -> Result<AgentConfig, TrainError> {
     })
 }
 
-/// The scenario as a run trains it: without the curriculum, ω stays at ω_f.
-pub fn run_world(cfg: &RunConfig) -> Result<Arc<World>, EnvError> {
+/// The scenario as a run in `dir` trains it: without the curriculum, ω stays at ω_f; with the
+/// run's fuel model when it has one.
+pub fn run_world(cfg: &RunConfig, dir: &Path) -> Result<Arc<World>, TrainError> {
     let mut s = cfg.scenario.clone();
     if !cfg.curriculum {
         s.curriculum = s.curriculum.fixed();
     }
-    World::new(s)
+    Ok(match run_fuel_model(cfg, dir)? {
+        Some(m) => World::with_fuel(s, Box::new(m))?,
+        None => World::new(s)?,
+    })
+}
+
+/// The run's fuel model, loaded, when it has one.
+pub fn run_fuel_model(
+    cfg: &RunConfig,
+    dir: &Path,
+) -> Result<Option<seaway_fuel::models::TrainedModel>, TrainError> {
+    match &cfg.fuel_model {
+        None => Ok(None),
+        Some(name) => {
+            let p = dir.join(name);
+            seaway_fuel::models::TrainedModel::load(&p)
+                .map(Some)
+                .map_err(|e| file_err(&p, e))
+        }
+    }
+}
+
+/// Copies a trained fuel model into the run folder `dir` (atomically) and returns the name to
+/// put in [`RunConfig::fuel_model`]. The model is loaded first, so a bad file is refused here.
+pub fn attach_fuel_model(dir: &Path, model: &Path) -> Result<String, TrainError> {
+    seaway_fuel::models::TrainedModel::load(model).map_err(|e| file_err(model, e))?;
+    let bytes = std::fs::read(model).map_err(|e| file_err(model, e))?;
+    let name = "fuel_model.json";
+    write_atomic(dir.join(name), &bytes).map_err(|e| file_err(&dir.join(name), e))?;
+    Ok(name.into())
 }
 
 fn net_for(world: &World) -> NetConfig {
@@ -337,6 +372,7 @@ pub fn new_run_config(
         agent,
         net: NetConfig::new(9, Some([3, p, p])),
         scenario,
+        fuel_model: None,
     })
 }
 
@@ -387,7 +423,7 @@ pub fn train(
         let t = std::fs::read_to_string(&cfg_path).map_err(|e| file_err(&cfg_path, e))?;
         serde_json::from_str(&t).map_err(|e| file_err(&cfg_path, e))?
     };
-    let world = run_world(&cfg)?;
+    let world = run_world(&cfg, dir)?;
     let mut agent = Agent::new(&cfg.agent, cfg.net, cfg.seed);
     let mut state = RunState::default();
     let csv_path = dir.join("episodes.csv");

@@ -571,11 +571,23 @@ impl NavEnv {
         let cdir = cur.dir_to_deg().to_radians();
         let h = self.state.heading_deg.to_radians();
         let dest = s.to();
+        let (d_lat, d_lon) = if s.observation.destination == "relative" {
+            let (east, north) = crate::safety::local_nm(self.state.pos, dest);
+            let d = east.hypot(north);
+            let scale = if d > 0.0 {
+                (d / s.observation.destination_scale_nm).tanh() / d
+            } else {
+                0.0
+            };
+            ((north * scale) as f32, (east * scale) as f32)
+        } else {
+            (nx(dest.lat_deg), ny(dest.lon_deg))
+        };
         self.obs.state = [
             nx(self.state.pos.lat_deg),
             ny(self.state.pos.lon_deg),
-            nx(dest.lat_deg),
-            ny(dest.lon_deg),
+            d_lat,
+            d_lon,
             h.sin() as f32,
             h.cos() as f32,
             cdir.sin() as f32,

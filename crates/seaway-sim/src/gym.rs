@@ -145,8 +145,13 @@ impl Env for NavEnv {
     fn observation_space(&self) -> ObservationSpace {
         let p = self.world.scenario.observation.pixels;
         let (la, lo) = crate::env::position_bounds(&self.world.scenario);
-        let low = vec![la[0], lo[0], la[0], lo[0], -1.0, -1.0, -1.0, -1.0, 0.0];
-        let high = vec![la[1], lo[1], la[1], lo[1], 1.0, 1.0, 1.0, 1.0, 1.0];
+        let (dl, dh) = if self.world.scenario.observation.destination == "relative" {
+            ([-1.0, -1.0], [1.0, 1.0])
+        } else {
+            ([la[0], lo[0]], [la[1], lo[1]])
+        };
+        let low = vec![la[0], lo[0], dl[0], dl[1], -1.0, -1.0, -1.0, -1.0, 0.0];
+        let high = vec![la[1], lo[1], dh[0], dh[1], 1.0, 1.0, 1.0, 1.0, 1.0];
         ObservationSpace {
             state: BoxSpace { low, high },
             image_shape: Some([3, p, p]),

@@ -209,6 +209,14 @@ pub struct Observation {
     /// around the route (its larger extent plus 1° on each side), so that a nautical mile is
     /// several times larger in the state than over the whole region; `region` over the region.
     pub position_frame: String,
+    /// What the state's destination slots carry: `relative` (the default, beyond the paper) the
+    /// direction to the destination, north and east components of a vector of length
+    /// tanh(distance / `destination_scale_nm`), so that steering towards it is a product of two
+    /// state pairs and the last miles are resolved; `absolute` the destination's position in
+    /// `position_frame`, as in the paper.
+    pub destination: String,
+    /// Distance scale of the relative destination vector, nm.
+    pub destination_scale_nm: f64,
 }
 
 impl Default for Observation {
@@ -219,6 +227,8 @@ impl Default for Observation {
             heading_up: false,
             land_in_occupancy: true,
             position_frame: "route".into(),
+            destination: "relative".into(),
+            destination_scale_nm: 20.0,
         }
     }
 }
@@ -438,6 +448,22 @@ impl Scenario {
             return bad(
                 "observation.position_frame",
                 format!("`{}`: route or region", self.observation.position_frame),
+            );
+        }
+        if self.observation.destination != "relative" && self.observation.destination != "absolute"
+        {
+            return bad(
+                "observation.destination",
+                format!("`{}`: relative or absolute", self.observation.destination),
+            );
+        }
+        if !(self.observation.destination_scale_nm > 0.0) {
+            return bad(
+                "observation.destination_scale_nm",
+                format!(
+                    "must be positive, got {}",
+                    self.observation.destination_scale_nm
+                ),
             );
         }
         if self.traffic.seed_pool == 0 {

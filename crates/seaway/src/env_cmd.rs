@@ -215,7 +215,7 @@ fn currents(a: CurrentsArgs) -> Result<()> {
     Ok(())
 }
 
-fn policy_named(name: &str) -> Result<Box<dyn Policy>> {
+pub fn policy_named(name: &str) -> Result<Box<dyn Policy>> {
     Ok(match name {
         "straight" => Box::new(Straight),
         "planner" => Box::new(Planner::default()),
@@ -439,13 +439,26 @@ struct Mean {
 }
 
 pub fn eval(a: EvalArgs) -> Result<()> {
-    let world = load_world(&a.scenario, a.fuel_model.as_deref())?;
+    let run = a
+        .run
+        .as_ref()
+        .map(|r| seaway_learn::train::load_run(r))
+        .transpose()?;
+    // A run that trained with a fuel model is judged with it unless --fuel-model says otherwise.
+    let world = match (&run, &a.fuel_model, &a.run) {
+        (Some(r), None, Some(dir)) => match seaway_learn::train::run_fuel_model(&r.config, dir)? {
+            Some(m) => World::with_fuel(Scenario::load(&a.scenario)?, Box::new(m))?,
+            None => load_world(&a.scenario, None)?,
+        },
+        _ => load_world(&a.scenario, a.fuel_model.as_deref())?,
+    };
     let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);
     let mut env = NavEnv::new(world.clone())?;
     let seeds: Vec<u64> = (0..a.seeds).collect();
+    let run_loaded = run;
     let (eps, label): (Vec<EpisodeMetrics>, String) = match (&a.run, &a.policy) {
         (Some(run), _) => {
-            let r = seaway_learn::train::load_run(run)?;
+            let r = run_loaded.expect("loaded above");
             (
                 seaway_learn::train::evaluate(&r.agent, world.clone(), &seeds, episode)?,
                 format!("{} ({})", run.display(), r.config.algo),

@@ -101,8 +101,20 @@ pub struct ParamArgs {
     pub threads: usize,
 }
 
+impl Default for ParamArgs {
+    /// The flags' defaults, from the one place that states them.
+    fn default() -> Self {
+        #[derive(clap::Parser)]
+        struct Wrap {
+            #[command(flatten)]
+            p: ParamArgs,
+        }
+        <Wrap as clap::Parser>::parse_from(["seaway"]).p
+    }
+}
+
 impl ParamArgs {
-    fn params(&self) -> ModelParams {
+    pub fn params(&self) -> ModelParams {
         ModelParams {
             trees: self.trees,
             forest_trees: self.forest_trees,
@@ -477,6 +489,16 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
 }
 
 fn compare(a: CompareArgs) -> Result<()> {
+    let out = compare_value(&a)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}
+
+/// The comparison table as `fuel compare --json` prints it; with `a.json` false it also prints
+/// the Markdown table and per-model progress as it goes.
+pub fn compare_value(a: &CompareArgs) -> Result<serde_json::Value> {
     let recs = read_records(&a.data)?;
     let kinds: Vec<ModelKind> = a.models.split(',').map(kind).collect::<Result<_>>()?;
     let params = a.p.params();
@@ -614,13 +636,7 @@ fn compare(a: CompareArgs) -> Result<()> {
     let s0 = &splits[0];
     out.insert("split".into(), serde_json::json!({"train": s0.train.len(), "valid": s0.valid.len(), "test": s0.test.len(), "by": "vessel and time", "repeats": repeats}));
     out.insert("params".into(), serde_json::to_value(&params)?);
-    if a.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&serde_json::Value::Object(out))?
-        );
-    }
-    Ok(())
+    Ok(serde_json::Value::Object(out))
 }
 
 fn export_csv(path: &Path, enc: &FeatureEncoder, x: &[f32], y: &[f64]) -> Result<()> {

@@ -4,6 +4,7 @@
 mod ais_cmd;
 mod demo;
 mod env_cmd;
+mod experiment;
 mod fuel_cmd;
 mod traffic_cmd;
 mod train_cmd;
@@ -39,7 +40,10 @@ enum Command {
     /// Learning benchmarks.
     #[command(subcommand)]
     Bench(train_cmd::BenchCommand),
-    /// Run the whole pipeline on the embedded defaults and say what it did.
+    /// The paper's experiments end to end from a plan (TOML): fuel models, diffusion model,
+    /// every agent on every case with several seeds, reference policies, one report.
+    Experiment(experiment::ExperimentArgs),
+    /// The experiment pipeline on the embedded defaults with a small budget (about 10 minutes).
     Demo(demo::DemoArgs),
 }
 
@@ -60,6 +64,7 @@ fn main() -> ExitCode {
         Command::Eval(a) => env_cmd::eval(a),
         Command::Train(a) => train_cmd::run_train(a),
         Command::Bench(c) => train_cmd::run_bench(c),
+        Command::Experiment(a) => experiment::run(a),
         Command::Demo(a) => demo::run(a),
     };
     match res {

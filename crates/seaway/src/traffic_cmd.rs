@@ -298,15 +298,6 @@ fn eval(a: EvalArgs) -> Result<()> {
     if real.is_empty() || gen.is_empty() {
         bail!("both --real and --generated need tracks");
     }
-    let len = gen.iter().map(|t| t.points.len()).max().unwrap_or(2);
-    // Judge real tracks in windows of the generated length, so step and turn statistics
-    // compare like with like.
-    let real_w = cut_windows(&real, len, len);
-    let real_ref = if real_w.is_empty() {
-        real.clone()
-    } else {
-        real_w
-    };
     let mut bbox = seaway_core::geo::BBox::empty();
     for p in real.iter().chain(&gen).flat_map(|t| &t.points) {
         bbox.extend(seaway_core::geo::LatLon::new(p.lat_deg, p.lon_deg));
@@ -322,37 +313,18 @@ fn eval(a: EvalArgs) -> Result<()> {
         Some(p) => Some(read_tracks(p)?.0),
         None => None,
     };
-    let train_w = train
-        .as_ref()
-        .map(|t| cut_windows(t, len, (len / 8).max(1)))
-        .unwrap_or_default();
     let interval_ms = gmeta
         .interval_s
         .map(|s| (s * 1000.0) as i64)
         .unwrap_or(60_000);
-    let mut out = serde_json::Map::new();
-    out.insert(
-        "generated".into(),
-        serde_json::to_value(assess(&real_ref, &gen, &train_w, land.as_ref()))?,
-    );
-    if let Some(tr) = &train {
-        let rw = random_walk(tr, gen.len(), len, interval_ms, a.seed);
-        out.insert(
-            "random_walk".into(),
-            serde_json::to_value(assess(&real_ref, &rw, &train_w, land.as_ref()))?,
-        );
-        let rp = replay(&train_w, gen.len(), a.seed);
-        out.insert(
-            "replay".into(),
-            serde_json::to_value(assess(&real_ref, &rp, &train_w, land.as_ref()))?,
-        );
-        out.insert(
-            "heldout_nn_dist_nm".into(),
-            serde_json::to_value(nn_distance_nm(&real_ref, &train_w))?,
-        );
-    }
-    out.insert("len".into(), len.into());
-    out.insert("real_windows".into(), real_ref.len().into());
+    let out = quality_table(
+        &real,
+        &gen,
+        interval_ms,
+        train.as_deref(),
+        land.as_ref(),
+        a.seed,
+    )?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -384,68 +356,51 @@ fn eval(a: EvalArgs) -> Result<()> {
     Ok(())
 }
 
-/// A short training run without progress output (for the demo).
-pub fn train_quiet(tracks: &Path, out: &Path, len: usize, steps: u64, seed: u64) -> Result<()> {
-    let (t, meta) = read_tracks(tracks)?;
-    let interval_ms = meta
-        .interval_s
-        .map(|s| (s * 1000.0).round() as i64)
-        .or_else(|| median_interval_ms(&t))
-        .context("tracks without an interval")?;
-    let model = DmConfig {
-        len,
-        stride: (len / 8).max(1),
-        ..DmConfig::default()
-    };
-    seaway_learn::traffic::create(
-        out,
-        t,
-        interval_ms,
-        model,
-        steps,
-        0.2,
-        seed,
-        &tracks.display().to_string(),
-    )?;
-    seaway_learn::traffic::train(out, &mut |_, _, _| {})?;
-    Ok(())
-}
-
-/// Samples `n` tracks by DDIM-20 into `out` and judges them against the held-out tracks;
-/// returns the measures and the number of training windows.
-pub fn sample_and_eval(
-    dm_dir: &Path,
-    n: usize,
-    out: &Path,
+/// The quality measures of `gen` against `real` (in windows of the generated length), and with
+/// training tracks the random-walk and replay baselines and the held-out NN distance: the
+/// object `traffic eval --json` prints.
+pub fn quality_table(
+    real: &[Track],
+    gen: &[Track],
+    interval_ms: i64,
+    train: Option<&[Track]>,
+    land: Option<&seaway_core::land::LandMask>,
     seed: u64,
-) -> Result<(seaway_ais::quality::Quality, usize)> {
-    let (cfg, dm, _) = seaway_learn::traffic::load(dm_dir)?;
-    let (train, _) = read_tracks(&dm_dir.join("train.parquet"))?;
-    let (held, _) = read_tracks(&dm_dir.join("heldout.parquet"))?;
-    let t0 = train
-        .iter()
-        .filter_map(|t| t.points.first().map(|p| p.time_ms))
-        .min()
-        .unwrap_or(0);
-    let statics: Vec<_> = train.iter().map(|t| t.vessel.clone()).collect();
-    let x = dm.sample(n, Some(20), seed);
-    let gen = dm.to_tracks(&x, t0, cfg.interval_ms, &statics, &cfg.centroids, seed);
-    write_tracks(
-        out,
-        &gen,
-        &TracksMeta {
-            interval_s: Some(cfg.interval_ms as f64 / 1000.0),
-            source: Some("seaway demo".into()),
-            extra: Default::default(),
-        },
-    )?;
-    let len = cfg.model.len;
-    let land = Land::embedded().mask(seaway_core::land::DEFAULT_REGION, 0.01);
-    let q = assess(
-        &cut_windows(&held, len, len),
-        &gen,
-        &cut_windows(&train, len, (len / 8).max(1)),
-        Some(&land),
+) -> Result<serde_json::Map<String, serde_json::Value>> {
+    let len = gen.iter().map(|t| t.points.len()).max().unwrap_or(2);
+    // Judge real tracks in windows of the generated length, so step and turn statistics
+    // compare like with like.
+    let real_w = cut_windows(real, len, len);
+    let real_ref = if real_w.is_empty() {
+        real.to_vec()
+    } else {
+        real_w
+    };
+    let train_w = train
+        .map(|t| cut_windows(t, len, (len / 8).max(1)))
+        .unwrap_or_default();
+    let mut out = serde_json::Map::new();
+    out.insert(
+        "generated".into(),
+        serde_json::to_value(assess(&real_ref, gen, &train_w, land))?,
     );
-    Ok((q, cfg.train_windows))
+    if let Some(tr) = train {
+        let rw = random_walk(tr, gen.len(), len, interval_ms, seed);
+        out.insert(
+            "random_walk".into(),
+            serde_json::to_value(assess(&real_ref, &rw, &train_w, land))?,
+        );
+        let rp = replay(&train_w, gen.len(), seed);
+        out.insert(
+            "replay".into(),
+            serde_json::to_value(assess(&real_ref, &rp, &train_w, land))?,
+        );
+        out.insert(
+            "heldout_nn_dist_nm".into(),
+            serde_json::to_value(nn_distance_nm(&real_ref, &train_w))?,
+        );
+    }
+    out.insert("len".into(), len.into());
+    out.insert("real_windows".into(), real_ref.len().into());
+    Ok(out)
 }

@@ -48,8 +48,12 @@ pub struct TrainArgs {
     #[arg(long, required_unless_present = "resume")]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder from its latest checkpoint.
-    #[arg(long, conflicts_with_all = ["out", "scenario", "no_curriculum"])]
+    #[arg(long, conflicts_with_all = ["out", "scenario", "no_curriculum", "fuel_model"])]
     pub resume: Option<PathBuf>,
+    /// A trained fuel model (`seaway fuel train`) for the environment to call every step,
+    /// copied into the run folder; default the physics formula.
+    #[arg(long)]
+    pub fuel_model: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }
@@ -138,6 +142,52 @@ fn off_policy_overrides(
     Ok(())
 }
 
+/// The algorithm's navigation defaults with the command line's overrides.
+pub fn agent_config(a: &TrainArgs) -> Result<seaway_learn::train::AgentConfig> {
+    let mut agent = default_nav_config(&a.algo)?;
+    use seaway_learn::train::AgentConfig;
+    match &mut agent {
+        AgentConfig::Ppo(c) | AgentConfig::A2c(c) => {
+            if let Some(v) = a.envs {
+                c.n_envs = v;
+            }
+            if let Some(v) = a.n_steps {
+                c.n_steps = v;
+            }
+            if let Some(v) = a.epochs {
+                c.epochs = v;
+            }
+            if let Some(v) = a.learning_rate {
+                c.learning_rate = v;
+            }
+            c.batch_size = match (a.batch_size, a.algo.as_str()) {
+                (Some(v), _) => v,
+                // A2C steps once on the whole rollout.
+                (None, "a2c") => c.n_steps * c.n_envs,
+                (None, _) => c.batch_size,
+            };
+            if c.n_envs == 0 || c.n_steps == 0 || c.batch_size == 0 || c.epochs == 0 {
+                bail!("--envs, --n-steps, --batch-size and --epochs must be at least 1");
+            }
+        }
+        AgentConfig::Ddpg(c) => off_policy_overrides(
+            a,
+            &mut c.n_envs,
+            &mut c.iteration_steps,
+            &mut c.batch_size,
+            &mut c.learning_rate,
+        )?,
+        AgentConfig::Abddqn(c) => off_policy_overrides(
+            a,
+            &mut c.n_envs,
+            &mut c.iteration_steps,
+            &mut c.batch_size,
+            &mut c.learning_rate,
+        )?,
+    }
+    Ok(agent)
+}
+
 pub fn run_train(a: TrainArgs) -> Result<()> {
     let (dir, resume) = match (&a.resume, &a.out) {
         (Some(d), _) => (d.clone(), true),
@@ -146,48 +196,8 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
     };
     if !resume {
         let scenario = Scenario::load(&a.scenario)?;
-        let mut agent = default_nav_config(&a.algo)?;
-        use seaway_learn::train::AgentConfig;
-        match &mut agent {
-            AgentConfig::Ppo(c) | AgentConfig::A2c(c) => {
-                if let Some(v) = a.envs {
-                    c.n_envs = v;
-                }
-                if let Some(v) = a.n_steps {
-                    c.n_steps = v;
-                }
-                if let Some(v) = a.epochs {
-                    c.epochs = v;
-                }
-                if let Some(v) = a.learning_rate {
-                    c.learning_rate = v;
-                }
-                c.batch_size = match (a.batch_size, a.algo.as_str()) {
-                    (Some(v), _) => v,
-                    // A2C steps once on the whole rollout.
-                    (None, "a2c") => c.n_steps * c.n_envs,
-                    (None, _) => c.batch_size,
-                };
-                if c.n_envs == 0 || c.n_steps == 0 || c.batch_size == 0 || c.epochs == 0 {
-                    bail!("--envs, --n-steps, --batch-size and --epochs must be at least 1");
-                }
-            }
-            AgentConfig::Ddpg(c) => off_policy_overrides(
-                &a,
-                &mut c.n_envs,
-                &mut c.iteration_steps,
-                &mut c.batch_size,
-                &mut c.learning_rate,
-            )?,
-            AgentConfig::Abddqn(c) => off_policy_overrides(
-                &a,
-                &mut c.n_envs,
-                &mut c.iteration_steps,
-                &mut c.batch_size,
-                &mut c.learning_rate,
-            )?,
-        }
-        let cfg = new_run_config(
+        let agent = agent_config(&a)?;
+        let mut cfg = new_run_config(
             &a.algo,
             scenario,
             !a.no_curriculum,
@@ -202,6 +212,9 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
             );
         }
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        if let Some(m) = &a.fuel_model {
+            cfg.fuel_model = Some(seaway_learn::train::attach_fuel_model(&dir, m)?);
+        }
         seaway_core::io::write_atomic(dir.join("config.json"), &serde_json::to_vec_pretty(&cfg)?)
             .with_context(|| format!("writing {}", dir.join("config.json").display()))?;
     }

@@ -154,7 +154,7 @@ fn custom_csv_through_a_column_map_file() {
 }
 
 #[test]
-fn synth_is_deterministic_and_demo_runs() {
+fn synth_is_deterministic() {
     let d = tmp("synth");
     let a = d.join("a.parquet");
     let b = d.join("b.parquet");
@@ -179,21 +179,6 @@ fn synth_is_deterministic_and_demo_runs() {
         std::fs::read(&b).unwrap(),
         "same seed, same bytes"
     );
-    let o = seaway(&["demo", "--out", d.join("demo").to_str().unwrap()]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in [
-        "traffic.parquet",
-        "fuel_gbdt.json",
-        "frame.png",
-        "generated.parquet",
-        "dm/checkpoint",
-        "run-crl/episodes.csv",
-        "run-crl/checkpoint",
-    ] {
-        assert!(d.join("demo").join(f).exists(), "demo wrote no {f}");
-    }
-    let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("planner : Arrival"), "{out}");
     std::fs::remove_dir_all(d).unwrap();
 }
 

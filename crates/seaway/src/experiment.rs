@@ -1,0 +1,1367 @@
+//! `seaway experiment` (and `seaway demo`): the paper's experiments end to end — fuel models,
+//! traffic diffusion model, every agent on every case with several seeds, the reference
+//! policies — into one report. Each stage keeps its outputs in its own folder with the
+//! settings it ran with, so rerunning the same command after an interruption reuses what is
+//! finished (training runs resume from their last checkpoint) and redoes what changed.
+
+use crate::env_cmd::policy_named;
+use crate::fuel_cmd::{compare_value, CompareArgs, ParamArgs};
+use crate::traffic_cmd::quality_table;
+use crate::train_cmd::{agent_config, TrainArgs};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use seaway_ais::synth::SynthConfig;
+use seaway_ais::tracks::{read_tracks, write_tracks, TracksMeta};
+use seaway_core::geo::LatLon;
+use seaway_core::io::write_atomic;
+use seaway_core::land::Land;
+use seaway_core::track::Track;
+use seaway_fuel::eval::{metrics, split_by_vessel_and_time};
+use seaway_fuel::models::{ModelKind, TrainedModel};
+use seaway_fuel::records::write_records;
+use seaway_fuel::synth::{generate_fleet, FleetConfig};
+use seaway_fuel::{FeatureEncoder, FeatureMode, Record};
+use seaway_learn::envs::Finished;
+use seaway_learn::train::{
+    attach_fuel_model, evaluate, load_run, new_run_config, run_world, train, RunConfig, RunState,
+};
+use seaway_report::figure::{Color, Figure, Item, GREY, LAND, PALETTE, SEA};
+use seaway_report::{Block, Report, Section, Table};
+use seaway_sim::env::{EpisodeMetrics, NavEnv, World};
+use seaway_sim::policy::run_episode;
+use seaway_sim::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The demo's plan: the whole pipeline on the embedded defaults with a small budget.
+pub const DEMO_TOML: &str = include_str!("../../../experiments/demo.toml");
+
+#[derive(Args)]
+pub struct ExperimentArgs {
+    /// The experiment plan (TOML; see experiments/paper.toml).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Results folder: report.html, report.md, metrics.json, figures/, and each stage's outputs.
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExperimentConfig {
+    pub title: String,
+    pub seed: u64,
+    pub fuel: FuelPlan,
+    pub traffic: TrafficPlan,
+    pub agents: AgentPlan,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FuelPlan {
+    /// Generated fleet (`seaway fuel synth`).
+    pub vessels: usize,
+    pub days: f64,
+    /// Table 1's models.
+    pub models: Vec<String>,
+    /// Choose each model's capacity on the validation split (as `fuel compare`).
+    pub tune: bool,
+    /// Vessel splits to average over.
+    pub repeats: usize,
+    /// Boosting rounds of the GBDTs.
+    pub trees: usize,
+    /// Test rows drawn in the predicted-against-actual figure.
+    pub scatter_points: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrafficPlan {
+    /// Embedded synthetic traffic of the default region the model learns from.
+    pub hours: f64,
+    pub vessels: usize,
+    pub interval_min: f64,
+    /// Points per trajectory T, gradient steps, held-out fraction of vessels.
+    pub len: usize,
+    pub steps: u64,
+    pub holdout: f64,
+    /// Tracks generated (DDIM) for the quality table.
+    pub samples: usize,
+    pub sampler_steps: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AgentPlan {
+    /// Of crl, cl_abddqn, cl_a2c, ddpg, crl_wo_cl.
+    pub methods: Vec<String>,
+    /// Built-in cases or scenario files.
+    pub cases: Vec<String>,
+    /// Training budget per run, finished episodes.
+    pub episodes: u64,
+    /// Training seeds: one run per method, case and seed.
+    pub seeds: Vec<u64>,
+    /// Traffic seeds each trained policy (and each reference policy) is evaluated on.
+    pub eval_seeds: u64,
+    /// The environment calls the trained GBDT (the paper's set-up) instead of the physics formula.
+    pub fuel_model: bool,
+    /// Environment copies per run (default: each algorithm's own).
+    pub envs: Option<usize>,
+}
+
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        Self {
+            title: "seaway: the paper's experiments".into(),
+            seed: 0,
+            fuel: FuelPlan::default(),
+            traffic: TrafficPlan::default(),
+            agents: AgentPlan::default(),
+        }
+    }
+}
+
+impl Default for FuelPlan {
+    fn default() -> Self {
+        Self {
+            vessels: 300,
+            days: 730.0,
+            models: ["svr", "mlp", "et", "lgbm", "rf", "gbdt"]
+                .map(String::from)
+                .to_vec(),
+            tune: true,
+            repeats: 1,
+            trees: 300,
+            scatter_points: 2000,
+        }
+    }
+}
+
+impl Default for TrafficPlan {
+    fn default() -> Self {
+        Self {
+            hours: 48.0,
+            vessels: 300,
+            interval_min: 10.0,
+            len: 64,
+            steps: 1500,
+            holdout: 0.3,
+            samples: 300,
+            sampler_steps: 50,
+        }
+    }
+}
+
+impl Default for AgentPlan {
+    fn default() -> Self {
+        Self {
+            methods: METHODS.map(|m| m.0.to_string()).to_vec(),
+            cases: ["case1", "case2", "case3"].map(String::from).to_vec(),
+            episodes: 1000,
+            seeds: vec![0, 1, 2],
+            eval_seeds: 5,
+            fuel_model: true,
+            envs: None,
+        }
+    }
+}
+
+/// Method names of the report and `metrics.json`: (name, algorithm, curriculum, label).
+const METHODS: [(&str, &str, bool, &str); 5] = [
+    ("crl", "ppo", true, "CRL (PPO + curriculum)"),
+    ("cl_abddqn", "abddqn", true, "CL-ABDDQN"),
+    ("cl_a2c", "a2c", true, "CL-A2C"),
+    ("ddpg", "ddpg", false, "DDPG"),
+    ("crl_wo_cl", "ppo", false, "CRL w/o CL"),
+];
+
+fn method(name: &str) -> Result<(&'static str, bool, &'static str)> {
+    METHODS
+        .iter()
+        .find(|m| m.0 == name)
+        .map(|m| (m.1, m.2, m.3))
+        .with_context(|| {
+            format!(
+                "agents.methods: `{name}` is not one of crl, cl_abddqn, cl_a2c, ddpg, crl_wo_cl"
+            )
+        })
+}
+
+impl ExperimentConfig {
+    pub fn parse(text: &str, source: &str) -> Result<ExperimentConfig> {
+        let c: ExperimentConfig =
+            toml::from_str(text).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+        c.validate().with_context(|| source.to_string())?;
+        Ok(c)
+    }
+
+    fn validate(&self) -> Result<()> {
+        for m in &self.agents.methods {
+            method(m)?;
+        }
+        for m in &self.fuel.models {
+            ModelKind::parse(m).with_context(|| {
+                format!("fuel.models: `{m}` is not one of gbdt, lgbm, rf, et, svr, mlp")
+            })?;
+        }
+        for c in &self.agents.cases {
+            Scenario::load(c).with_context(|| format!("agents.cases: `{c}`"))?;
+        }
+        let a = &self.agents;
+        if a.episodes == 0 || a.seeds.is_empty() || a.eval_seeds == 0 {
+            bail!("agents: episodes, seeds and eval_seeds need at least one each");
+        }
+        let f = &self.fuel;
+        if f.vessels < 10 || !(f.days > 0.0) || f.repeats == 0 || f.trees == 0 {
+            bail!("fuel: at least 10 vessels, a positive number of days, repeats and trees");
+        }
+        let t = &self.traffic;
+        if t.len < 4 || t.steps == 0 || t.samples == 0 || !(0.0..1.0).contains(&t.holdout) {
+            bail!("traffic: len at least 4, steps and samples at least 1, holdout in [0, 1)");
+        }
+        if !(t.hours > 0.0 && t.interval_min > 0.0) || t.vessels == 0 {
+            bail!("traffic: hours, interval_min and vessels must be positive");
+        }
+        Ok(())
+    }
+}
+
+pub fn run(a: ExperimentArgs) -> Result<()> {
+    let text = std::fs::read_to_string(&a.config)
+        .with_context(|| format!("cannot read {}", a.config.display()))?;
+    let cfg = ExperimentConfig::parse(&text, &a.config.display().to_string())?;
+    let report = run_plan(&cfg, &a.out)?;
+    println!("report: {}", report.display());
+    Ok(())
+}
+
+/// Runs (or resumes) the plan into `out` and returns the path of `report.html`.
+pub fn run_plan(cfg: &ExperimentConfig, out: &Path) -> Result<PathBuf> {
+    let t0 = Instant::now();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    write_atomic(out.join("config.json"), &serde_json::to_vec_pretty(cfg)?)?;
+    let mut bar = Overall::new();
+    let n_runs = cfg.agents.cases.len() * cfg.agents.methods.len() * cfg.agents.seeds.len();
+    bar.show(0.0, "fuel models");
+    let fuel = fuel_stage(cfg, &out.join("fuel"), &mut bar)?;
+    bar.show(0.10, "traffic diffusion model");
+    let traffic = traffic_stage(cfg, &out.join("traffic"), &mut bar)?;
+    let fuel_model = cfg
+        .agents
+        .fuel_model
+        .then(|| out.join("fuel").join("gbdt.json"));
+    let mut cases = Vec::new();
+    let mut run_k = 0usize;
+    for case in &cfg.agents.cases {
+        let scenario = Scenario::load(case)?;
+        let world = match &fuel_model {
+            Some(p) => World::with_fuel(scenario.clone(), Box::new(TrainedModel::load(p)?))?,
+            None => World::new(scenario.clone())?,
+        };
+        let seeds: Vec<u64> = (0..cfg.agents.eval_seeds).collect();
+        let mut rows: Vec<MethodResult> = Vec::new();
+        for name in &cfg.agents.methods {
+            let (algo, curriculum, label) = method(name)?;
+            let mut runs = Vec::new();
+            for &seed in &cfg.agents.seeds {
+                let dir = out
+                    .join("runs")
+                    .join(&scenario.name)
+                    .join(format!("{name}-s{seed}"));
+                let frac0 = 0.20 + 0.78 * run_k as f64 / n_runs.max(1) as f64;
+                let span = 0.78 / n_runs.max(1) as f64;
+                let what = format!(
+                    "{label} on {} seed {seed} (run {}/{n_runs})",
+                    scenario.name,
+                    run_k + 1
+                );
+                let eps = agent_run(
+                    cfg,
+                    &dir,
+                    algo,
+                    curriculum,
+                    &scenario,
+                    seed,
+                    fuel_model.as_deref(),
+                    &seeds,
+                    &mut |f, msg| bar.show(frac0 + span * f.min(1.0), &format!("{what}: {msg}")),
+                )?;
+                runs.push(eps);
+                run_k += 1;
+            }
+            rows.push(MethodResult {
+                name: name.clone(),
+                label: label.into(),
+                curves: cfg
+                    .agents
+                    .seeds
+                    .iter()
+                    .map(|s| {
+                        training_curve(
+                            &out.join("runs")
+                                .join(&scenario.name)
+                                .join(format!("{name}-s{s}"))
+                                .join("episodes.csv"),
+                        )
+                    })
+                    .collect::<Result<_>>()?,
+                episodes: runs.into_iter().flatten().collect(),
+            });
+        }
+        bar.show(
+            0.20 + 0.78 * run_k as f64 / n_runs.max(1) as f64,
+            &format!("reference policies on {}", scenario.name),
+        );
+        for p in ["straight", "planner"] {
+            let mut env = NavEnv::new(world.clone())?;
+            let mut policy = policy_named(p)?;
+            let mut eps = Vec::new();
+            for &s in &seeds {
+                eps.push(run_episode(
+                    &mut env,
+                    policy.as_mut(),
+                    s,
+                    world.scenario.curriculum.episodes,
+                )?);
+            }
+            rows.push(MethodResult {
+                name: p.into(),
+                label: format!("reference: {p}"),
+                curves: Vec::new(),
+                episodes: eps,
+            });
+        }
+        cases.push(CaseResult {
+            key: case_key(&cfg.agents.cases, case, &scenario),
+            world,
+            rows,
+        });
+    }
+    bar.show(0.99, "report");
+    let metrics = metrics_json(cfg, &fuel, &traffic, &cases, t0.elapsed().as_secs_f64());
+    write_atomic(
+        out.join("metrics.json"),
+        &serde_json::to_vec_pretty(&metrics)?,
+    )?;
+    let report = build_report(cfg, &metrics, &fuel, &traffic, &cases, out);
+    report
+        .write(out)
+        .with_context(|| format!("writing the report into {}", out.display()))?;
+    bar.done(&format!("finished in {:.0} s", t0.elapsed().as_secs_f64()));
+    Ok(out.join("report.html"))
+}
+
+/// `case1`… for the built-in cases; a scenario file's name otherwise.
+fn case_key(all: &[String], case: &str, s: &Scenario) -> String {
+    if ["case1", "case2", "case3"].contains(&case) {
+        case.into()
+    } else {
+        let _ = all;
+        s.name.clone()
+    }
+}
+
+struct MethodResult {
+    name: String,
+    label: String,
+    /// Per training seed: (episode, return) of every finished episode.
+    curves: Vec<Vec<(f64, f64)>>,
+    /// Every evaluation episode of every training seed.
+    episodes: Vec<EpisodeMetrics>,
+}
+
+struct CaseResult {
+    key: String,
+    world: Arc<World>,
+    rows: Vec<MethodResult>,
+}
+
+/// One overall progress line for the whole experiment.
+struct Overall {
+    start: Instant,
+    last: Option<Instant>,
+    tty: bool,
+    last_len: usize,
+}
+
+impl Overall {
+    fn new() -> Overall {
+        Overall {
+            start: Instant::now(),
+            last: None,
+            tty: std::io::stderr().is_terminal(),
+            last_len: 0,
+        }
+    }
+
+    fn show(&mut self, frac: f64, msg: &str) {
+        // A pipe gets a line every 10 s; a terminal one line redrawn at most 5 times a second.
+        let every = if self.tty { 0.2 } else { 10.0 };
+        if self.last.is_some_and(|t| t.elapsed().as_secs_f64() < every) {
+            return;
+        }
+        self.last = Some(Instant::now());
+        let width = 24usize;
+        let done = ((frac.clamp(0.0, 1.0)) * width as f64) as usize;
+        let line = format!(
+            "[{}{}] {:3.0} %  {:>5.0} s  {msg}",
+            "#".repeat(done),
+            "-".repeat(width - done),
+            frac.clamp(0.0, 1.0) * 100.0,
+            self.start.elapsed().as_secs_f64()
+        );
+        let mut e = std::io::stderr();
+        if self.tty {
+            let pad = self.last_len.saturating_sub(line.chars().count());
+            let _ = write!(e, "\r{line}{}", " ".repeat(pad));
+            self.last_len = line.chars().count();
+        } else {
+            let _ = writeln!(e, "{line}");
+        }
+    }
+
+    fn done(&mut self, msg: &str) {
+        self.last = None;
+        self.show(1.0, msg);
+        if self.tty {
+            eprintln!();
+        }
+    }
+}
+
+/// Whether `dir` holds a finished stage run with exactly these settings; if it holds anything
+/// else, it is cleared so the stage starts afresh.
+fn stage_ready(dir: &Path, settings: &Value) -> Result<bool> {
+    let p = dir.join("stage.json");
+    if let Ok(t) = std::fs::read_to_string(&p) {
+        if serde_json::from_str::<Value>(&t).ok().as_ref() == Some(settings)
+            && dir.join("result.json").exists()
+        {
+            return Ok(true);
+        }
+    }
+    Ok(false)
+}
+
+fn stage_finish(dir: &Path, settings: &Value, result: &Value) -> Result<()> {
+    write_atomic(dir.join("result.json"), &serde_json::to_vec_pretty(result)?)?;
+    write_atomic(
+        dir.join("stage.json"),
+        &serde_json::to_vec_pretty(settings)?,
+    )?;
+    Ok(())
+}
+
+fn read_result(dir: &Path) -> Result<Value> {
+    let p = dir.join("result.json");
+    let t = std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
+    serde_json::from_str(&t).with_context(|| format!("{}: not JSON", p.display()))
+}
+
+/// Table 1 and the environment's fuel model: generated noon reports, every model compared on
+/// a split by vessel and time, and a GBDT trained on the training split for the environment.
+fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<Value> {
+    let settings = json!({"fuel": cfg.fuel, "seed": cfg.seed, "version": 1});
+    if stage_ready(dir, &settings)? && dir.join("gbdt.json").exists() {
+        return read_result(dir);
+    }
+    std::fs::create_dir_all(dir)?;
+    let f = &cfg.fuel;
+    let recs = generate_fleet(&FleetConfig {
+        vessels: f.vessels,
+        days: f.days,
+        seed: cfg.seed,
+        ..Default::default()
+    });
+    let data = dir.join("records.csv");
+    write_records(&data, &recs)?;
+    bar.show(
+        0.02,
+        &format!(
+            "fuel models: comparing {} on {} records",
+            f.models.join(", "),
+            recs.len()
+        ),
+    );
+    let p = ParamArgs {
+        trees: f.trees,
+        seed: cfg.seed,
+        ..ParamArgs::default()
+    };
+    let table = compare_value(&CompareArgs {
+        data: data.clone(),
+        models: f.models.join(","),
+        p: p.clone(),
+        no_tune: !f.tune,
+        repeats: f.repeats,
+        export_split: None,
+        json: true,
+    })?;
+    bar.show(0.08, "fuel models: the environment's GBDT");
+    let split = split_by_vessel_and_time(&recs, cfg.seed);
+    let enc = FeatureEncoder::new(FeatureMode::Paper);
+    let rows = |idx: &[usize]| -> (Vec<f32>, Vec<f64>) {
+        let r: Vec<Record> = idx.iter().map(|&i| recs[i].clone()).collect();
+        (
+            enc.encode_records(&r),
+            r.iter().map(|r| r.fcr_mt_per_h).collect(),
+        )
+    };
+    let ((x, y), (vx, vy), (tx, ty)) = (rows(&split.train), rows(&split.valid), rows(&split.test));
+    let kind = ModelKind::parse("gbdt").expect("gbdt is a model");
+    let m = TrainedModel::fit(kind, enc, &p.params(), &x, &y, Some((&vx, &vy)))?;
+    m.save(&dir.join("gbdt.json"))?;
+    let pred = m.predict_matrix(&tx);
+    let every = (ty.len() / f.scatter_points.max(1)).max(1);
+    let scatter: Vec<[f64; 2]> = ty
+        .iter()
+        .zip(&pred)
+        .step_by(every)
+        .map(|(&a, &b)| [a, b])
+        .collect();
+    let result = json!({
+        "models": table["models"],
+        "split": table["split"],
+        "env_model": {"test": metrics(&pred, &ty), "rounds": m.rounds},
+        "scatter": scatter,
+    });
+    stage_finish(dir, &settings, &result)?;
+    Ok(result)
+}
+
+/// The traffic diffusion model on the embedded synthetic traffic of the default region, its
+/// samples, and the quality table against held-out vessels with the baselines.
+fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<Value> {
+    let t = &cfg.traffic;
+    let settings = json!({"traffic": t, "seed": cfg.seed, "version": 1});
+    if stage_ready(dir, &settings)? {
+        return read_result(dir);
+    }
+    // Only the model folder resumes (its checkpoints); the rest is quick to redo.
+    let dm_dir = dir.join("dm");
+    let stale = std::fs::read_to_string(dir.join("plan.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str::<Value>(&s).ok())
+        .as_ref()
+        != Some(&settings);
+    if stale && dir.exists() {
+        std::fs::remove_dir_all(dir).with_context(|| format!("clearing {}", dir.display()))?;
+    }
+    std::fs::create_dir_all(dir)?;
+    write_atomic(
+        dir.join("plan.json"),
+        &serde_json::to_vec_pretty(&settings)?,
+    )?;
+    let interval_ms = (t.interval_min * 60_000.0).round() as i64;
+    if !dm_dir.join("config.json").exists() {
+        let (tracks, meta) = seaway_ais::synth::generate(&SynthConfig {
+            region: "default".into(),
+            start_ms: seaway_core::time::parse_utc_ms("2024-02-08T00:00:00Z")
+                .expect("a fixed time"),
+            hours: t.hours,
+            vessels: t.vessels,
+            seed: cfg.seed,
+            interval_ms,
+        })?;
+        write_tracks(&dir.join("tracks.parquet"), &tracks, &meta)?;
+        let model = seaway_learn::diffusion::DmConfig {
+            len: t.len,
+            stride: (t.len / 8).max(1),
+            ..Default::default()
+        };
+        seaway_learn::traffic::create(
+            &dm_dir,
+            tracks,
+            interval_ms,
+            model,
+            t.steps,
+            t.holdout,
+            cfg.seed,
+            "seaway ais synth (embedded default region)",
+        )?;
+    }
+    let total = t.steps.max(1) as f64;
+    seaway_learn::traffic::train(&dm_dir, &mut |s, loss, _| {
+        bar.show(
+            0.10 + 0.09 * s as f64 / total,
+            &format!(
+                "traffic diffusion model: step {s}/{} loss {loss:.4}",
+                t.steps
+            ),
+        )
+    })?;
+    bar.show(0.19, "traffic diffusion model: sampling and judging");
+    let (dcfg, dm, _) = seaway_learn::traffic::load(&dm_dir)?;
+    let (train_t, _) = read_tracks(&dm_dir.join("train.parquet"))?;
+    let (held, _) = read_tracks(&dm_dir.join("heldout.parquet"))?;
+    let t0 = train_t
+        .iter()
+        .filter_map(|t| t.points.first().map(|p| p.time_ms))
+        .min()
+        .unwrap_or(0);
+    let statics: Vec<_> = train_t.iter().map(|t| t.vessel.clone()).collect();
+    let x = dm.sample(t.samples, Some(t.sampler_steps.max(1)), cfg.seed);
+    let gen = dm.to_tracks(
+        &x,
+        t0,
+        dcfg.interval_ms,
+        &statics,
+        &dcfg.centroids,
+        cfg.seed,
+    );
+    write_tracks(
+        &dir.join("generated.parquet"),
+        &gen,
+        &TracksMeta {
+            interval_s: Some(dcfg.interval_ms as f64 / 1000.0),
+            source: Some("seaway experiment (diffusion model, DDIM)".into()),
+            extra: Default::default(),
+        },
+    )?;
+    let land = Land::embedded().mask(seaway_core::land::DEFAULT_REGION, 0.01);
+    let q = quality_table(
+        &held,
+        &gen,
+        dcfg.interval_ms,
+        Some(&train_t),
+        Some(&land),
+        cfg.seed,
+    )?;
+    let result = json!({
+        "quality": q,
+        "train_tracks": dcfg.train_tracks,
+        "heldout_tracks": dcfg.heldout_tracks,
+        "train_windows": dcfg.train_windows,
+    });
+    stage_finish(dir, &settings, &result)?;
+    Ok(result)
+}
+
+/// Trains (or resumes, or reuses) one run and evaluates its greedy policy on `seeds`.
+#[allow(clippy::too_many_arguments)]
+fn agent_run(
+    cfg: &ExperimentConfig,
+    dir: &Path,
+    algo: &str,
+    curriculum: bool,
+    scenario: &Scenario,
+    seed: u64,
+    fuel_model: Option<&Path>,
+    seeds: &[u64],
+    show: &mut dyn FnMut(f64, &str),
+) -> Result<Vec<EpisodeMetrics>> {
+    let args = TrainArgs {
+        algo: algo.into(),
+        no_curriculum: !curriculum,
+        scenario: scenario.name.clone(),
+        episodes: Some(cfg.agents.episodes),
+        seed,
+        envs: cfg.agents.envs,
+        n_steps: None,
+        batch_size: None,
+        epochs: None,
+        learning_rate: None,
+        out: None,
+        resume: None,
+        fuel_model: None,
+        json: true,
+    };
+    let mut want = new_run_config(
+        algo,
+        scenario.clone(),
+        curriculum,
+        cfg.agents.episodes,
+        seed,
+        agent_config(&args)?,
+    )?;
+    if fuel_model.is_some() {
+        want.fuel_model = Some("fuel_model.json".into());
+    }
+    // Reuse the folder when it holds this run (its budget may have grown); otherwise start over.
+    let have: Option<RunConfig> = std::fs::read_to_string(dir.join("config.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    let resume = match have {
+        Some(mut h) => {
+            let same_fuel = match fuel_model {
+                Some(p) => std::fs::read(p).ok() == std::fs::read(dir.join("fuel_model.json")).ok(),
+                None => true,
+            };
+            h.episodes = want.episodes;
+            if h == want && same_fuel {
+                true
+            } else {
+                std::fs::remove_dir_all(dir)
+                    .with_context(|| format!("clearing {}", dir.display()))?;
+                false
+            }
+        }
+        None => {
+            if dir.exists() {
+                std::fs::remove_dir_all(dir)?;
+            }
+            false
+        }
+    };
+    if !resume {
+        std::fs::create_dir_all(dir)?;
+        if let Some(p) = fuel_model {
+            attach_fuel_model(dir, p)?;
+        }
+    }
+    write_atomic(dir.join("config.json"), &serde_json::to_vec_pretty(&want)?)?;
+    let finished = load_run(dir)
+        .map(|r| r.state.episodes_finished >= want.episodes)
+        .unwrap_or(false);
+    if !finished {
+        struct P<'a> {
+            show: &'a mut dyn FnMut(f64, &str),
+            total: u64,
+            recent: std::collections::VecDeque<f64>,
+        }
+        impl seaway_learn::train::Progress for P<'_> {
+            fn episode(&mut self, _k: u64, f: &Finished) {
+                self.recent.push_back(f.episode_return);
+                if self.recent.len() > 20 {
+                    self.recent.pop_front();
+                }
+            }
+            fn update(&mut self, s: &RunState) {
+                let r = self.recent.iter().sum::<f64>() / self.recent.len().max(1) as f64;
+                (self.show)(
+                    s.episodes_finished as f64 / self.total.max(1) as f64,
+                    &format!(
+                        "episode {}/{} reward {r:.1}",
+                        s.episodes_finished.min(self.total),
+                        self.total
+                    ),
+                );
+            }
+        }
+        let has_ckpt = dir.join("checkpoint").exists();
+        train(
+            dir,
+            resume && has_ckpt,
+            &mut P {
+                show,
+                total: want.episodes,
+                recent: Default::default(),
+            },
+        )?;
+    }
+    let r = load_run(dir)?;
+    let world = run_world(&r.config, dir)?;
+    let ep = r.config.scenario.curriculum.episodes;
+    Ok(evaluate(&r.agent, world, seeds, ep)?)
+}
+
+/// (episode, return) of every finished training episode of a run.
+fn training_curve(csv: &Path) -> Result<Vec<(f64, f64)>> {
+    let mut rd =
+        csv::Reader::from_path(csv).with_context(|| format!("cannot read {}", csv.display()))?;
+    let h = rd.headers()?.clone();
+    let col = |n: &str| h.iter().position(|c| c == n);
+    let (ie, ir) = (
+        col("episode").context("episodes.csv without `episode`")?,
+        col("return").context("episodes.csv without `return`")?,
+    );
+    let mut out = Vec::new();
+    for (line, rec) in rd.records().enumerate() {
+        let rec = rec.with_context(|| format!("{}: line {}", csv.display(), line + 2))?;
+        let num = |i: usize| -> Result<f64> {
+            rec.get(i)
+                .and_then(|v| v.parse().ok())
+                .with_context(|| format!("{}: line {}: not a number", csv.display(), line + 2))
+        };
+        out.push((num(ie)?, num(ir)?));
+    }
+    Ok(out)
+}
+
+#[derive(Serialize)]
+struct Stat {
+    mean: f64,
+    sd: f64,
+    n: usize,
+}
+
+fn stat(v: &[f64]) -> Value {
+    if v.is_empty() {
+        return Value::Null;
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let sd = if v.len() > 1 {
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
+    serde_json::to_value(Stat {
+        mean,
+        sd,
+        n: v.len(),
+    })
+    .expect("plain numbers")
+}
+
+/// The per-method summary (mean ± sd over every evaluation episode of every training seed).
+fn summarize(eps: &[EpisodeMetrics]) -> Value {
+    let f = |g: &dyn Fn(&EpisodeMetrics) -> Option<f64>| {
+        stat(&eps.iter().filter_map(g).collect::<Vec<_>>())
+    };
+    json!({
+        "ar": f(&|e| Some(e.ar)),
+        "afc": f(&|e| Some(e.afc)),
+        "ass": f(&|e| Some(e.ass)),
+        "arrival_rate": f(&|e| Some(if e.arrived { 1.0 } else { 0.0 })),
+        "arrival_vs_deadline_min": f(&|e| e.arrival_vs_deadline_min),
+        "co2_t": f(&|e| Some(e.co2_t)),
+        "min_cpa_nm": f(&|e| e.min_cpa_nm),
+        "close_quarters": f(&|e| Some(e.close_quarters.values().sum::<u32>() as f64)),
+        "episodes": eps.len(),
+        "outcomes": eps.iter().fold(serde_json::Map::new(), |mut m, e| {
+            let k = format!("{:?}", e.outcome).to_lowercase();
+            let n = m.get(&k).and_then(|v| v.as_u64()).unwrap_or(0);
+            m.insert(k, (n + 1).into());
+            m
+        }),
+    })
+}
+
+fn metrics_json(
+    cfg: &ExperimentConfig,
+    fuel: &Value,
+    traffic: &Value,
+    cases: &[CaseResult],
+    wall_s: f64,
+) -> Value {
+    let mut m = serde_json::Map::new();
+    let mut fm = serde_json::Map::new();
+    for r in fuel["models"].as_array().into_iter().flatten() {
+        if let Some(n) = r["name"].as_str() {
+            fm.insert(
+                n.into(),
+                json!({"mae": r["mae"], "rmse": r["rmse"], "r2": r["r2"], "fit_s": r["fit_s"], "predict_s": r["predict_s"], "setting": r["setting"]}),
+            );
+        }
+    }
+    m.insert("fuel".into(), Value::Object(fm));
+    let mut ablation = serde_json::Map::new();
+    for c in cases {
+        let mut rows = serde_json::Map::new();
+        for r in &c.rows {
+            rows.insert(r.name.clone(), summarize(&r.episodes));
+        }
+        let ab: serde_json::Map<String, Value> = ["crl", "crl_wo_cl"]
+            .iter()
+            .filter_map(|k| rows.get(*k).map(|v| (k.to_string(), v.clone())))
+            .collect();
+        if !ab.is_empty() {
+            ablation.insert(c.key.clone(), Value::Object(ab));
+        }
+        m.insert(c.key.clone(), Value::Object(rows));
+    }
+    m.insert("ablation".into(), Value::Object(ablation));
+    let q = &traffic["quality"];
+    let mut tm = serde_json::Map::new();
+    for k in ["generated", "random_walk", "replay"] {
+        if !q[k].is_null() {
+            tm.insert(k.into(), q[k].clone());
+        }
+    }
+    tm.insert("heldout_nn_dist_nm".into(), q["heldout_nn_dist_nm"].clone());
+    m.insert("traffic".into(), Value::Object(tm));
+    m.insert(
+        "meta".into(),
+        json!({
+            "title": cfg.title,
+            "wall_s": wall_s,
+            "threads": rayon::current_num_threads(),
+            "seaway_version": env!("CARGO_PKG_VERSION"),
+            "fuel_split": fuel["split"],
+            "env_fuel_model_test": fuel["env_model"]["test"],
+            "traffic_tracks": {"train": traffic["train_tracks"], "heldout": traffic["heldout_tracks"]},
+        }),
+    );
+    Value::Object(m)
+}
+
+/// "mean ± sd" with `p` decimals, "–" where there is nothing to average.
+pub fn fmt_stat(v: &Value, p: usize) -> String {
+    match (v["mean"].as_f64(), v["sd"].as_f64()) {
+        (Some(m), Some(s)) => format!("{m:.p$} ± {s:.p$}"),
+        _ => "–".into(),
+    }
+}
+
+fn fmt_num(v: &Value, p: usize) -> String {
+    v.as_f64()
+        .map(|x| format!("{x:.p$}"))
+        .unwrap_or_else(|| "–".into())
+}
+
+/// Columns of the case tables: (metrics.json key, heading, decimals).
+const CASE_COLUMNS: [(&str, &str, usize); 8] = [
+    ("ar", "AR", 2),
+    ("afc", "AFC (t)", 2),
+    ("ass", "ASS", 2),
+    ("arrival_rate", "arrival rate", 2),
+    ("arrival_vs_deadline_min", "arrival vs deadline (min)", 1),
+    ("co2_t", "CO2 (t)", 2),
+    ("min_cpa_nm", "closest approach (nm)", 2),
+    ("close_quarters", "close-quarters situations", 2),
+];
+
+fn case_table(
+    id: &str,
+    caption: &str,
+    rows: &serde_json::Map<String, Value>,
+    order: &[String],
+) -> Table {
+    Table {
+        id: id.into(),
+        caption: caption.into(),
+        columns: CASE_COLUMNS
+            .iter()
+            .map(|c| (c.0.to_string(), c.1.to_string()))
+            .collect(),
+        rows: order
+            .iter()
+            .filter_map(|k| rows.get(k).map(|v| (k, v)))
+            .map(|(k, v)| {
+                (
+                    k.clone(),
+                    CASE_COLUMNS
+                        .iter()
+                        .map(|c| fmt_stat(&v[c.0], c.2))
+                        .collect(),
+                )
+            })
+            .collect(),
+    }
+}
+
+fn build_report(
+    cfg: &ExperimentConfig,
+    metrics: &Value,
+    fuel: &Value,
+    traffic: &Value,
+    cases: &[CaseResult],
+    out: &Path,
+) -> Report {
+    let mut sections = Vec::new();
+    let a = &cfg.agents;
+    sections.push(Section {
+        title: "Set-up".into(),
+        blocks: vec![Block::Text(format!(
+            "Agents: {} on {}, {} training episodes each, training seeds {:?}, each greedy policy evaluated on {} traffic seeds (at ω_f); mean ± sd over all evaluation episodes of all training seeds. Environment fuel model: {}. Wall time {:.0} s on {} threads. Every number here is in `metrics.json`; the resolved plan is `config.json`.",
+            a.methods.join(", "),
+            a.cases.join(", "),
+            a.episodes,
+            a.seeds,
+            a.eval_seeds,
+            if a.fuel_model { "the GBDT of Table 1 (`fuel/gbdt.json`)" } else { "the physics formula" },
+            metrics["meta"]["wall_s"].as_f64().unwrap_or(0.0),
+            metrics["meta"]["threads"]
+        ))],
+    });
+    // Table 1.
+    let fm = metrics["fuel"].as_object().cloned().unwrap_or_default();
+    let fuel_cols = [
+        ("mae", "MAE (t/h)", 4),
+        ("rmse", "RMSE (t/h)", 4),
+        ("r2", "R²", 4),
+        ("fit_s", "fit (s)", 2),
+        ("predict_s", "predict (s)", 3),
+    ];
+    let mut fb = vec![
+        Block::Text(format!(
+            "{} generated vessels over {} days (`fuel/records.csv`), split by vessel and by time (train {}, validation {}, test {} rows){}.",
+            cfg.fuel.vessels,
+            cfg.fuel.days,
+            fuel["split"]["train"],
+            fuel["split"]["valid"],
+            fuel["split"]["test"],
+            if cfg.fuel.tune { "; each model's capacity chosen on the validation split" } else { "" }
+        )),
+        Block::Table(Table {
+            id: "fuel".into(),
+            caption: "Table 1: fuel consumption models on the test split".into(),
+            columns: fuel_cols.iter().map(|c| (c.0.to_string(), c.1.to_string())).collect(),
+            rows: fm
+                .iter()
+                .map(|(k, v)| (k.clone(), fuel_cols.iter().map(|c| fmt_num(&v[c.0], c.2)).collect()))
+                .collect(),
+        }),
+    ];
+    let mut sc = Figure::new(
+        "fuel-scatter",
+        "GBDT: predicted against actual fuel rate (test split)",
+        "actual (t/h)",
+        "predicted (t/h)",
+    );
+    let pts: Vec<[f64; 2]> = fuel["scatter"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|p| Some([p[0].as_f64()?, p[1].as_f64()?]))
+        .collect();
+    let hi = pts.iter().flat_map(|p| [p[0], p[1]]).fold(0.0f64, f64::max);
+    sc.items.push(Item::Line {
+        pts: vec![[0.0, 0.0], [hi, hi]],
+        color: GREY,
+        width: 1.0,
+        label: Some("y = x".into()),
+    });
+    sc.items.push(Item::Points {
+        pts,
+        color: PALETTE[0],
+        radius: 1.5,
+        label: Some("test rows".into()),
+    });
+    sc.fit_ranges(0.03);
+    sc.width = 560;
+    sc.height = 480;
+    fb.push(Block::Figure(sc, "fuel_scatter".into()));
+    sections.push(Section {
+        title: "Fuel consumption model".into(),
+        blocks: fb,
+    });
+    // Cases.
+    let order: Vec<String> = a
+        .methods
+        .iter()
+        .cloned()
+        .chain(["straight".to_string(), "planner".to_string()])
+        .collect();
+    for (i, c) in cases.iter().enumerate() {
+        let rows = metrics[&c.key].as_object().cloned().unwrap_or_default();
+        let s = &c.world.scenario;
+        let mut blocks = vec![
+            Block::Text(format!(
+                "From {:.2}°N {:.2}°E to {:.2}°N {:.2}°E, window {} h from {}. Reference policies: `straight` steers at the destination at the speed the deadline needs; `planner` follows a land-avoiding route.",
+                s.from().lat_deg, s.from().lon_deg, s.to().lat_deg, s.to().lon_deg, s.time.window_h, s.time.start
+            )),
+            Block::Table(case_table(&c.key, &format!("Table {}: methods on {}", i + 2, c.key), &rows, &order)),
+        ];
+        blocks.push(Block::Figure(case_map(c), format!("{}_map", c.key)));
+        if c.rows.iter().any(|r| !r.curves.is_empty()) {
+            blocks.push(Block::Figure(
+                curves_figure(c),
+                format!("{}_training", c.key),
+            ));
+        }
+        sections.push(Section {
+            title: format!("Instance {}", c.key),
+            blocks,
+        });
+    }
+    // Table 5.
+    let ab = metrics["ablation"].as_object().cloned().unwrap_or_default();
+    if !ab.is_empty() {
+        let mut rows = serde_json::Map::new();
+        let mut ord = Vec::new();
+        for (case, v) in &ab {
+            for (m, s) in v.as_object().into_iter().flatten() {
+                let k = format!("{case}.{m}");
+                rows.insert(k.clone(), s.clone());
+                ord.push(k);
+            }
+        }
+        sections.push(Section {
+            title: "Ablation: CRL with and without the curriculum".into(),
+            blocks: vec![Block::Table(case_table(
+                "ablation",
+                "Table 5: CRL against CRL w/o CL (ω fixed at ω_f)",
+                &rows,
+                &ord,
+            ))],
+        });
+    }
+    // Traffic.
+    let tm = &metrics["traffic"];
+    let tcols = [
+        ("jsd_sog", "JSD SOG", 3),
+        ("jsd_step", "JSD step", 3),
+        ("jsd_turn", "JSD turn", 3),
+        ("jsd_density", "JSD density", 3),
+        ("land_fraction", "on land", 3),
+        ("nn_dist_nm", "NN distance to training (nm)", 2),
+    ];
+    let mut tb = vec![
+        Block::Text(format!(
+            "DDPM over trajectories of {} points, trained {} steps on {} vessels of embedded synthetic traffic; {} held out by vessel. Lower JSD is better; generated tracks should not sit closer to the training set than held-out real tracks do (held-out NN distance {} nm).",
+            cfg.traffic.len, cfg.traffic.steps, traffic["train_tracks"], traffic["heldout_tracks"], fmt_num(&tm["heldout_nn_dist_nm"], 2)
+        )),
+        Block::Table(Table {
+            id: "traffic".into(),
+            caption: "Traffic diffusion model: quality against held-out tracks".into(),
+            columns: tcols.iter().map(|c| (c.0.to_string(), c.1.to_string())).collect(),
+            rows: ["generated", "random_walk", "replay"]
+                .iter()
+                .filter(|k| !tm[**k].is_null())
+                .map(|k| (k.to_string(), tcols.iter().map(|c| fmt_num(&tm[*k][c.0], c.2)).collect()))
+                .collect(),
+        }),
+    ];
+    if let Some(f) = traffic_figure(&out.join("traffic")) {
+        tb.push(Block::Figure(f, "traffic_tracks".into()));
+    }
+    sections.push(Section {
+        title: "Traffic diffusion model".into(),
+        blocks: tb,
+    });
+    Report {
+        title: cfg.title.clone(),
+        sections,
+    }
+}
+
+/// A map figure of `[lon0, lon1] × [lat0, lat1]` with the embedded land, sized so that a
+/// nautical mile is as long east–west as north–south.
+fn map_base(id: &str, title: &str, lon: [f64; 2], lat: [f64; 2]) -> Figure {
+    let mut f = Figure::new(id, title, "longitude (°E)", "latitude (°N)");
+    f.background = SEA;
+    f.x_range = lon;
+    f.y_range = lat;
+    let k = ((lat[0] + lat[1]) / 2.0).to_radians().cos();
+    let aspect = (lat[1] - lat[0]) / ((lon[1] - lon[0]) * k);
+    f.width = 900;
+    let plot_w = 900.0 - 80.0;
+    f.height = ((plot_w * aspect) + 88.0).clamp(300.0, 900.0) as u32;
+    let bb = seaway_core::geo::BBox {
+        lat_min_deg: lat[0],
+        lat_max_deg: lat[1],
+        lon_min_deg: lon[0],
+        lon_max_deg: lon[1],
+    };
+    for r in Land::embedded().rings() {
+        if r.bbox.intersects(&bb) {
+            f.items.push(Item::Polygon {
+                ring: r.points.clone(),
+                fill: LAND,
+            });
+        }
+    }
+    f
+}
+
+fn case_map(c: &CaseResult) -> Figure {
+    let s = &c.world.scenario;
+    let (a, b) = (s.from(), s.to());
+    let mut lat = [a.lat_deg.min(b.lat_deg), a.lat_deg.max(b.lat_deg)];
+    let mut lon = [a.lon_deg.min(b.lon_deg), a.lon_deg.max(b.lon_deg)];
+    for r in &c.rows {
+        for e in r.episodes.iter().take(1) {
+            for p in &e.track {
+                lat = [lat[0].min(p[0]), lat[1].max(p[0])];
+                lon = [lon[0].min(p[1]), lon[1].max(p[1])];
+            }
+        }
+    }
+    let pad = 0.25;
+    let mut f = map_base(
+        &format!("{}-map", c.key),
+        &format!(
+            "{}: trajectories (evaluation seed 0), traffic at the start, currents",
+            c.key
+        ),
+        [lon[0] - pad, lon[1] + pad],
+        [lat[0] - pad, lat[1] + pad],
+    );
+    // Currents on a grid at the start time: arrows 0.15° per knot.
+    let t0 = s.start_ms();
+    let (nx, ny) = (12, 7);
+    for i in 0..=nx {
+        for j in 0..=ny {
+            let p = LatLon::new(
+                f.y_range[0] + (f.y_range[1] - f.y_range[0]) * j as f64 / ny as f64,
+                f.x_range[0] + (f.x_range[1] - f.x_range[0]) * i as f64 / nx as f64,
+            );
+            if c.world.mask.is_land(p) {
+                continue;
+            }
+            let cur = c.world.currents.current(p, t0);
+            let (len, d) = (cur.speed_kn() * 0.15, cur.dir_to_deg().to_radians());
+            if len > 1e-3 {
+                f.items.push(Item::Arrow {
+                    from: [p.lon_deg, p.lat_deg],
+                    to: [p.lon_deg + len * d.sin(), p.lat_deg + len * d.cos()],
+                    color: Color(70, 110, 160),
+                });
+            }
+        }
+    }
+    if let Ok(tr) = c.world.traffic(0) {
+        let pts: Vec<[f64; 2]> = tr
+            .frame(0)
+            .ships
+            .iter()
+            .map(|v| [v.pos.lon_deg, v.pos.lat_deg])
+            .collect();
+        f.items.push(Item::Points {
+            pts,
+            color: Color(160, 160, 160),
+            radius: 1.5,
+            label: Some("traffic at the start".into()),
+        });
+    }
+    for (k, r) in c.rows.iter().enumerate() {
+        if let Some(e) = r.episodes.first() {
+            let pts: Vec<[f64; 2]> = e.track.iter().map(|p| [p[1], p[0]]).collect();
+            f.items.push(Item::Line {
+                pts,
+                color: PALETTE[k % PALETTE.len()],
+                width: 2.0,
+                label: Some(format!("{} ({:?})", r.name, e.outcome).to_lowercase()),
+            });
+        }
+    }
+    f.items.push(Item::Marker {
+        at: [a.lon_deg, a.lat_deg],
+        color: Color(40, 90, 220),
+        label: "start".into(),
+    });
+    f.items.push(Item::Marker {
+        at: [b.lon_deg, b.lat_deg],
+        color: Color(220, 40, 40),
+        label: "destination".into(),
+    });
+    f
+}
+
+/// Training return against episode: the mean over seeds of a moving average, ± sd over seeds.
+fn curves_figure(c: &CaseResult) -> Figure {
+    let mut f = Figure::new(
+        &format!("{}-training", c.key),
+        &format!(
+            "{}: training reward (moving average of 50 episodes; band ± sd over seeds)",
+            c.key
+        ),
+        "episode",
+        "episode return",
+    );
+    for (k, r) in c.rows.iter().enumerate() {
+        if r.curves.is_empty() {
+            continue;
+        }
+        let smooth: Vec<Vec<f64>> = r.curves.iter().map(|cv| moving_average(cv, 50)).collect();
+        let n = smooth.iter().map(|v| v.len()).min().unwrap_or(0);
+        if n == 0 {
+            continue;
+        }
+        let (mut mean, mut lo, mut hi, mut xs) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for i in 0..n {
+            let v: Vec<f64> = smooth.iter().map(|s| s[i]).collect();
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            let sd = if v.len() > 1 {
+                (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+            } else {
+                0.0
+            };
+            xs.push(i as f64);
+            mean.push(m);
+            lo.push(m - sd);
+            hi.push(m + sd);
+        }
+        let color = PALETTE[k % PALETTE.len()];
+        if r.curves.len() > 1 {
+            f.items.push(Item::Band {
+                x: xs.clone(),
+                lo,
+                hi,
+                color,
+            });
+        }
+        f.items.push(Item::Line {
+            pts: xs.iter().zip(&mean).map(|(&x, &y)| [x, y]).collect(),
+            color,
+            width: 2.0,
+            label: Some(r.label.clone()),
+        });
+    }
+    f.fit_ranges(0.03);
+    f
+}
+
+fn moving_average(cv: &[(f64, f64)], w: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(cv.len());
+    let mut sum = 0.0;
+    for i in 0..cv.len() {
+        sum += cv[i].1;
+        if i >= w {
+            sum -= cv[i - w].1;
+        }
+        out.push(sum / (i + 1).min(w) as f64);
+    }
+    out
+}
+
+/// Held-out real tracks and generated ones over the land (`None` when either file is unreadable).
+fn traffic_figure(dir: &Path) -> Option<Figure> {
+    let (held, _) = read_tracks(&dir.join("dm").join("heldout.parquet")).ok()?;
+    let (gen, _) = read_tracks(&dir.join("generated.parquet")).ok()?;
+    let r = seaway_core::land::DEFAULT_REGION;
+    let mut f = map_base(
+        "traffic-tracks",
+        "Traffic: held-out real tracks (grey) and generated tracks (blue)",
+        [r.lon_min_deg, r.lon_max_deg],
+        [r.lat_min_deg, r.lat_max_deg],
+    );
+    for (tracks, color, label) in [(&held, GREY, "held-out"), (&gen, PALETTE[0], "generated")] {
+        for (i, pts) in polylines(tracks).into_iter().enumerate() {
+            f.items.push(Item::Line {
+                pts,
+                color,
+                width: 1.0,
+                label: (i == 0).then(|| label.to_string()),
+            });
+        }
+    }
+    Some(f)
+}
+
+/// Tracks as (lon, lat) polylines.
+fn polylines(tracks: &[Track]) -> Vec<Vec<[f64; 2]>> {
+    tracks
+        .iter()
+        .map(|t| t.points.iter().map(|p| [p.lon_deg, p.lat_deg]).collect())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_plans_parse_and_the_paper_plan_is_the_default() {
+        let demo = ExperimentConfig::parse(DEMO_TOML, "demo.toml").unwrap();
+        assert_eq!(demo.agents.methods.len(), 5);
+        let paper = ExperimentConfig::parse(
+            include_str!("../../../experiments/paper.toml"),
+            "paper.toml",
+        )
+        .unwrap();
+        let mut d = ExperimentConfig::default();
+        d.title = paper.title.clone();
+        assert_eq!(paper, d, "experiments/paper.toml states the defaults");
+    }
+
+    #[test]
+    fn summaries_are_mean_and_sample_sd() {
+        let s = stat(&[1.0, 2.0, 3.0]);
+        assert_eq!(s["mean"], 2.0);
+        assert_eq!(s["sd"], 1.0);
+        assert_eq!(fmt_stat(&s, 2), "2.00 ± 1.00");
+        assert_eq!(stat(&[]), Value::Null);
+        assert_eq!(fmt_stat(&Value::Null, 2), "–");
+        assert_eq!(
+            moving_average(&[(0.0, 2.0), (1.0, 4.0), (2.0, 6.0)], 2),
+            vec![2.0, 3.0, 5.0]
+        );
+    }
+}

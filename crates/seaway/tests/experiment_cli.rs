@@ -1,0 +1,295 @@
+//! `seaway experiment` end to end on a tiny plan: every stage runs, the report's tables say
+//! what metrics.json says, figures are written, a rerun reuses finished work, and the report
+//! renders in a real browser (headless Chromium).
+
+mod common;
+use common::seaway;
+use seaway_report::report::html_row;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+const TINY: &str = r#"
+title = "tiny"
+seed = 1
+[fuel]
+vessels = 12
+days = 12
+models = ["gbdt", "rf"]
+tune = false
+trees = 20
+scatter_points = 100
+[traffic]
+hours = 6
+vessels = 40
+len = 16
+steps = 10
+samples = 12
+sampler_steps = 4
+[agents]
+methods = ["crl", "cl_abddqn", "cl_a2c", "ddpg", "crl_wo_cl"]
+cases = ["case1"]
+episodes = 1
+seeds = [0]
+eval_seeds = 1
+envs = 2
+"#;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("seaway-exp-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn read_json(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// "a ± b" or "a" as numbers ("–" as none).
+fn cell_numbers(c: &str) -> Vec<f64> {
+    c.split('±').filter_map(|x| x.trim().parse().ok()).collect()
+}
+
+fn close(cell: f64, want: f64) -> bool {
+    (cell - want).abs() <= 0.051 + 1e-3 * want.abs()
+}
+
+#[test]
+fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
+    let d = tmp("e2e");
+    let plan = d.join("plan.toml");
+    std::fs::write(&plan, TINY).unwrap();
+    let out = d.join("results");
+    let args = [
+        "experiment",
+        "--config",
+        plan.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let o = seaway(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("report.html"));
+
+    let m = read_json(&out.join("metrics.json"));
+    for k in ["fuel", "case1", "ablation", "traffic"] {
+        assert!(m.get(k).is_some(), "metrics.json has {k}");
+    }
+    for k in [
+        "crl",
+        "cl_abddqn",
+        "cl_a2c",
+        "ddpg",
+        "crl_wo_cl",
+        "straight",
+        "planner",
+    ] {
+        assert_eq!(m["case1"][k]["episodes"], 1, "{k} was evaluated once");
+    }
+    assert!(m["ablation"]["case1"]["crl"].is_object());
+    assert!(m["traffic"]["generated"]["jsd_sog"].is_number());
+    assert!(m["fuel"]["gbdt"]["r2"].is_number());
+    // The planner arrives in case 1 (the environment issue's reference result).
+    assert_eq!(m["case1"]["planner"]["arrival_rate"]["mean"], 1.0);
+
+    // Every cell of every table is the metrics.json value it claims to be.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let mut checked = 0;
+    for method in [
+        "crl",
+        "cl_abddqn",
+        "cl_a2c",
+        "ddpg",
+        "crl_wo_cl",
+        "straight",
+        "planner",
+    ] {
+        let row = html_row(&html, "case1", method).unwrap_or_else(|| panic!("row {method}"));
+        assert_eq!(row.len(), 8);
+        for (col, text) in row {
+            let v = &m["case1"][method][&col];
+            let nums = cell_numbers(&text);
+            if v.is_null() {
+                assert_eq!(text, "–", "{method}.{col}");
+                continue;
+            }
+            assert!(
+                close(nums[0], v["mean"].as_f64().unwrap())
+                    && close(nums[1], v["sd"].as_f64().unwrap()),
+                "{method}.{col}: cell {text} vs {v}"
+            );
+            checked += 1;
+        }
+    }
+    for model in ["gbdt", "rf"] {
+        for (col, text) in html_row(&html, "fuel", model).unwrap() {
+            assert!(close(
+                cell_numbers(&text)[0],
+                m["fuel"][model][&col].as_f64().unwrap()
+            ));
+            checked += 1;
+        }
+    }
+    for (col, text) in html_row(&html, "ablation", "case1.crl_wo_cl").unwrap() {
+        let v = &m["ablation"]["case1"]["crl_wo_cl"][&col];
+        if !v.is_null() {
+            assert!(close(cell_numbers(&text)[0], v["mean"].as_f64().unwrap()));
+        }
+    }
+    for (col, text) in html_row(&html, "traffic", "random_walk").unwrap() {
+        if let Some(want) = m["traffic"]["random_walk"][&col].as_f64() {
+            assert!(close(cell_numbers(&text)[0], want), "traffic.{col}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 50, "{checked} cells checked");
+
+    for f in [
+        "fuel_scatter",
+        "case1_map",
+        "case1_training",
+        "traffic_tracks",
+    ] {
+        for ext in ["svg", "png"] {
+            let p = out.join("figures").join(format!("{f}.{ext}"));
+            assert!(
+                std::fs::metadata(&p)
+                    .map(|m| m.len() > 500)
+                    .unwrap_or(false),
+                "{}",
+                p.display()
+            );
+        }
+        assert!(
+            html.contains(&format!("id=\"fig-{f}\"")),
+            "{f} is in the page"
+        );
+    }
+    assert!(std::fs::read_to_string(out.join("report.md"))
+        .unwrap()
+        .contains("| crl |"));
+    assert!(out.join("config.json").exists());
+    assert!(out.join("runs/case1/crl-s0/config.json").exists());
+
+    // A rerun reuses every finished part: no run trains again.
+    let csv = out.join("runs/case1/ddpg-s0/episodes.csv");
+    let before = std::fs::read(&csv).unwrap();
+    let ck = std::fs::read_to_string(out.join("runs/case1/crl-s0/checkpoint")).unwrap();
+    let o = seaway(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(&csv).unwrap(), before);
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs/case1/crl-s0/checkpoint")).unwrap(),
+        ck
+    );
+    let m2 = read_json(&out.join("metrics.json"));
+    assert_eq!(m2["case1"], m["case1"], "same plan, same numbers");
+
+    browser_check(&out);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Headless Chromium renders the page; its DOM has the tables and figures, and a screenshot is
+/// taken. Without Chromium the check is skipped, except under CI (which installs it).
+fn browser_check(out: &Path) {
+    let Some(chromium) = ["chromium", "chromium-browser", "google-chrome"]
+        .iter()
+        .find(|b| {
+            std::process::Command::new(b)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        })
+    else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install chromium for the report check"
+        );
+        eprintln!("chromium not found: the browser check of the report is skipped");
+        return;
+    };
+    let url = format!(
+        "file://{}",
+        out.join("report.html").canonicalize().unwrap().display()
+    );
+    let profile = out.join("chromium-profile");
+    let base = [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+    ];
+    let run = |extra: &[String]| {
+        let o = std::process::Command::new(chromium)
+            .args(base)
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .args(extra)
+            .arg(&url)
+            .output()
+            .expect("chromium runs");
+        assert!(
+            o.status.success(),
+            "chromium: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        o
+    };
+    let dom = String::from_utf8(run(&["--dump-dom".into()]).stdout).unwrap();
+    for id in ["fuel", "case1", "ablation", "traffic"] {
+        assert!(
+            dom.contains(&format!("<table id=\"{id}\">")),
+            "rendered DOM has table {id}"
+        );
+    }
+    assert!(
+        dom.matches("<svg").count() >= 4,
+        "rendered DOM has the figures"
+    );
+    let shot = out.join("screenshot.png");
+    run(&[
+        format!("--screenshot={}", shot.display()),
+        "--window-size=1100,2400".into(),
+    ]);
+    let png = std::fs::read(&shot).expect("a screenshot");
+    assert!(
+        png.starts_with(b"\x89PNG") && png.len() > 20_000,
+        "a real screenshot ({} bytes)",
+        png.len()
+    );
+}
+
+#[test]
+fn a_bad_plan_is_refused_with_the_file_and_the_field() {
+    let d = tmp("bad");
+    let plan = d.join("bad.toml");
+    std::fs::write(&plan, "[agents]\nmethods = [\"crl\", \"sac\"]\n").unwrap();
+    let o = seaway(&[
+        "experiment",
+        "--config",
+        plan.to_str().unwrap(),
+        "--out",
+        d.join("r").to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(e.contains("bad.toml") && e.contains("sac"), "{e}");
+    std::fs::write(&plan, "[fuel]\nvesels = 3\n").unwrap();
+    let o = seaway(&[
+        "experiment",
+        "--config",
+        plan.to_str().unwrap(),
+        "--out",
+        d.join("r").to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        e.contains("bad.toml") && e.contains("vesels") && e.contains("line 2"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
