@@ -41,6 +41,9 @@ pub struct World {
     tracks: Option<Arc<Vec<seaway_core::track::Track>>>,
     traffic: Mutex<HashMap<u64, Arc<TrafficFrames>>>,
     pub max_steps: usize,
+    /// The land-avoiding route the `waypoint` destination mode steers along (start, turning
+    /// points, destination); just start and destination in the other modes.
+    pub route: Vec<LatLon>,
 }
 
 impl World {
@@ -79,8 +82,19 @@ impl World {
             fuel,
             tracks,
             traffic: Mutex::new(HashMap::new()),
+            route: Vec::new(),
             max_steps,
         }))
+        .map(|mut w: Arc<World>| {
+            let world = Arc::get_mut(&mut w).expect("not shared yet");
+            world.route = if world.scenario.observation.destination == "waypoint" {
+                crate::policy::plan_route(&world.scenario, &world.mask, 0.05, 1)
+                    .unwrap_or_else(|| vec![world.scenario.from(), world.scenario.to()])
+            } else {
+                vec![world.scenario.from(), world.scenario.to()]
+            };
+            w
+        })
     }
 
     /// Heap bytes shared by every copy: the land mask and the traffic built so far.
@@ -276,6 +290,8 @@ pub struct NavEnv {
     now_in: HashSet<u32>,
     done: bool,
     profile: Option<StepProfile>,
+    /// Index into `world.route` of the waypoint the state points at (`waypoint` mode).
+    waypoint: usize,
 }
 
 /// Sea states of the own ship at the start: heading towards the destination, mid speed.
@@ -314,6 +330,7 @@ impl NavEnv {
             now_in: HashSet::new(),
             done: false,
             profile: None,
+            waypoint: 1,
             world,
         })
     }
@@ -333,6 +350,7 @@ impl NavEnv {
             .push([self.state.pos.lat_deg, self.state.pos.lon_deg]);
         self.in_situation.clear();
         self.done = false;
+        self.waypoint = 1;
         self.observe();
         Ok(&self.obs)
     }
@@ -560,8 +578,31 @@ impl NavEnv {
         }
     }
 
+    /// The route's waypoint the ship is heading for: a waypoint counts as passed within 3 nm
+    /// or once the ship is beyond the line through it square to the leg that ends there, so a
+    /// cut corner does not call the ship back.
+    fn next_waypoint(&mut self) -> LatLon {
+        let r = &self.world.route;
+        let here = self.state.pos;
+        while self.waypoint + 1 < r.len() {
+            let (a, w) = (r[self.waypoint - 1], r[self.waypoint]);
+            let (lx, ly) = crate::safety::local_nm(a, w);
+            let (px, py) = crate::safety::local_nm(w, here);
+            if here.distance_nm(w) < 3.0 || px * lx + py * ly > 0.0 {
+                self.waypoint += 1;
+            } else {
+                break;
+            }
+        }
+        r[self.waypoint.min(r.len() - 1)]
+    }
+
     /// Writes the observation of the current state into the reused buffers.
     fn observe(&mut self) {
+        let dest = match self.world.scenario.observation.destination.as_str() {
+            "waypoint" => self.next_waypoint(),
+            _ => self.world.scenario.to(),
+        };
         let w = &self.world;
         let s = &w.scenario;
         let (lat0, lon0, slat, slon) = position_frame(s);
@@ -570,8 +611,7 @@ impl NavEnv {
         let cur = w.currents.current(self.state.pos, self.time_ms);
         let cdir = cur.dir_to_deg().to_radians();
         let h = self.state.heading_deg.to_radians();
-        let dest = s.to();
-        let (d_lat, d_lon) = if s.observation.destination == "relative" {
+        let (d_lat, d_lon) = if s.observation.destination != "absolute" {
             let (east, north) = crate::safety::local_nm(self.state.pos, dest);
             let d = east.hypot(north);
             let scale = if d > 0.0 {

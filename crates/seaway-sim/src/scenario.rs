@@ -209,11 +209,13 @@ pub struct Observation {
     /// around the route (its larger extent plus 1° on each side), so that a nautical mile is
     /// several times larger in the state than over the whole region; `region` over the region.
     pub position_frame: String,
-    /// What the state's destination slots carry: `relative` (the default, beyond the paper) the
-    /// direction to the destination, north and east components of a vector of length
+    /// What the state's destination slots carry (beyond the paper unless `absolute`): `waypoint`
+    /// (the default, see below); `relative` the direction to
+    /// the destination, north and east components of a vector of length
     /// tanh(distance / `destination_scale_nm`), so that steering towards it is a product of two
-    /// state pairs and the last miles are resolved; `absolute` the destination's position in
-    /// `position_frame`, as in the paper.
+    /// state pairs and the last miles are resolved; `waypoint` the same towards the next turning
+    /// point of a land-avoiding route planned once per scenario (the destination on the last
+    /// leg); `absolute` the destination's position in `position_frame`, as in the paper.
     pub destination: String,
     /// Distance scale of the relative destination vector, nm.
     pub destination_scale_nm: f64,
@@ -227,7 +229,7 @@ impl Default for Observation {
             heading_up: false,
             land_in_occupancy: true,
             position_frame: "route".into(),
-            destination: "relative".into(),
+            destination: "waypoint".into(),
             destination_scale_nm: 20.0,
         }
     }
@@ -450,11 +452,13 @@ impl Scenario {
                 format!("`{}`: route or region", self.observation.position_frame),
             );
         }
-        if self.observation.destination != "relative" && self.observation.destination != "absolute"
-        {
+        if !["waypoint", "relative", "absolute"].contains(&self.observation.destination.as_str()) {
             return bad(
                 "observation.destination",
-                format!("`{}`: relative or absolute", self.observation.destination),
+                format!(
+                    "`{}`: waypoint, relative or absolute",
+                    self.observation.destination
+                ),
             );
         }
         if !(self.observation.destination_scale_nm > 0.0) {

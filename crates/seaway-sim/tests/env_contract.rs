@@ -209,3 +209,99 @@ fn known_scene_rasterises_to_hand_computed_pixels() {
         p * p
     );
 }
+
+#[test]
+fn destination_slots_point_at_the_destination_or_hold_its_position() {
+    // Relative: a vector towards the destination of length tanh(d / 20 nm).
+    let relative = |case: &str| {
+        let mut s = Scenario::named(case).unwrap();
+        s.traffic.vessels = 20;
+        s.traffic.seed_pool = 1;
+        s.observation.destination = "relative".into();
+        World::new(s).unwrap()
+    };
+    let w = relative("case1");
+    let mut env = NavEnv::new(w.clone()).unwrap();
+    env.reset(0, 0).unwrap();
+    let (from, to) = (w.scenario.from(), w.scenario.to());
+    let d_nm = from.distance_nm(to);
+    let s = env.observation().state;
+    let len = (s[2] as f64).hypot(s[3] as f64);
+    assert!((len - (d_nm / 20.0).tanh()).abs() < 1e-5, "length {len}");
+    // Case 1 runs east and a little north: east component dominant, north positive.
+    assert!(s[3] > 0.9 && s[2] > 0.0 && s[2] < 0.2, "{s:?}");
+    // Case 3 runs west and a little south: the components change sign.
+    let w3 = relative("case3");
+    let mut e3 = NavEnv::new(w3).unwrap();
+    e3.reset(0, 0).unwrap();
+    let s3 = e3.observation().state;
+    assert!(s3[3] < -0.9 && s3[2] < 0.0, "{s3:?}");
+    // Absolute (the paper's): the destination in the same frame as the own position.
+    let mut sc = w.scenario.clone();
+    sc.observation.destination = "absolute".into();
+    let wa = World::new(sc).unwrap();
+    let mut ea = NavEnv::new(wa.clone()).unwrap();
+    ea.reset(0, 0).unwrap();
+    let a = ea.observation().state;
+    assert_eq!(&a[..2], &s[..2], "own position unchanged");
+    assert!(
+        a[3] > a[1],
+        "the destination lies east of the start in the route frame"
+    );
+    let space = Env::observation_space(&ea);
+    assert!(space.state.low[2] < 0.0 && space.state.high[3] > 1.0 - 1e-6);
+}
+
+#[test]
+fn steering_along_the_waypoint_slots_rounds_sri_lanka_in_case2() {
+    // Case 2's straight line crosses Sri Lanka. In `waypoint` mode the destination slots point
+    // along a land-avoiding route: a ship that just steers where they point arrives.
+    let mut s = Scenario::named("case2").unwrap();
+    s.traffic.vessels = 20;
+    s.traffic.seed_pool = 1;
+    s.observation.destination = "waypoint".into();
+    let w = World::new(s).unwrap();
+    assert!(
+        w.route.len() > 2,
+        "a route with turning points: {:?}",
+        w.route
+    );
+    let mut env = NavEnv::new(w.clone()).unwrap();
+    env.reset(0, w.scenario.curriculum.episodes).unwrap();
+    let outcome = loop {
+        let st = env.observation().state;
+        let want = (st[3] as f64).atan2(st[2] as f64).to_degrees();
+        let turn = seaway_core::geo::angle_diff_deg(env.state.heading_deg, want).clamp(-30.0, 30.0);
+        let r = env.step(Action {
+            dpsi_deg: turn,
+            stw_kn: 14.0,
+        });
+        if r.terminated || r.truncated {
+            break r.outcome;
+        }
+    };
+    assert_eq!(
+        outcome,
+        seaway_sim::env::Outcome::Arrival,
+        "track end {:?}",
+        env.metrics.track.last()
+    );
+    // In `relative` mode the same steering runs aground.
+    let mut s = w.scenario.clone();
+    s.observation.destination = "relative".into();
+    let mut env = NavEnv::new(World::new(s).unwrap()).unwrap();
+    env.reset(0, 500).unwrap();
+    let outcome = loop {
+        let st = env.observation().state;
+        let want = (st[3] as f64).atan2(st[2] as f64).to_degrees();
+        let turn = seaway_core::geo::angle_diff_deg(env.state.heading_deg, want).clamp(-30.0, 30.0);
+        let r = env.step(Action {
+            dpsi_deg: turn,
+            stw_kn: 14.0,
+        });
+        if r.terminated || r.truncated {
+            break r.outcome;
+        }
+    };
+    assert_eq!(outcome, seaway_sim::env::Outcome::Grounding);
+}

@@ -336,7 +336,8 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path) -> Result<PathBuf> {
             });
         }
         cases.push(CaseResult {
-            key: case_key(&cfg.agents.cases, case, &scenario),
+            // The scenario's name: `case1`… for the built-in cases.
+            key: scenario.name.clone(),
             world,
             rows,
         });
@@ -353,16 +354,6 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path) -> Result<PathBuf> {
         .with_context(|| format!("writing the report into {}", out.display()))?;
     bar.done(&format!("finished in {:.0} s", t0.elapsed().as_secs_f64()));
     Ok(out.join("report.html"))
-}
-
-/// `case1`… for the built-in cases; a scenario file's name otherwise.
-fn case_key(all: &[String], case: &str, s: &Scenario) -> String {
-    if ["case1", "case2", "case3"].contains(&case) {
-        case.into()
-    } else {
-        let _ = all;
-        s.name.clone()
-    }
 }
 
 struct MethodResult {
