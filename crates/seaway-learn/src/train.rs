@@ -299,8 +299,22 @@ pub fn default_nav_config(algo: &str) -> Result<AgentConfig, TrainError> {
             normalize_reward: true,
             ..PpoConfig::a2c(8)
         }),
-        "ddpg" => AgentConfig::Ddpg(DdpgConfig::default()),
-        "abddqn" => AgentConfig::Abddqn(BdqConfig::default()),
+        // The off-policy agents learn from replay, and on 2 cores their gradient steps through
+        // the image network, not the environment, set the pace: one step of 64 transitions
+        // per 32 environment steps (2 replayed samples per new one) keeps a 1,000-episode run
+        // to a time like PPO's (README, Agents).
+        "ddpg" => AgentConfig::Ddpg(DdpgConfig {
+            n_envs: 8,
+            batch_size: 64,
+            steps_per_update: 32,
+            ..DdpgConfig::default()
+        }),
+        "abddqn" => AgentConfig::Abddqn(BdqConfig {
+            n_envs: 8,
+            batch_size: 64,
+            steps_per_update: 32,
+            ..BdqConfig::default()
+        }),
         other => {
             return Err(TrainError::Config(format!(
                 "--algo {other}: not one of ppo, a2c, ddpg, abddqn"

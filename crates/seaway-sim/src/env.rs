@@ -294,9 +294,10 @@ pub struct NavEnv {
     waypoint: usize,
 }
 
-/// Sea states of the own ship at the start: heading towards the destination, mid speed.
-fn initial_state(s: &Scenario) -> OwnShipState {
-    let h = s.from().bearing_deg(s.to());
+/// Sea states of the own ship at the start: heading along the route's first leg (towards the
+/// destination unless the `waypoint` route turns), mid speed.
+fn initial_state(s: &Scenario, route: &[LatLon]) -> OwnShipState {
+    let h = s.from().bearing_deg(route.get(1).copied().unwrap_or(s.to()));
     let v = (s.own_ship.stw_min_kn + s.own_ship.stw_max_kn) / 2.0;
     OwnShipState {
         pos: s.from(),
@@ -311,7 +312,7 @@ impl NavEnv {
     pub fn new(world: Arc<World>) -> Result<NavEnv, EnvError> {
         let traffic = world.traffic(0)?;
         let p = world.scenario.observation.pixels;
-        let s = initial_state(&world.scenario);
+        let s = initial_state(&world.scenario, &world.route);
         Ok(NavEnv {
             traffic,
             state: s,
@@ -339,7 +340,7 @@ impl NavEnv {
     pub fn reset(&mut self, seed: u64, episode: u64) -> Result<&Observation, EnvError> {
         self.traffic = self.world.traffic(seed)?;
         let s = &self.world.scenario;
-        self.state = initial_state(s);
+        self.state = initial_state(s, &self.world.route);
         self.k = 0;
         self.time_ms = s.start_ms();
         self.episode = episode;
