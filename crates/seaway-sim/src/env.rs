@@ -44,6 +44,8 @@ pub struct World {
     /// The land-avoiding route the `waypoint` destination mode steers along (start, turning
     /// points, destination); just start and destination in the other modes.
     pub route: Vec<LatLon>,
+    /// Length of the route from each of its points to the destination, nm.
+    pub route_rest_nm: Vec<f64>,
 }
 
 impl World {
@@ -83,6 +85,7 @@ impl World {
             tracks,
             traffic: Mutex::new(HashMap::new()),
             route: Vec::new(),
+            route_rest_nm: Vec::new(),
             max_steps,
         }))
         .map(|mut w: Arc<World>| {
@@ -93,6 +96,12 @@ impl World {
             } else {
                 vec![world.scenario.from(), world.scenario.to()]
             };
+            let r = &world.route;
+            let mut rest = vec![0.0; r.len()];
+            for i in (0..r.len().saturating_sub(1)).rev() {
+                rest[i] = rest[i + 1] + r[i].distance_nm(r[i + 1]);
+            }
+            world.route_rest_nm = rest;
             w
         })
     }
@@ -297,7 +306,9 @@ pub struct NavEnv {
 /// Sea states of the own ship at the start: heading along the route's first leg (towards the
 /// destination unless the `waypoint` route turns), mid speed.
 fn initial_state(s: &Scenario, route: &[LatLon]) -> OwnShipState {
-    let h = s.from().bearing_deg(route.get(1).copied().unwrap_or(s.to()));
+    let h = s
+        .from()
+        .bearing_deg(route.get(1).copied().unwrap_or(s.to()));
     let v = (s.own_ship.stw_min_kn + s.own_ship.stw_max_kn) / 2.0;
     OwnShipState {
         pos: s.from(),
@@ -422,13 +433,16 @@ impl NavEnv {
         let stw = a.stw_kn.clamp(s.own_ship.stw_min_kn, s.own_ship.stw_max_kn);
         let dt_s = s.time.step_min * 60.0;
         let dest = s.to();
-        let d_pre = self.state.pos.distance_nm(dest);
+        // Distance to go: along the route (straight to the destination unless the `waypoint`
+        // route turns), so that in case 2 the way round the island is progress.
+        let d_pre = self.to_go_nm();
         let cur = w.currents.current(self.state.pos, self.time_ms);
         let prev = self.state.pos;
         self.state = advance(&self.state, dpsi, stw, cur, dt_s);
         self.k += 1;
         self.time_ms += s.step_ms();
-        let d_cur = self.state.pos.distance_nm(dest);
+        self.advance_waypoint();
+        let d_cur = self.to_go_nm();
         let dist = prev.distance_nm(self.state.pos);
         self.metrics.distance_nm += dist;
         self.metrics.steps += 1;
@@ -582,7 +596,7 @@ impl NavEnv {
     /// The route's waypoint the ship is heading for: a waypoint counts as passed within 3 nm
     /// or once the ship is beyond the line through it square to the leg that ends there, so a
     /// cut corner does not call the ship back.
-    fn next_waypoint(&mut self) -> LatLon {
+    fn advance_waypoint(&mut self) {
         let r = &self.world.route;
         let here = self.state.pos;
         while self.waypoint + 1 < r.len() {
@@ -595,7 +609,20 @@ impl NavEnv {
                 break;
             }
         }
+    }
+
+    fn next_waypoint(&mut self) -> LatLon {
+        self.advance_waypoint();
+        let r = &self.world.route;
         r[self.waypoint.min(r.len() - 1)]
+    }
+
+    /// The distance to go, nm: to the next waypoint, then along the remaining legs (with no
+    /// turning points, the distance to the destination).
+    pub fn to_go_nm(&self) -> f64 {
+        let r = &self.world.route;
+        let i = self.waypoint.min(r.len() - 1);
+        self.state.pos.distance_nm(r[i]) + self.world.route_rest_nm[i]
     }
 
     /// Writes the observation of the current state into the reused buffers.

@@ -268,6 +268,10 @@ fn steering_along_the_waypoint_slots_rounds_sri_lanka_in_case2() {
     );
     let mut env = NavEnv::new(w.clone()).unwrap();
     env.reset(0, w.scenario.curriculum.episodes).unwrap();
+    // The distance to go (the reward's d) runs along the route: longer than the straight line.
+    let route_nm: f64 = w.route.windows(2).map(|l| l[0].distance_nm(l[1])).sum();
+    let straight_nm = w.scenario.from().distance_nm(w.scenario.to());
+    assert!((env.to_go_nm() - route_nm).abs() < 1e-9 && route_nm > straight_nm + 20.0);
     let outcome = loop {
         let st = env.observation().state;
         let want = (st[3] as f64).atan2(st[2] as f64).to_degrees();
@@ -291,6 +295,7 @@ fn steering_along_the_waypoint_slots_rounds_sri_lanka_in_case2() {
     s.observation.destination = "relative".into();
     let mut env = NavEnv::new(World::new(s).unwrap()).unwrap();
     env.reset(0, 500).unwrap();
+    assert!((env.to_go_nm() - straight_nm).abs() < 1e-9);
     let outcome = loop {
         let st = env.observation().state;
         let want = (st[3] as f64).atan2(st[2] as f64).to_degrees();
