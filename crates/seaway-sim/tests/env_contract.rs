@@ -252,6 +252,22 @@ fn destination_slots_point_at_the_destination_or_hold_its_position() {
     assert!(space.state.low[2] < 0.0 && space.state.high[3] > 1.0 - 1e-6);
 }
 
+/// Sails at 14 kn steering wherever the state's destination slots point; how it ended.
+fn follow_slots(env: &mut NavEnv) -> seaway_sim::env::Outcome {
+    loop {
+        let st = env.observation().state;
+        let want = (st[3] as f64).atan2(st[2] as f64).to_degrees();
+        let turn = seaway_core::geo::angle_diff_deg(env.state.heading_deg, want).clamp(-30.0, 30.0);
+        let r = env.step(Action {
+            dpsi_deg: turn,
+            stw_kn: 14.0,
+        });
+        if r.terminated || r.truncated {
+            return r.outcome;
+        }
+    }
+}
+
 #[test]
 fn steering_along_the_waypoint_slots_rounds_sri_lanka_in_case2() {
     // Case 2's straight line crosses Sri Lanka. In `waypoint` mode the destination slots point
@@ -272,18 +288,7 @@ fn steering_along_the_waypoint_slots_rounds_sri_lanka_in_case2() {
     let route_nm: f64 = w.route.windows(2).map(|l| l[0].distance_nm(l[1])).sum();
     let straight_nm = w.scenario.from().distance_nm(w.scenario.to());
     assert!((env.to_go_nm() - route_nm).abs() < 1e-9 && route_nm > straight_nm + 20.0);
-    let outcome = loop {
-        let st = env.observation().state;
-        let want = (st[3] as f64).atan2(st[2] as f64).to_degrees();
-        let turn = seaway_core::geo::angle_diff_deg(env.state.heading_deg, want).clamp(-30.0, 30.0);
-        let r = env.step(Action {
-            dpsi_deg: turn,
-            stw_kn: 14.0,
-        });
-        if r.terminated || r.truncated {
-            break r.outcome;
-        }
-    };
+    let outcome = follow_slots(&mut env);
     assert_eq!(
         outcome,
         seaway_sim::env::Outcome::Arrival,
@@ -296,17 +301,6 @@ fn steering_along_the_waypoint_slots_rounds_sri_lanka_in_case2() {
     let mut env = NavEnv::new(World::new(s).unwrap()).unwrap();
     env.reset(0, 500).unwrap();
     assert!((env.to_go_nm() - straight_nm).abs() < 1e-9);
-    let outcome = loop {
-        let st = env.observation().state;
-        let want = (st[3] as f64).atan2(st[2] as f64).to_degrees();
-        let turn = seaway_core::geo::angle_diff_deg(env.state.heading_deg, want).clamp(-30.0, 30.0);
-        let r = env.step(Action {
-            dpsi_deg: turn,
-            stw_kn: 14.0,
-        });
-        if r.terminated || r.truncated {
-            break r.outcome;
-        }
-    };
+    let outcome = follow_slots(&mut env);
     assert_eq!(outcome, seaway_sim::env::Outcome::Grounding);
 }

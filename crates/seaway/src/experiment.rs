@@ -74,6 +74,9 @@ pub struct FuelPlan {
     pub repeats: usize,
     /// Boosting rounds of the GBDTs.
     pub trees: usize,
+    /// Stop boosting after this many rounds without validation improvement (0: never). A
+    /// small fleet has a validation split of a few vessels, too few to stop on.
+    pub early_stopping: usize,
     /// Test rows drawn in the predicted-against-actual figure.
     pub scatter_points: usize,
 }
@@ -136,6 +139,7 @@ impl Default for FuelPlan {
             tune: true,
             repeats: 1,
             trees: 300,
+            early_stopping: 20,
             scatter_points: 2000,
         }
     }
@@ -480,6 +484,7 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
     );
     let p = ParamArgs {
         trees: f.trees,
+        early_stopping: f.early_stopping,
         seed: cfg.seed,
         ..ParamArgs::default()
     };
@@ -907,33 +912,43 @@ const CASE_COLUMNS: [(&str, &str, usize); 8] = [
     ("close_quarters", "close-quarters situations", 2),
 ];
 
+/// A table whose rows are `metrics.json` objects and whose columns are (key, heading,
+/// decimals), each cell formatted by `cell`.
+fn value_table<'a>(
+    id: &str,
+    caption: &str,
+    cols: &[(&str, &str, usize)],
+    rows: impl Iterator<Item = (String, &'a Value)>,
+    cell: fn(&Value, usize) -> String,
+) -> Table {
+    Table {
+        id: id.into(),
+        caption: caption.into(),
+        columns: cols
+            .iter()
+            .map(|c| (c.0.to_string(), c.1.to_string()))
+            .collect(),
+        rows: rows
+            .map(|(k, v)| (k, cols.iter().map(|c| cell(&v[c.0], c.2)).collect()))
+            .collect(),
+    }
+}
+
 fn case_table(
     id: &str,
     caption: &str,
     rows: &serde_json::Map<String, Value>,
     order: &[String],
 ) -> Table {
-    Table {
-        id: id.into(),
-        caption: caption.into(),
-        columns: CASE_COLUMNS
+    value_table(
+        id,
+        caption,
+        &CASE_COLUMNS,
+        order
             .iter()
-            .map(|c| (c.0.to_string(), c.1.to_string()))
-            .collect(),
-        rows: order
-            .iter()
-            .filter_map(|k| rows.get(k).map(|v| (k, v)))
-            .map(|(k, v)| {
-                (
-                    k.clone(),
-                    CASE_COLUMNS
-                        .iter()
-                        .map(|c| fmt_stat(&v[c.0], c.2))
-                        .collect(),
-                )
-            })
-            .collect(),
-    }
+            .filter_map(|k| rows.get(k).map(|v| (k.clone(), v))),
+        fmt_stat,
+    )
 }
 
 fn build_report(
@@ -979,15 +994,13 @@ fn build_report(
             fuel["split"]["test"],
             if cfg.fuel.tune { "; each model's capacity chosen on the validation split" } else { "" }
         )),
-        Block::Table(Table {
-            id: "fuel".into(),
-            caption: "Table 1: fuel consumption models on the test split".into(),
-            columns: fuel_cols.iter().map(|c| (c.0.to_string(), c.1.to_string())).collect(),
-            rows: fm
-                .iter()
-                .map(|(k, v)| (k.clone(), fuel_cols.iter().map(|c| fmt_num(&v[c.0], c.2)).collect()))
-                .collect(),
-        }),
+        Block::Table(value_table(
+            "fuel",
+            "Table 1: fuel consumption models on the test split",
+            &fuel_cols,
+            fm.iter().map(|(k, v)| (k.clone(), v)),
+            fmt_num,
+        )),
     ];
     let mut sc = Figure::new(
         "fuel-scatter",
@@ -1088,16 +1101,16 @@ fn build_report(
             "DDPM over trajectories of {} points, trained {} steps on {} vessels of embedded synthetic traffic; {} held out by vessel. Lower JSD is better; generated tracks should not sit closer to the training set than held-out real tracks do (held-out NN distance {} nm).",
             cfg.traffic.len, cfg.traffic.steps, traffic["train_tracks"], traffic["heldout_tracks"], fmt_num(&tm["heldout_nn_dist_nm"], 2)
         )),
-        Block::Table(Table {
-            id: "traffic".into(),
-            caption: "Traffic diffusion model: quality against held-out tracks".into(),
-            columns: tcols.iter().map(|c| (c.0.to_string(), c.1.to_string())).collect(),
-            rows: ["generated", "random_walk", "replay"]
+        Block::Table(value_table(
+            "traffic",
+            "Traffic diffusion model: quality against held-out tracks",
+            &tcols,
+            ["generated", "random_walk", "replay"]
                 .iter()
                 .filter(|k| !tm[**k].is_null())
-                .map(|k| (k.to_string(), tcols.iter().map(|c| fmt_num(&tm[*k][c.0], c.2)).collect()))
-                .collect(),
-        }),
+                .map(|k| (k.to_string(), &tm[*k])),
+            fmt_num,
+        )),
     ];
     if let Some(f) = traffic_figure(&out.join("traffic")) {
         tb.push(Block::Figure(f, "traffic_tracks".into()));

@@ -34,6 +34,17 @@ eval_seeds = 1
 envs = 2
 "#;
 
+/// The rows of a case table: the five methods and the two reference policies.
+const ROWS: [&str; 7] = [
+    "crl",
+    "cl_abddqn",
+    "cl_a2c",
+    "ddpg",
+    "crl_wo_cl",
+    "straight",
+    "planner",
+];
+
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("seaway-exp-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -75,15 +86,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     for k in ["fuel", "case1", "ablation", "traffic"] {
         assert!(m.get(k).is_some(), "metrics.json has {k}");
     }
-    for k in [
-        "crl",
-        "cl_abddqn",
-        "cl_a2c",
-        "ddpg",
-        "crl_wo_cl",
-        "straight",
-        "planner",
-    ] {
+    for k in ROWS {
         assert_eq!(m["case1"][k]["episodes"], 1, "{k} was evaluated once");
     }
     assert!(m["ablation"]["case1"]["crl"].is_object());
@@ -95,15 +98,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     // Every cell of every table is the metrics.json value it claims to be.
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     let mut checked = 0;
-    for method in [
-        "crl",
-        "cl_abddqn",
-        "cl_a2c",
-        "ddpg",
-        "crl_wo_cl",
-        "straight",
-        "planner",
-    ] {
+    for method in ROWS {
         let row = html_row(&html, "case1", method).unwrap_or_else(|| panic!("row {method}"));
         assert_eq!(row.len(), 8);
         for (col, text) in row {
@@ -266,27 +261,21 @@ fn browser_check(out: &Path) {
 fn a_bad_plan_is_refused_with_the_file_and_the_field() {
     let d = tmp("bad");
     let plan = d.join("bad.toml");
-    std::fs::write(&plan, "[agents]\nmethods = [\"crl\", \"sac\"]\n").unwrap();
-    let o = seaway(&[
-        "experiment",
-        "--config",
-        plan.to_str().unwrap(),
-        "--out",
-        d.join("r").to_str().unwrap(),
-    ]);
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success());
+    let refused = |text: &str| {
+        std::fs::write(&plan, text).unwrap();
+        let o = seaway(&[
+            "experiment",
+            "--config",
+            plan.to_str().unwrap(),
+            "--out",
+            d.join("r").to_str().unwrap(),
+        ]);
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let e = refused("[agents]\nmethods = [\"crl\", \"sac\"]\n");
     assert!(e.contains("bad.toml") && e.contains("sac"), "{e}");
-    std::fs::write(&plan, "[fuel]\nvesels = 3\n").unwrap();
-    let o = seaway(&[
-        "experiment",
-        "--config",
-        plan.to_str().unwrap(),
-        "--out",
-        d.join("r").to_str().unwrap(),
-    ]);
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success());
+    let e = refused("[fuel]\nvesels = 3\n");
     assert!(
         e.contains("bad.toml") && e.contains("vesels") && e.contains("line 2"),
         "{e}"
