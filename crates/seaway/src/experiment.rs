@@ -1174,7 +1174,8 @@ fn case_map(c: &CaseResult) -> Figure {
             "{}: trajectories (evaluation seed 0), traffic at the start, currents",
             c.key
         ),
-        [lon[0] - pad, lon[1] + pad],
+        // More room east: marker labels are written to the right of their points.
+        [lon[0] - pad, lon[1] + pad + 0.35],
         [lat[0] - pad, lat[1] + pad],
     );
     // Currents on a grid at the start time: arrows 0.15° per knot.
