@@ -77,6 +77,16 @@ impl World {
             ((scenario.time.window_h * (1.0 + scenario.episode.overtime_fraction) * 60.0)
                 / scenario.time.step_min)
                 .ceil() as usize;
+        let route = if scenario.observation.destination == "waypoint" {
+            crate::policy::plan_route(&scenario, &mask, 0.05, 1)
+                .unwrap_or_else(|| vec![scenario.from(), scenario.to()])
+        } else {
+            vec![scenario.from(), scenario.to()]
+        };
+        let mut route_rest_nm = vec![0.0; route.len()];
+        for i in (0..route.len().saturating_sub(1)).rev() {
+            route_rest_nm[i] = route_rest_nm[i + 1] + route[i].distance_nm(route[i + 1]);
+        }
         Ok(Arc::new(World {
             scenario,
             mask,
@@ -84,26 +94,10 @@ impl World {
             fuel,
             tracks,
             traffic: Mutex::new(HashMap::new()),
-            route: Vec::new(),
-            route_rest_nm: Vec::new(),
+            route,
+            route_rest_nm,
             max_steps,
         }))
-        .map(|mut w: Arc<World>| {
-            let world = Arc::get_mut(&mut w).expect("not shared yet");
-            world.route = if world.scenario.observation.destination == "waypoint" {
-                crate::policy::plan_route(&world.scenario, &world.mask, 0.05, 1)
-                    .unwrap_or_else(|| vec![world.scenario.from(), world.scenario.to()])
-            } else {
-                vec![world.scenario.from(), world.scenario.to()]
-            };
-            let r = &world.route;
-            let mut rest = vec![0.0; r.len()];
-            for i in (0..r.len().saturating_sub(1)).rev() {
-                rest[i] = rest[i + 1] + r[i].distance_nm(r[i + 1]);
-            }
-            world.route_rest_nm = rest;
-            w
-        })
     }
 
     /// Heap bytes shared by every copy: the land mask and the traffic built so far.
@@ -363,6 +357,7 @@ impl NavEnv {
         self.in_situation.clear();
         self.done = false;
         self.waypoint = 1;
+        self.advance_waypoint();
         self.observe();
         Ok(&self.obs)
     }
@@ -611,26 +606,24 @@ impl NavEnv {
         }
     }
 
-    fn next_waypoint(&mut self) -> LatLon {
-        self.advance_waypoint();
+    /// Where the ship is heading: the current waypoint (the destination when the route has no
+    /// turning points, as in the `relative` and `absolute` modes).
+    fn target(&self) -> (LatLon, usize) {
         let r = &self.world.route;
-        r[self.waypoint.min(r.len() - 1)]
+        let i = self.waypoint.min(r.len() - 1);
+        (r[i], i)
     }
 
     /// The distance to go, nm: to the next waypoint, then along the remaining legs (with no
     /// turning points, the distance to the destination).
     pub fn to_go_nm(&self) -> f64 {
-        let r = &self.world.route;
-        let i = self.waypoint.min(r.len() - 1);
-        self.state.pos.distance_nm(r[i]) + self.world.route_rest_nm[i]
+        let (t, i) = self.target();
+        self.state.pos.distance_nm(t) + self.world.route_rest_nm[i]
     }
 
     /// Writes the observation of the current state into the reused buffers.
     fn observe(&mut self) {
-        let dest = match self.world.scenario.observation.destination.as_str() {
-            "waypoint" => self.next_waypoint(),
-            _ => self.world.scenario.to(),
-        };
+        let dest = self.target().0;
         let w = &self.world;
         let s = &w.scenario;
         let (lat0, lon0, slat, slon) = position_frame(s);

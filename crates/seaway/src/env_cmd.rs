@@ -442,28 +442,27 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     let run = a
         .run
         .as_ref()
-        .map(|r| seaway_learn::train::load_run(r))
+        .map(|d| seaway_learn::train::load_run(d).map(|r| (d, r)))
         .transpose()?;
     // A run that trained with a fuel model is judged with it unless --fuel-model says otherwise.
-    let world = match (&run, &a.fuel_model, &a.run) {
-        (Some(r), None, Some(dir)) => match seaway_learn::train::run_fuel_model(&r.config, dir)? {
-            Some(m) => World::with_fuel(Scenario::load(&a.scenario)?, Box::new(m))?,
-            None => load_world(&a.scenario, None)?,
-        },
+    let world = match (&run, &a.fuel_model) {
+        (Some((dir, r)), None) => {
+            let scn = Scenario::load(&a.scenario)?;
+            match seaway_learn::train::run_fuel_model(&r.config, dir)? {
+                Some(m) => World::with_fuel(scn, Box::new(m))?,
+                None => World::new(scn)?,
+            }
+        }
         _ => load_world(&a.scenario, a.fuel_model.as_deref())?,
     };
     let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);
     let mut env = NavEnv::new(world.clone())?;
     let seeds: Vec<u64> = (0..a.seeds).collect();
-    let run_loaded = run;
-    let (eps, label): (Vec<EpisodeMetrics>, String) = match (&a.run, &a.policy) {
-        (Some(run), _) => {
-            let r = run_loaded.expect("loaded above");
-            (
-                seaway_learn::train::evaluate(&r.agent, world.clone(), &seeds, episode)?,
-                format!("{} ({})", run.display(), r.config.algo),
-            )
-        }
+    let (eps, label): (Vec<EpisodeMetrics>, String) = match (run, &a.policy) {
+        (Some((dir, r)), _) => (
+            seaway_learn::train::evaluate(&r.agent, world.clone(), &seeds, episode)?,
+            format!("{} ({})", dir.display(), r.config.algo),
+        ),
         (None, Some(p)) => {
             let mut policy = policy_named(p)?;
             let mut eps = Vec::new();

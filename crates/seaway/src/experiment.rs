@@ -5,8 +5,8 @@
 //! finished (training runs resume from their last checkpoint) and redoes what changed.
 
 use crate::env_cmd::policy_named;
-use crate::fuel_cmd::{compare_value, CompareArgs, ParamArgs};
-use crate::traffic_cmd::quality_table;
+use crate::fuel_cmd::{compare_value, matrix, mean_std, targets, CompareArgs, ParamArgs};
+use crate::traffic_cmd::{generate, quality_table};
 use crate::train_cmd::{agent_config, TrainArgs};
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -20,7 +20,7 @@ use seaway_fuel::eval::{metrics, split_by_vessel_and_time};
 use seaway_fuel::models::{ModelKind, TrainedModel};
 use seaway_fuel::records::write_records;
 use seaway_fuel::synth::{generate_fleet, FleetConfig};
-use seaway_fuel::{FeatureEncoder, FeatureMode, Record};
+use seaway_fuel::{FeatureEncoder, FeatureMode};
 use seaway_learn::envs::Finished;
 use seaway_learn::train::{
     attach_fuel_model, evaluate, load_run, new_run_config, run_world, train, RunConfig, RunState,
@@ -270,7 +270,7 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path) -> Result<PathBuf> {
         let mut rows: Vec<MethodResult> = Vec::new();
         for name in &cfg.agents.methods {
             let (algo, curriculum, label) = method(name)?;
-            let mut runs = Vec::new();
+            let (mut runs, mut curves) = (Vec::new(), Vec::new());
             for &seed in &cfg.agents.seeds {
                 let dir = out
                     .join("runs")
@@ -295,24 +295,13 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path) -> Result<PathBuf> {
                     &mut |f, msg| bar.show(frac0 + span * f.min(1.0), &format!("{what}: {msg}")),
                 )?;
                 runs.push(eps);
+                curves.push(training_curve(&dir.join("episodes.csv"))?);
                 run_k += 1;
             }
             rows.push(MethodResult {
                 name: name.clone(),
                 label: label.into(),
-                curves: cfg
-                    .agents
-                    .seeds
-                    .iter()
-                    .map(|s| {
-                        training_curve(
-                            &out.join("runs")
-                                .join(&scenario.name)
-                                .join(format!("{name}-s{s}"))
-                                .join("episodes.csv"),
-                        )
-                    })
-                    .collect::<Result<_>>()?,
+                curves,
                 episodes: runs.into_iter().flatten().collect(),
             });
         }
@@ -500,13 +489,7 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
     bar.show(0.08, "fuel models: the environment's GBDT");
     let split = split_by_vessel_and_time(&recs, cfg.seed);
     let enc = FeatureEncoder::new(FeatureMode::Paper);
-    let rows = |idx: &[usize]| -> (Vec<f32>, Vec<f64>) {
-        let r: Vec<Record> = idx.iter().map(|&i| recs[i].clone()).collect();
-        (
-            enc.encode_records(&r),
-            r.iter().map(|r| r.fcr_mt_per_h).collect(),
-        )
-    };
+    let rows = |idx: &[usize]| (matrix(&enc, &recs, idx), targets(&recs, idx));
     let ((x, y), (vx, vy), (tx, ty)) = (rows(&split.train), rows(&split.valid), rows(&split.test));
     let kind = ModelKind::parse("gbdt").expect("gbdt is a model");
     let m = TrainedModel::fit(kind, enc, &p.params(), &x, &y, Some((&vx, &vy)))?;
@@ -591,24 +574,14 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
         )
     })?;
     bar.show(0.19, "traffic diffusion model: sampling and judging");
-    let (dcfg, dm, _) = seaway_learn::traffic::load(&dm_dir)?;
-    let (train_t, _) = read_tracks(&dm_dir.join("train.parquet"))?;
-    let (held, _) = read_tracks(&dm_dir.join("heldout.parquet"))?;
-    let t0 = train_t
-        .iter()
-        .filter_map(|t| t.points.first().map(|p| p.time_ms))
-        .min()
-        .unwrap_or(0);
-    let statics: Vec<_> = train_t.iter().map(|t| t.vessel.clone()).collect();
-    let x = dm.sample(t.samples, Some(t.sampler_steps.max(1)), cfg.seed);
-    let gen = dm.to_tracks(
-        &x,
-        t0,
-        dcfg.interval_ms,
-        &statics,
-        &dcfg.centroids,
+    let g = generate(
+        &dm_dir,
+        t.samples,
+        Some(t.sampler_steps.max(1)),
         cfg.seed,
-    );
+        None,
+    )?;
+    let (gen, dcfg) = (g.tracks, g.cfg);
     write_tracks(
         &dir.join("generated.parquet"),
         &gen,
@@ -618,6 +591,8 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
             extra: Default::default(),
         },
     )?;
+    let (train_t, _) = read_tracks(&dm_dir.join("train.parquet"))?;
+    let (held, _) = read_tracks(&dm_dir.join("heldout.parquet"))?;
     let land = Land::embedded().mask(seaway_core::land::DEFAULT_REGION, 0.01);
     let q = quality_table(
         &held,
@@ -778,30 +753,12 @@ fn training_curve(csv: &Path) -> Result<Vec<(f64, f64)>> {
     Ok(out)
 }
 
-#[derive(Serialize)]
-struct Stat {
-    mean: f64,
-    sd: f64,
-    n: usize,
-}
-
 fn stat(v: &[f64]) -> Value {
     if v.is_empty() {
         return Value::Null;
     }
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let sd = if v.len() > 1 {
-        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    serde_json::to_value(Stat {
-        mean,
-        sd,
-        n: v.len(),
-    })
-    .expect("plain numbers")
+    let (mean, sd) = mean_std(v);
+    json!({"mean": mean, "sd": sd, "n": v.len()})
 }
 
 /// The per-method summary (mean ± sd over every evaluation episode of every training seed).
@@ -1262,12 +1219,7 @@ fn curves_figure(c: &CaseResult) -> Figure {
         let (mut mean, mut lo, mut hi, mut xs) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for i in 0..n {
             let v: Vec<f64> = smooth.iter().map(|s| s[i]).collect();
-            let m = v.iter().sum::<f64>() / v.len() as f64;
-            let sd = if v.len() > 1 {
-                (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-            } else {
-                0.0
-            };
+            let (m, sd) = mean_std(&v);
             xs.push(i as f64);
             mean.push(m);
             lo.push(m - sd);

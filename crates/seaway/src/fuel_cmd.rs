@@ -311,11 +311,11 @@ fn sidecar(p: &Path, suffix: &str) -> PathBuf {
     p.with_file_name(format!("{stem}.{suffix}"))
 }
 
-fn targets(recs: &[Record], idx: &[usize]) -> Vec<f64> {
+pub(crate) fn targets(recs: &[Record], idx: &[usize]) -> Vec<f64> {
     idx.iter().map(|&i| recs[i].fcr_mt_per_h).collect()
 }
 
-fn matrix(enc: &FeatureEncoder, recs: &[Record], idx: &[usize]) -> Vec<f32> {
+pub(crate) fn matrix(enc: &FeatureEncoder, recs: &[Record], idx: &[usize]) -> Vec<f32> {
     let rows: Vec<Record> = idx.iter().map(|&i| recs[i].clone()).collect();
     enc.encode_records(&rows)
 }
@@ -477,7 +477,7 @@ struct CompareRow {
     setting: String,
 }
 
-fn mean_std(v: &[f64]) -> (f64, f64) {
+pub(crate) fn mean_std(v: &[f64]) -> (f64, f64) {
     let n = v.len().max(1) as f64;
     let m = v.iter().sum::<f64>() / n;
     let var = if v.len() > 1 {

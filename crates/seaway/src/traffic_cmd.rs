@@ -221,34 +221,72 @@ fn train(a: TrainArgs) -> Result<()> {
     Ok(())
 }
 
-fn sample(a: SampleArgs) -> Result<()> {
-    let (cfg, dm, st) = seaway_learn::traffic::load(&a.model)?;
+/// What [`generate`] made.
+pub struct Generated {
+    pub tracks: Vec<Track>,
+    pub cfg: seaway_learn::traffic::DmRunConfig,
+    pub start_ms: i64,
+    /// Time of the sampler alone, s.
+    pub sample_s: f64,
+}
+
+/// `n` tracks from the model folder `model` (DDIM with `ddim` steps, or ancestral DDPM), with
+/// static data drawn from the training tracks, starting at `start` (default: the training
+/// data's first time).
+pub fn generate(
+    model: &Path,
+    n: usize,
+    ddim: Option<usize>,
+    seed: u64,
+    start: Option<i64>,
+) -> Result<Generated> {
+    let (cfg, dm, st) = seaway_learn::traffic::load(model)?;
     if st.steps == 0 {
         bail!(
             "{}: the model has no checkpoint yet (train it first)",
-            a.model.display()
+            model.display()
         );
     }
+    let (train, _) = read_tracks(&model.join("train.parquet"))?;
+    let t0 = start.unwrap_or_else(|| {
+        train
+            .iter()
+            .filter_map(|t| t.points.first().map(|p| p.time_ms))
+            .min()
+            .unwrap_or(0)
+    });
+    let statics: Vec<_> = train.iter().map(|t| t.vessel.clone()).collect();
+    let t = std::time::Instant::now();
+    let x = dm.sample(n, ddim, seed);
+    let sample_s = t.elapsed().as_secs_f64();
+    let tracks = dm.to_tracks(&x, t0, cfg.interval_ms, &statics, &cfg.centroids, seed);
+    Ok(Generated {
+        tracks,
+        cfg,
+        start_ms: t0,
+        sample_s,
+    })
+}
+
+fn sample(a: SampleArgs) -> Result<()> {
     let ddim = match a.sampler.as_str() {
         "ddpm" => None,
         "ddim" => Some(a.steps.max(1)),
         s => bail!("--sampler {s}: ddpm or ddim"),
     };
-    let (train, _) = read_tracks(&a.model.join("train.parquet"))?;
-    let t0 = match &a.start {
-        Some(s) => seaway_core::time::parse_utc_ms(s)
-            .with_context(|| format!("--start: `{s}` is not an ISO 8601 UTC time"))?,
-        None => train
-            .iter()
-            .filter_map(|t| t.points.first().map(|p| p.time_ms))
-            .min()
-            .unwrap_or(0),
+    let start = match &a.start {
+        Some(s) => Some(
+            seaway_core::time::parse_utc_ms(s)
+                .with_context(|| format!("--start: `{s}` is not an ISO 8601 UTC time"))?,
+        ),
+        None => None,
     };
-    let statics: Vec<_> = train.iter().map(|t| t.vessel.clone()).collect();
-    let t = std::time::Instant::now();
-    let x = dm.sample(a.n, ddim, a.seed);
-    let secs = t.elapsed().as_secs_f64();
-    let tracks = dm.to_tracks(&x, t0, cfg.interval_ms, &statics, &cfg.centroids, a.seed);
+    let Generated {
+        tracks,
+        cfg,
+        start_ms: t0,
+        sample_s: secs,
+    } = generate(&a.model, a.n, ddim, a.seed, start)?;
     let mut extra = std::collections::BTreeMap::new();
     extra.insert(
         "seaway.config".into(),
