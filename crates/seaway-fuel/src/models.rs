@@ -749,7 +749,8 @@ impl TrainedModel {
 }
 
 /// The small grid `fuel compare` searches for each kind on the validation split: the one
-/// capacity knob that matters most, three settings each, so every model gets the same effort.
+/// capacity knob that matters most, four settings each, so every model gets the same effort; the
+/// ranges span both a fleet predicting its own ships (deep trees) and ships never seen (shallow).
 pub fn tuning_grid(kind: ModelKind, base: &ModelParams) -> Vec<(String, ModelParams)> {
     let with = |f: &dyn Fn(&mut ModelParams)| {
         let mut p = base.clone();
@@ -757,16 +758,16 @@ pub fn tuning_grid(kind: ModelKind, base: &ModelParams) -> Vec<(String, ModelPar
         p
     };
     match kind {
-        ModelKind::Gbdt => [4, 6, 8]
+        ModelKind::Gbdt => [4, 6, 8, 10]
             .map(|d| (format!("depth={d}"), with(&|p| p.depth = d)))
             .to_vec(),
-        ModelKind::Lgbm => [15, 63, 255]
+        ModelKind::Lgbm => [15, 63, 255, 1023]
             .map(|l| (format!("leaves={l}"), with(&|p| p.leaves = l)))
             .to_vec(),
-        ModelKind::Rf | ModelKind::Et => [8, 12, 16]
+        ModelKind::Rf | ModelKind::Et => [8, 12, 16, 24]
             .map(|d| (format!("depth={d}"), with(&|p| p.forest_depth = d)))
             .to_vec(),
-        ModelKind::Mlp => [[32, 16], [64, 32], [128, 64]]
+        ModelKind::Mlp => [[32, 16], [64, 32], [128, 64], [256, 128]]
             .map(|h| {
                 (
                     format!("hidden={}x{}", h[0], h[1]),
@@ -774,7 +775,7 @@ pub fn tuning_grid(kind: ModelKind, base: &ModelParams) -> Vec<(String, ModelPar
                 )
             })
             .to_vec(),
-        ModelKind::Svr => [0.005, 0.02, 0.08]
+        ModelKind::Svr => [0.00125, 0.005, 0.02, 0.08]
             .map(|g| (format!("gamma={g}"), with(&|p| p.svr_gamma = g)))
             .to_vec(),
     }

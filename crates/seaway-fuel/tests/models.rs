@@ -1,7 +1,7 @@
 //! Saved models predict the same values bit for bit; foreign or truncated files are refused;
 //! every kind learns the generated records far better than the mean.
 
-use seaway_fuel::eval::{metrics, split_by_vessel_and_time};
+use seaway_fuel::eval::{metrics, split, split_by_vessel_and_time, SplitKind};
 use seaway_fuel::features::{FeatureEncoder, FeatureMode, FuelInput};
 use seaway_fuel::models::{FuelModel, ModelError, ModelKind, ModelParams, TrainedModel};
 use seaway_fuel::synth::{generate_fleet, FleetConfig};
@@ -139,6 +139,65 @@ fn generation_is_deterministic_and_split_has_no_shared_vessel() {
         .unwrap();
     let sum = r.hfo_t.unwrap() + r.lsfo_t.unwrap() + r.do_t.unwrap() + r.lsgo_t.unwrap();
     assert!((sum - r.fcr_mt_per_h).abs() < 1e-9 * r.fcr_mt_per_h.max(1.0));
+}
+
+/// Every split keeps each vessel-day on one side and uses every row at most once; the random
+/// vessel-day split is seeded and near its 70/10/20 shares; `later` cuts on day boundaries.
+#[test]
+fn every_split_keeps_vessel_days_apart() {
+    let a = fleet();
+    let day = |r: &Record| (r.vessel_id, r.time_ms.div_euclid(86_400_000));
+    for kind in [SplitKind::VesselDay, SplitKind::Later, SplitKind::Unseen] {
+        let s = split(&a, kind, 7);
+        let side = |idx: &[usize]| -> std::collections::HashSet<(u32, i64)> {
+            idx.iter().map(|&i| day(&a[i])).collect()
+        };
+        let (tr, va, te) = (side(&s.train), side(&s.valid), side(&s.test));
+        assert!(
+            tr.is_disjoint(&te) && va.is_disjoint(&te) && tr.is_disjoint(&va),
+            "{kind:?}"
+        );
+        let mut all: Vec<usize> = s
+            .train
+            .iter()
+            .chain(&s.valid)
+            .chain(&s.test)
+            .copied()
+            .collect();
+        let n = all.len();
+        all.sort_unstable();
+        all.dedup();
+        assert_eq!(all.len(), n, "{kind:?}: a row on two sides");
+        assert!(!s.train.is_empty() && !s.valid.is_empty() && !s.test.is_empty());
+        assert_eq!(SplitKind::parse(kind.name()), Some(kind));
+    }
+    let s = split(&a, SplitKind::VesselDay, 7);
+    assert_eq!(s.test, split(&a, SplitKind::VesselDay, 7).test);
+    assert_ne!(s.test, split(&a, SplitKind::VesselDay, 8).test);
+    let share = s.test.len() as f64 / a.len() as f64;
+    assert!((share - 0.2).abs() < 0.04, "test share {share}");
+    // The test vessels are the training vessels: the fleet predicts its own ships (with six
+    // days each, a vessel may lack test days, and rarely training days).
+    let vessels = |idx: &[usize]| -> std::collections::HashSet<u32> {
+        idx.iter().map(|&i| a[i].vessel_id).collect()
+    };
+    let (tr, te) = (vessels(&s.train), vessels(&s.test));
+    assert!(
+        te.len() * 10 >= tr.len() * 6,
+        "{} test vessels of {}",
+        te.len(),
+        tr.len()
+    );
+    assert!(te.iter().filter(|v| tr.contains(v)).count() * 100 >= te.len() * 98);
+    let l = split(&a, SplitKind::Later, 0);
+    let first_test = l.test.iter().map(|&i| a[i].time_ms).min().unwrap();
+    assert_eq!(first_test.rem_euclid(86_400_000), 0);
+    assert!(l
+        .train
+        .iter()
+        .chain(&l.valid)
+        .all(|&i| a[i].time_ms < first_test));
+    assert_eq!(l.train.len() + l.valid.len() + l.test.len(), a.len());
 }
 
 /// A model trained by XGBoost 3.2 (8 trees of depth 3 on the paper's 86 features, saved with

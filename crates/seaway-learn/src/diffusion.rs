@@ -40,6 +40,7 @@ pub struct DmConfig {
     pub learning_rate: f64,
     /// Windows are cut every `stride` points along each track.
     pub stride: usize,
+    /// `velocity` (displacements between consecutive points, placed at a drawn centroid),
     /// `local` (positions relative to each trajectory's centroid; see [`Norm`]) or `region`
     /// (the paper's normalisation over the region).
     #[serde(default = "default_frame")]
@@ -47,7 +48,7 @@ pub struct DmConfig {
 }
 
 fn default_frame() -> String {
-    "local".into()
+    "velocity".into()
 }
 
 impl Default for DmConfig {
@@ -131,6 +132,12 @@ impl Schedule {
 /// hundredths of the region, and in the region frame the last denoising steps cannot place
 /// consecutive points to within a step length. The centroids themselves are then drawn from
 /// the training windows' centroids (see [`Centroids`]).
+///
+/// With `step_scale_nm` set (the `velocity` frame), channels 0 and 1 are each point's
+/// displacement from the one before (north, east, nm) over that scale, and positions are their
+/// running sum placed at a drawn centroid: step lengths and turns are then what the network
+/// outputs directly, not differences of two nearly equal positions, so the denoiser's last
+/// small errors no longer become jitter between consecutive points.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Norm {
     pub lat_min: f64,
@@ -140,24 +147,32 @@ pub struct Norm {
     pub sog_max_kn: f64,
     #[serde(default)]
     pub local_half_deg: Option<f64>,
+    #[serde(default)]
+    pub step_scale_nm: Option<f64>,
 }
 
 /// The training windows' centroids (lat, lon) and the jitter added when one is drawn.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Centroids {
     pub points: Vec<[f64; 2]>,
-    /// Gaussian kernel bandwidth, degrees (Scott's rule on the centroids' spread).
+    /// Gaussian kernel bandwidth, degrees of latitude (see [`centroids`]).
     pub bandwidth_deg: f64,
 }
 
 impl Centroids {
+    /// A centroid drawn from the kernel density: a training centroid plus Gaussian jitter of
+    /// `bandwidth_deg` of latitude on both axes (the same distance east as north).
     pub fn draw(&self, rng: &mut impl Rng) -> [f64; 2] {
         if self.points.is_empty() {
             return [0.0, 0.0];
         }
         let c = self.points[rng.random_range(0..self.points.len())];
         let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
-        [c[0] + a * self.bandwidth_deg, c[1] + b * self.bandwidth_deg]
+        let cos = c[0].to_radians().cos().max(1e-6);
+        [
+            c[0] + a * self.bandwidth_deg,
+            c[1] + b * self.bandwidth_deg / cos,
+        ]
     }
 }
 
@@ -170,6 +185,7 @@ impl Norm {
             lon_max: f64::NEG_INFINITY,
             sog_max_kn: 1.0,
             local_half_deg: None,
+            step_scale_nm: None,
         };
         for p in tracks.iter().flat_map(|t| &t.points) {
             n.lat_min = n.lat_min.min(p.lat_deg);
@@ -217,6 +233,80 @@ impl Norm {
         }
     }
 
+    /// Encodes one window, `[len][3]` flattened: point by point in the region and local frames,
+    /// displacements from the previous point in the velocity frame (the first point repeats
+    /// the second's, so every point has three values).
+    pub fn encode_window(&self, w: &[TrackPoint]) -> Vec<f32> {
+        let c = centroid(w);
+        let Some(s) = self.step_scale_nm else {
+            return w.iter().flat_map(|p| self.encode(p, c)).collect();
+        };
+        let cos = c[0].to_radians().cos();
+        (0..w.len())
+            .flat_map(|k| {
+                let j = k.max(1).min(w.len() - 1);
+                let (dn, de) = if w.len() < 2 {
+                    (0.0, 0.0)
+                } else {
+                    (
+                        (w[j].lat_deg - w[j - 1].lat_deg) * 60.0,
+                        (w[j].lon_deg - w[j - 1].lon_deg) * 60.0 * cos,
+                    )
+                };
+                [
+                    (dn / s) as f32,
+                    (de / s) as f32,
+                    Self::enc(w[k].sog_kn, 0.0, self.sog_max_kn),
+                ]
+            })
+            .collect()
+    }
+
+    /// Decodes one window (`[len][3]` flattened) placed at centroid `c`: (lat, lon, SOG) per
+    /// point.
+    pub fn decode_window(&self, x: &[f32], c: [f64; 2]) -> Vec<(f64, f64, f64)> {
+        let Some(s) = self.step_scale_nm else {
+            return x
+                .chunks_exact(3)
+                .map(|p| self.decode([p[0], p[1], p[2]], c))
+                .collect();
+        };
+        let mut ne = Vec::with_capacity(x.len() / 3);
+        let (mut n, mut e) = (0.0f64, 0.0f64);
+        for (k, p) in x.chunks_exact(3).enumerate() {
+            if k > 0 {
+                n += p[0] as f64 * s;
+                e += p[1] as f64 * s;
+            }
+            ne.push((n, e, Self::dec(p[2], 0.0, self.sog_max_kn).max(0.0)));
+        }
+        let m = ne.len().max(1) as f64;
+        let (mn, me) = (
+            ne.iter().map(|q| q.0).sum::<f64>() / m,
+            ne.iter().map(|q| q.1).sum::<f64>() / m,
+        );
+        let cos = c[0].to_radians().cos().max(1e-6);
+        ne.into_iter()
+            .map(|(n, e, sog)| (c[0] + (n - mn) / 60.0, c[1] + (e - me) / (60.0 * cos), sog))
+            .collect()
+    }
+
+    /// Switches to the velocity frame, scaled so that 99 % of the training windows'
+    /// displacement components lie within ±1.
+    pub fn velocitise(&mut self, tracks: &[Track], len: usize, stride: usize) {
+        let mut d = Vec::new();
+        for w in window_slices(tracks, len, stride) {
+            let cos = centroid(w)[0].to_radians().cos();
+            for k in 1..w.len() {
+                d.push(((w[k].lat_deg - w[k - 1].lat_deg) * 60.0).abs());
+                d.push(((w[k].lon_deg - w[k - 1].lon_deg) * 60.0 * cos).abs());
+            }
+        }
+        d.sort_by(f64::total_cmp);
+        let q = d.get(d.len() * 99 / 100).copied().unwrap_or(0.01);
+        self.step_scale_nm = Some(q.max(1e-4));
+    }
+
     /// Switches to the local frame, sized so that 99 % of the training windows' points lie
     /// within ±1 of their centroid.
     pub fn localise(&mut self, tracks: &[Track], len: usize, stride: usize) {
@@ -253,42 +343,90 @@ fn centroid(w: &[TrackPoint]) -> [f64; 2] {
     ]
 }
 
-/// The centroids of the training windows, for drawing where generated windows lie. The jitter
-/// is the spread between vessels: the median distance from a window's centroid to the nearest
-/// centroid of another vessel's windows (over √2, per axis), so generated tracks sit about as
-/// far from any training track as another real vessel in the same lane would.
+/// The centroids of the training windows, for drawing where generated windows lie: a Gaussian
+/// kernel density over them, isotropic in nautical miles. The bandwidth makes a drawn window
+/// as new as a vessel outside the training set: a training window moved by the kernel lies, on
+/// average, as far from the nearest training window as each vessel's windows lie from the
+/// other vessels' (the leave-one-vessel-out nearest-neighbour distance, the measure
+/// `traffic eval` reports), so generated tracks are not copies.
 pub fn centroids(tracks: &[Track], len: usize, stride: usize) -> Centroids {
-    let mut pts: Vec<[f64; 2]> = Vec::new();
+    let wins = window_slices(tracks, len, stride);
     let mut owner: Vec<u32> = Vec::new();
     for t in tracks {
         let mut s = 0;
         while s + len <= t.points.len() {
-            pts.push(centroid(&t.points[s..s + len]));
             owner.push(t.mmsi);
             s += stride.max(1);
         }
     }
-    // Subsample the queries to keep the all-pairs search small.
-    let step = (pts.len() / 2000).max(1);
-    let mut nn: Vec<f64> = (0..pts.len())
-        .step_by(step)
-        .filter_map(|i| {
-            let c = pts[i][0].to_radians().cos();
-            pts.iter()
-                .zip(&owner)
-                .filter(|(_, o)| **o != owner[i])
-                .map(|(q, _)| {
-                    ((q[0] - pts[i][0]).powi(2) + ((q[1] - pts[i][1]) * c).powi(2)).sqrt()
-                })
-                .min_by(f64::total_cmp)
-        })
-        .collect();
-    nn.sort_by(f64::total_cmp);
-    let bandwidth_deg = nn.get(nn.len() / 2).copied().unwrap_or(0.0) / std::f64::consts::SQRT_2;
+    let pts: Vec<[f64; 2]> = wins.iter().map(|w| centroid(w)).collect();
     Centroids {
+        bandwidth_deg: novelty_bandwidth_nm(&wins, &owner) / 60.0,
         points: pts,
-        bandwidth_deg,
     }
+}
+
+/// Mean point-by-point distance (nm) between two windows, the second shifted by (dn, de) nm.
+fn window_dist_nm(a: &[TrackPoint], b: &[TrackPoint], dn: f64, de: f64) -> f64 {
+    let c = a[0].lat_deg.to_radians().cos();
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| {
+            let y = (p.lat_deg - q.lat_deg) * 60.0 - dn;
+            let x = (p.lon_deg - q.lon_deg) * 60.0 * c - de;
+            x.hypot(y)
+        })
+        .sum::<f64>()
+        / a.len().max(1) as f64
+}
+
+/// The bandwidth (nm, between 0.05 and 200 nm, by bisection on a log scale) at which training
+/// windows moved by the kernel lie the leave-one-vessel-out nearest-neighbour distance from the
+/// training windows on average; 1 nm with a single vessel.
+fn novelty_bandwidth_nm(wins: &[&[TrackPoint]], owner: &[u32]) -> f64 {
+    use rayon::prelude::*;
+    // Subsample the queries to keep the all-pairs searches small.
+    let step = (wins.len() / 600).max(1);
+    let idx: Vec<usize> = (0..wins.len()).step_by(step).collect();
+    let nearest = |i: usize, dn: f64, de: f64, skip: Option<u32>| -> f64 {
+        wins.iter()
+            .zip(owner)
+            .filter(|(_, o)| Some(**o) != skip)
+            .map(|(w, _)| window_dist_nm(w, wins[i], dn, de))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let loo: Vec<f64> = idx
+        .par_iter()
+        .map(|&i| nearest(i, 0.0, 0.0, Some(owner[i])))
+        .filter(|d| d.is_finite())
+        .collect();
+    if loo.is_empty() {
+        return 1.0;
+    }
+    let target = loo.iter().sum::<f64>() / loo.len() as f64;
+    // Fixed normal draws, so the choice is a deterministic function of the windows.
+    let mut rng = rand::rngs::StdRng::seed_from_u64(0xCE47);
+    let z: Vec<(f64, f64)> = idx
+        .iter()
+        .map(|_| (rng.sample(StandardNormal), rng.sample(StandardNormal)))
+        .collect();
+    let mean_nn = |h: f64| -> f64 {
+        idx.par_iter()
+            .zip(&z)
+            .map(|(&i, &(a, b))| nearest(i, a * h, b * h, None))
+            .sum::<f64>()
+            / idx.len() as f64
+    };
+    let (mut lo, mut hi) = (0.05f64.ln(), 200f64.ln());
+    for _ in 0..20 {
+        let mid = 0.5 * (lo + hi);
+        if mean_nn(mid.exp()) < target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi.exp()
 }
 
 /// Training windows: every `stride` points, `len` consecutive points, encoded `[len][3]`, with
@@ -302,10 +440,7 @@ pub fn windows(tracks: &[Track], norm: &Norm, len: usize, stride: usize) -> (Vec
         }
         let mut s = 0;
         while s + len <= t.points.len() {
-            let c = centroid(&t.points[s..s + len]);
-            for p in &t.points[s..s + len] {
-                data.extend_from_slice(&norm.encode(p, c));
-            }
+            data.extend(norm.encode_window(&t.points[s..s + len]));
             owner.push(ti);
             s += stride.max(1);
         }
@@ -551,7 +686,10 @@ impl Ddpm {
 
     /// Decodes normalised trajectories into tracks at `interval_ms` from `t0_ms`, each with the
     /// static data of a training track drawn at random.
-    /// In the local frame each trajectory is placed at a centroid drawn from `centroids`.
+    /// In the local and velocity frames each trajectory is placed at a centroid drawn from
+    /// `centroids`; where `is_land` says one of its points is on land, the centroid is drawn
+    /// again (up to 50 times, then the last draw stays).
+    #[allow(clippy::too_many_arguments)]
     pub fn to_tracks(
         &self,
         x: &[f32],
@@ -559,18 +697,24 @@ impl Ddpm {
         interval_ms: i64,
         statics: &[VesselStatic],
         centroids: &Centroids,
+        is_land: Option<&dyn Fn(f64, f64) -> bool>,
         seed: u64,
     ) -> Vec<Track> {
         let w = self.cfg.len * 3;
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ 0x5EED);
+        let placed = self.norm.local_half_deg.is_some() || self.norm.step_scale_nm.is_some();
         x.chunks_exact(w)
             .enumerate()
             .map(|(i, tr)| {
-                let c = centroids.draw(&mut rng);
-                let pos: Vec<(f64, f64, f64)> = tr
-                    .chunks_exact(3)
-                    .map(|p| self.norm.decode([p[0], p[1], p[2]], c))
-                    .collect();
+                let mut pos = self.norm.decode_window(tr, centroids.draw(&mut rng));
+                if let (Some(land), true) = (is_land, placed) {
+                    for _ in 0..50 {
+                        if !pos.iter().any(|p| land(p.0, p.1)) {
+                            break;
+                        }
+                        pos = self.norm.decode_window(tr, centroids.draw(&mut rng));
+                    }
+                }
                 let points = pos
                     .iter()
                     .enumerate()
@@ -683,6 +827,56 @@ mod tests {
                     }
                     assert!((y[(n * t + i) * 3 + o] - acc).abs() < 1e-5);
                 }
+            }
+        }
+    }
+
+    /// Every frame decodes what it encoded: a curving window at 54° N comes back to within
+    /// centimetres when placed at its own centroid, and the velocity frame's scale covers the
+    /// steps (a 12 kn ship moves 0.2 nm a minute).
+    #[test]
+    fn every_frame_round_trips_a_window() {
+        let pts: Vec<TrackPoint> = (0..32)
+            .map(|k| {
+                let a = k as f64 * 0.05;
+                TrackPoint {
+                    time_ms: k * 60_000,
+                    lat_deg: 54.0 + 0.2 / 60.0 * a.sin() * 20.0,
+                    lon_deg: 3.0 + 0.2 / 60.0 / 54f64.to_radians().cos() * k as f64,
+                    sog_kn: 12.0 + a,
+                    cog_deg: 0.0,
+                    heading_deg: None,
+                }
+            })
+            .collect();
+        let tracks = vec![Track {
+            track_id: 0,
+            mmsi: 1,
+            vessel: Default::default(),
+            points: pts.clone(),
+        }];
+        for frame in ["region", "local", "velocity"] {
+            let mut norm = Norm::fit(&tracks);
+            match frame {
+                "local" => norm.localise(&tracks, 32, 8),
+                "velocity" => norm.velocitise(&tracks, 32, 8),
+                _ => {}
+            }
+            if frame == "velocity" {
+                let s = norm.step_scale_nm.unwrap();
+                assert!((0.15..0.3).contains(&s), "step scale {s}");
+            }
+            let x = norm.encode_window(&pts);
+            assert_eq!(x.len(), 32 * 3);
+            assert!(
+                x.iter().all(|v| v.abs() <= 1.5),
+                "{frame}: encoded beyond the sampler's clamp"
+            );
+            let back = norm.decode_window(&x, centroid(&pts));
+            for (p, q) in pts.iter().zip(&back) {
+                let d_nm = ((p.lat_deg - q.0) * 60.0).hypot((p.lon_deg - q.1) * 60.0 * 0.59);
+                assert!(d_nm < 1e-4, "{frame}: {d_nm} nm off");
+                assert!((p.sog_kn - q.2).abs() < 1e-4, "{frame}: SOG");
             }
         }
     }

@@ -106,13 +106,15 @@ pub fn create(
     std::fs::create_dir_all(dir).map_err(|e| ferr(dir, e))?;
     let (train, held) = split_by_vessel(tracks, holdout, seed);
     let mut norm = Norm::fit(&train);
-    if model.frame == "local" {
-        norm.localise(&train, model.len, model.stride);
-    } else if model.frame != "region" {
-        return Err(DmError::Data(format!(
-            "frame `{}`: local or region",
-            model.frame
-        )));
+    match model.frame.as_str() {
+        "velocity" => norm.velocitise(&train, model.len, model.stride),
+        "local" => norm.localise(&train, model.len, model.stride),
+        "region" => {}
+        f => {
+            return Err(DmError::Data(format!(
+                "frame `{f}`: velocity, local or region"
+            )))
+        }
     }
     let cents = centroids(&train, model.len, model.stride);
     let (win, _) = windows(&train, &norm, model.len, model.stride);

@@ -47,7 +47,7 @@ fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() 
     assert_eq!(st.steps, 1500);
     let (rc, dm, _) = seaway_learn::traffic::load(&dir).unwrap();
     let x = dm.sample(200, None, 9);
-    let tracks = dm.to_tracks(&x, 0, 60_000, &[], &rc.centroids, 9);
+    let tracks = dm.to_tracks(&x, 0, 60_000, &[], &rc.centroids, None, 9);
     let mean_lat: Vec<f64> = tracks
         .iter()
         .map(|t| t.points.iter().map(|p| p.lat_deg).sum::<f64>() / t.points.len() as f64)
@@ -80,4 +80,88 @@ fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() 
     // The checkpoint reloads to the same weights: the same seed samples the same tracks.
     let (_, again, _) = seaway_learn::traffic::load(&dir).unwrap();
     assert_eq!(dm.sample(4, Some(10), 1), again.sample(4, Some(10), 1));
+}
+
+/// In the velocity frame (the default) the model outputs displacements: a briefly trained
+/// model of eastbound and northbound ships at 10 kn sails 1/6 nm a minute in both directions,
+/// placed near the training tracks but not on them.
+#[test]
+fn the_velocity_frame_learns_step_lengths_and_headings() {
+    let dir = std::env::temp_dir().join(format!("seaway-dmv-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let tracks: Vec<Track> = (0..40)
+        .map(|i| {
+            let north = i % 2 == 0;
+            let (lat0, lon0) = (55.0 + (i / 2) as f64 * 0.05, 5.0 + (i % 7) as f64 * 0.04);
+            let step_deg = 10.0 / 60.0 / 60.0;
+            Track {
+                track_id: i,
+                mmsi: 100 + i as u32,
+                vessel: Default::default(),
+                points: (0..8)
+                    .map(|k| TrackPoint {
+                        time_ms: k * 60_000,
+                        lat_deg: lat0 + if north { k as f64 * step_deg } else { 0.0 },
+                        lon_deg: lon0
+                            + if north {
+                                0.0
+                            } else {
+                                k as f64 * step_deg / lat0.to_radians().cos()
+                            },
+                        sog_kn: 10.0,
+                        cog_deg: if north { 0.0 } else { 90.0 },
+                        heading_deg: None,
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    let cfg = DmConfig {
+        len: 8,
+        diffusion_steps: 100,
+        channels: 32,
+        blocks: 2,
+        batch_size: 64,
+        learning_rate: 2e-3,
+        stride: 1,
+        ..DmConfig::default()
+    };
+    assert_eq!(cfg.frame, "velocity");
+    seaway_learn::traffic::create(&dir, tracks.clone(), 60_000, cfg, 1500, 0.0, 3, "test").unwrap();
+    seaway_learn::traffic::train(&dir, &mut |_, _, _| {}).unwrap();
+    let (rc, dm, _) = seaway_learn::traffic::load(&dir).unwrap();
+    // Neighbouring tracks are 1.7–3 nm apart: the placement's jitter is of that order.
+    let bw_nm = rc.centroids.bandwidth_deg * 60.0;
+    assert!((0.3..6.0).contains(&bw_nm), "bandwidth {bw_nm} nm");
+    let gen = dm.to_tracks(
+        &dm.sample(200, Some(20), 4),
+        0,
+        60_000,
+        &[],
+        &rc.centroids,
+        None,
+        4,
+    );
+    let mut steps = Vec::new();
+    let (mut east, mut north) = (0, 0);
+    for t in &gen {
+        let (a, b) = (&t.points[0], &t.points[7]);
+        let dn = (b.lat_deg - a.lat_deg) * 60.0;
+        let de = (b.lon_deg - a.lon_deg) * 60.0 * a.lat_deg.to_radians().cos();
+        let bearing = de.atan2(dn).to_degrees().rem_euclid(360.0);
+        if (bearing - 90.0).abs() < 15.0 {
+            east += 1;
+        } else if bearing < 15.0 || bearing > 345.0 {
+            north += 1;
+        }
+        steps.push(dn.hypot(de) / 7.0);
+    }
+    steps.sort_by(f64::total_cmp);
+    let median = steps[steps.len() / 2];
+    assert!((median - 1.0 / 6.0).abs() < 0.03, "median step {median} nm");
+    assert!(
+        east >= 50 && north >= 50,
+        "east {east}, north {north} of 200"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -39,6 +39,8 @@ pub struct World {
     pub currents: Box<dyn CurrentField>,
     pub fuel: Box<dyn FuelModel>,
     tracks: Option<Arc<Vec<seaway_core::track::Track>>>,
+    /// The diffusion model's tracks, placed in time per realisation.
+    generated: Vec<seaway_core::track::Track>,
     traffic: Mutex<HashMap<u64, Arc<TrafficFrames>>>,
     pub max_steps: usize,
     /// The land-avoiding route the `waypoint` destination mode steers along (start, turning
@@ -73,6 +75,21 @@ impl World {
             }
             _ => None,
         };
+        let generated = match (
+            &scenario.traffic.generated_path,
+            scenario.traffic.generated_vessels,
+        ) {
+            (Some(p), n) if n > 0 => {
+                let t = seaway_ais::tracks::read_tracks(std::path::Path::new(p))?.0;
+                if !t.iter().any(|t| t.points.len() >= 2) {
+                    return Err(EnvError::Traffic(format!(
+                        "{p}: traffic.generated_path has no track of two or more points"
+                    )));
+                }
+                t
+            }
+            _ => Vec::new(),
+        };
         let max_steps =
             ((scenario.time.window_h * (1.0 + scenario.episode.overtime_fraction) * 60.0)
                 / scenario.time.step_min)
@@ -93,6 +110,7 @@ impl World {
             currents,
             fuel,
             tracks,
+            generated,
             traffic: Mutex::new(HashMap::new()),
             route,
             route_rest_nm,
@@ -112,11 +130,11 @@ impl World {
                 .sum::<usize>()
     }
 
-    /// Which traffic realisation a seed plays: `seed % seed_pool` for generated traffic, the
-    /// one set of tracks otherwise.
+    /// Which traffic realisation a seed plays: `seed % seed_pool` for embedded or
+    /// diffusion-model traffic, the one set of tracks otherwise.
     pub fn traffic_key(&self, seed: u64) -> u64 {
         let s = &self.scenario;
-        if s.traffic.source == TrafficSource::Embedded {
+        if s.traffic.source == TrafficSource::Embedded || !self.generated.is_empty() {
             seed % s.traffic.seed_pool
         } else {
             0
@@ -164,6 +182,16 @@ impl World {
                 .unwrap_or_default(),
             TrafficSource::None => Vec::new(),
         };
+        let mut tracks = tracks;
+        let horizon_ms = frames_n as i64 * s.step_ms();
+        tracks.extend(place_generated(
+            &self.generated,
+            s.traffic.generated_vessels,
+            s.start_ms(),
+            horizon_ms,
+            key,
+            tracks.len() as u64,
+        ));
         let frames = Arc::new(TrafficFrames::build(
             &tracks,
             s.start_ms(),
@@ -177,6 +205,45 @@ impl World {
             .insert(key, frames.clone());
         Ok(frames)
     }
+}
+
+/// About `present` of the `generated` tracks at any time of `[start_ms, start_ms + horizon_ms)`:
+/// tracks drawn at random (seeded by `key`), each shifted so that it starts at a uniform time
+/// between one track length before the window and its end; ids follow `first_id`.
+fn place_generated(
+    generated: &[seaway_core::track::Track],
+    present: usize,
+    start_ms: i64,
+    horizon_ms: i64,
+    key: u64,
+    first_id: u64,
+) -> Vec<seaway_core::track::Track> {
+    use rand::{Rng, SeedableRng};
+    let usable: Vec<&seaway_core::track::Track> =
+        generated.iter().filter(|t| t.points.len() >= 2).collect();
+    if present == 0 || usable.is_empty() {
+        return Vec::new();
+    }
+    let dur =
+        |t: &seaway_core::track::Track| t.points[t.points.len() - 1].time_ms - t.points[0].time_ms;
+    let mean_ms = (usable.iter().map(|t| dur(t)).sum::<i64>() / usable.len() as i64).max(1);
+    // A track of length L overlaps the window for (horizon + L) of the start times drawn.
+    let n = (present as f64 * (horizon_ms + mean_ms) as f64 / mean_ms as f64).ceil() as usize;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(key ^ 0x6E4E_5241_5446);
+    (0..n)
+        .map(|i| {
+            let t = usable[rng.random_range(0..usable.len())];
+            let d = dur(t);
+            let first = start_ms - d + rng.random_range(0..(horizon_ms + d).max(1));
+            let shift = first - t.points[0].time_ms;
+            let mut out = t.clone();
+            out.track_id = first_id + i as u64;
+            for p in &mut out.points {
+                p.time_ms += shift;
+            }
+            out
+        })
+        .collect()
 }
 
 /// An action in physical units; `step` clips it to the action space.

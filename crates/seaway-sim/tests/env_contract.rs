@@ -304,3 +304,56 @@ fn steering_along_the_waypoint_slots_rounds_sri_lanka_in_case2() {
     let outcome = follow_slots(&mut env);
     assert_eq!(outcome, seaway_sim::env::Outcome::Grounding);
 }
+
+/// Diffusion-model tracks join the traffic: with no other traffic, about `generated_vessels`
+/// of them are present at each step of the episode, placed at times that depend on the seed
+/// (the same seed, the same traffic).
+#[test]
+fn generated_tracks_are_placed_in_time_with_the_asked_density() {
+    let dir = std::env::temp_dir().join(format!("seaway-gen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("generated.parquet");
+    // Twenty 3-hour tracks at 10-minute points sailing east at 12 kn, at t = 0.
+    let tracks: Vec<Track> = (0..20)
+        .map(|i| Track {
+            track_id: i,
+            mmsi: 990_000_000 + i as u32,
+            vessel: VesselStatic::default(),
+            points: (0..19)
+                .map(|k| TrackPoint {
+                    time_ms: k * 600_000,
+                    lat_deg: 4.0 + 0.1 * i as f64,
+                    lon_deg: 80.0 + 0.033 * k as f64,
+                    sog_kn: 12.0,
+                    cog_deg: 90.0,
+                    heading_deg: None,
+                })
+                .collect(),
+        })
+        .collect();
+    seaway_ais::tracks::write_tracks(&path, &tracks, &Default::default()).unwrap();
+    let mut s = Scenario::named("case1").unwrap();
+    s.traffic.source = seaway_sim::scenario::TrafficSource::None;
+    s.traffic.generated_path = Some(path.display().to_string());
+    s.traffic.generated_vessels = 40;
+    s.traffic.seed_pool = 4;
+    let w = World::new(s.clone()).unwrap();
+    let counts = |seed: u64| -> Vec<usize> {
+        let t = w.traffic(seed).unwrap();
+        (0..w.max_steps).map(|k| t.frame(k).ships.len()).collect()
+    };
+    let c0 = counts(0);
+    let mean = c0.iter().sum::<usize>() as f64 / c0.len() as f64;
+    assert!(
+        (28.0..52.0).contains(&mean),
+        "mean {mean} present, asked 40"
+    );
+    assert!(c0.iter().all(|&c| c > 10), "a step with almost no traffic");
+    assert_eq!(counts(0), counts(4), "seeds 0 and 4 share a realisation");
+    assert_ne!(c0, counts(1), "seed 1 places the tracks elsewhere in time");
+    // Asking for generated vessels without a file is refused, naming the field.
+    s.traffic.generated_path = None;
+    let e = s.validate("t.toml").unwrap_err().to_string();
+    assert!(e.contains("traffic.generated_path"), "{e}");
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -16,7 +16,7 @@ use seaway_core::geo::LatLon;
 use seaway_core::io::write_atomic;
 use seaway_core::land::Land;
 use seaway_core::track::Track;
-use seaway_fuel::eval::{metrics, split_by_vessel_and_time};
+use seaway_fuel::eval::{metrics, split, SplitKind};
 use seaway_fuel::models::{ModelKind, TrainedModel};
 use seaway_fuel::records::write_records;
 use seaway_fuel::synth::{generate_fleet, FleetConfig};
@@ -70,7 +70,10 @@ pub struct FuelPlan {
     pub models: Vec<String>,
     /// Choose each model's capacity on the validation split (as `fuel compare`).
     pub tune: bool,
-    /// Vessel splits to average over.
+    /// What Table 1's test set holds out (as `fuel compare --split`): `vessel-day`, `later` or
+    /// `unseen`.
+    pub split: SplitKind,
+    /// Splits to average over.
     pub repeats: usize,
     /// Boosting rounds of the GBDTs.
     pub trees: usize,
@@ -114,6 +117,10 @@ pub struct AgentPlan {
     pub fuel_model: bool,
     /// Environment copies per run (default: each algorithm's own).
     pub envs: Option<usize>,
+    /// Of the vessels present at a time, this many come from the diffusion model's samples
+    /// (`traffic/generated.parquet`, placed at seeded random times) and the rest from the
+    /// embedded traffic; 0: embedded traffic only.
+    pub generated_vessels: usize,
 }
 
 impl Default for ExperimentConfig {
@@ -137,6 +144,7 @@ impl Default for FuelPlan {
                 .map(String::from)
                 .to_vec(),
             tune: true,
+            split: SplitKind::VesselDay,
             repeats: 1,
             trees: 300,
             early_stopping: 20,
@@ -170,6 +178,7 @@ impl Default for AgentPlan {
             eval_seeds: 5,
             fuel_model: true,
             envs: None,
+            generated_vessels: 100,
         }
     }
 }
@@ -219,6 +228,15 @@ impl ExperimentConfig {
         if a.episodes == 0 || a.seeds.is_empty() || a.eval_seeds == 0 {
             bail!("agents: episodes, seeds and eval_seeds need at least one each");
         }
+        for c in &a.cases {
+            let total = Scenario::load(c)?.traffic.vessels;
+            if a.generated_vessels > total {
+                bail!(
+                    "agents.generated_vessels: {} is more than the {total} vessels of `{c}`",
+                    a.generated_vessels
+                );
+            }
+        }
         let f = &self.fuel;
         if f.vessels < 10 || !(f.days > 0.0) || f.repeats == 0 || f.trees == 0 {
             bail!("fuel: at least 10 vessels, a positive number of days, repeats and trees");
@@ -261,7 +279,17 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path) -> Result<PathBuf> {
     let mut cases = Vec::new();
     let mut run_k = 0usize;
     for case in &cfg.agents.cases {
-        let scenario = Scenario::load(case)?;
+        let mut scenario = Scenario::load(case)?;
+        if cfg.agents.generated_vessels > 0 {
+            // The diffusion model's tracks join the embedded traffic; the total stays the same.
+            let gen = out.join("traffic").join("generated.parquet");
+            let gen = std::fs::canonicalize(&gen)
+                .with_context(|| format!("cannot find {}", gen.display()))?;
+            let t = &mut scenario.traffic;
+            t.generated_path = Some(gen.display().to_string());
+            t.generated_vessels = cfg.agents.generated_vessels;
+            t.vessels -= cfg.agents.generated_vessels;
+        }
         let world = match &fuel_model {
             Some(p) => World::with_fuel(scenario.clone(), Box::new(TrainedModel::load(p)?))?,
             None => World::new(scenario.clone())?,
@@ -447,7 +475,7 @@ fn read_result(dir: &Path) -> Result<Value> {
 }
 
 /// Table 1 and the environment's fuel model: generated noon reports, every model compared on
-/// a split by vessel and time, and a GBDT trained on the training split for the environment.
+/// the plan's split (every vessel-day on one side), and a GBDT trained on the training split for the environment.
 fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<Value> {
     let settings = json!({"fuel": cfg.fuel, "seed": cfg.seed, "version": 1});
     if stage_ready(dir, &settings)? && dir.join("gbdt.json").exists() {
@@ -483,11 +511,12 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
         p: p.clone(),
         no_tune: !f.tune,
         repeats: f.repeats,
+        split: f.split,
         export_split: None,
         json: true,
     })?;
     bar.show(0.08, "fuel models: the environment's GBDT");
-    let split = split_by_vessel_and_time(&recs, cfg.seed);
+    let split = split(&recs, f.split, cfg.seed);
     let enc = FeatureEncoder::new(FeatureMode::Paper);
     let rows = |idx: &[usize]| (matrix(&enc, &recs, idx), targets(&recs, idx));
     let ((x, y), (vx, vy), (tx, ty)) = (rows(&split.train), rows(&split.valid), rows(&split.test));
@@ -579,6 +608,7 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
         t.samples,
         Some(t.sampler_steps.max(1)),
         cfg.seed,
+        None,
         None,
     )?;
     let (gen, dcfg) = (g.tracks, g.cfg);
@@ -943,9 +973,10 @@ fn build_report(
     ];
     let mut fb = vec![
         Block::Text(format!(
-            "{} generated vessels over {} days (`fuel/records.csv`), split by vessel and by time (train {}, validation {}, test {} rows){}.",
+            "{} generated vessels over {} days (`fuel/records.csv`); test = {} (train {}, validation {}, test {} rows){}.",
             cfg.fuel.vessels,
             cfg.fuel.days,
+            cfg.fuel.split.describe(),
             fuel["split"]["train"],
             fuel["split"]["valid"],
             fuel["split"]["test"],

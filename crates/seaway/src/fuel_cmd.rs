@@ -3,7 +3,7 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use seaway_core::time::parse_utc_ms;
-use seaway_fuel::eval::{metrics, split_by_vessel_and_time, Metrics, Split};
+use seaway_fuel::eval::{metrics, split, Metrics, Split, SplitKind};
 use seaway_fuel::features::{FeatureEncoder, FeatureMode, FuelInput};
 use seaway_fuel::models::{tuning_grid, FuelModel, ModelKind, ModelParams, TrainedModel};
 use seaway_fuel::records::{read_records, write_records, Mode, Record};
@@ -24,7 +24,7 @@ pub enum FuelCommand {
     Eval(ModelDataArgs),
     /// Predict the fuel rate of every record (CSV on standard output or --out).
     Predict(PredictArgs),
-    /// The paper's Table 1: every model on a split by vessel and by time.
+    /// The paper's Table 1: every model on a split that keeps each vessel-day on one side (`--split`).
     Compare(CompareArgs),
     /// Benchmark: single-row and batch prediction speed of a saved model.
     Bench(ModelDataArgs),
@@ -198,17 +198,28 @@ pub struct CompareArgs {
     #[command(flatten)]
     pub p: ParamArgs,
     /// Use the given hyperparameters as they are, instead of choosing each model's capacity
-    /// (depth, leaves, hidden sizes or kernel width; three settings each) on the validation split.
+    /// (depth, leaves, hidden sizes or kernel width; four settings each) on the validation split.
     #[arg(long)]
     pub no_tune: bool,
-    /// Repeat with this many different vessel splits (seeds seed, seed+1, …) and report mean ± sd.
+    /// Repeat with this many different splits (seeds seed, seed+1, …) and report mean ± sd.
     #[arg(long, default_value_t = 1)]
     pub repeats: usize,
+    /// What the test set holds out, each keeping every vessel-day on one side: `vessel-day`
+    /// (random vessel-days, 70/10/20: a fleet predicting its own ships, as the paper's noon
+    /// reports), `later` (every vessel, the last 30 % of the span), `unseen` (held-out vessels in
+    /// the last 30 %: ships never seen).
+    #[arg(long, default_value = "vessel-day", value_parser = parse_split)]
+    pub split: SplitKind,
     /// Write the encoded train/valid/test matrices as CSV here (for side-by-side benchmarks).
     #[arg(long)]
     pub export_split: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
+}
+
+fn parse_split(s: &str) -> std::result::Result<SplitKind, String> {
+    SplitKind::parse(s)
+        .ok_or_else(|| format!("unknown split `{s}`; use one of {}", SplitKind::NAMES))
 }
 
 pub fn run(c: FuelCommand) -> Result<()> {
@@ -506,11 +517,15 @@ pub fn compare_value(a: &CompareArgs) -> Result<serde_json::Value> {
     let mut out = serde_json::Map::new();
     let mut splits = Vec::new();
     for r in 0..repeats {
-        let split: Split = split_by_vessel_and_time(&recs, a.p.seed + r as u64);
-        if split.train.is_empty() || split.test.is_empty() {
+        let split: Split = split(&recs, a.split, a.p.seed + r as u64);
+        if split.train.is_empty() || split.valid.is_empty() || split.test.is_empty() {
             bail!(
-                "{}: too few vessels or too short a span to split by vessel and time",
-                a.data.display()
+                "{}: too few vessels or too short a span for the `{}` split (train {}, validation {}, test {} rows)",
+                a.data.display(),
+                a.split.name(),
+                split.train.len(),
+                split.valid.len(),
+                split.test.len()
             );
         }
         splits.push(split);
@@ -606,8 +621,8 @@ pub fn compare_value(a: &CompareArgs) -> Result<serde_json::Value> {
         if !a.json {
             let s0 = &splits[0];
             println!(
-                "Fuel models, {:?} features ({}); split by vessel and by time: train {} rows, validation {}, test {}; {} repeat(s), mean ± sd",
-                mode, enc.dim(), s0.train.len(), s0.valid.len(), s0.test.len(), repeats
+                "Fuel models, {:?} features ({}); test = {}: train {} rows, validation {}, test {}; {} repeat(s), mean ± sd",
+                mode, enc.dim(), a.split.describe(), s0.train.len(), s0.valid.len(), s0.test.len(), repeats
             );
             println!("| model | MAE (t/h) | RMSE (t/h) | R² | fit (s) | predict (s) | setting |");
             println!("|---|---|---|---|---|---|---|");
@@ -634,7 +649,7 @@ pub fn compare_value(a: &CompareArgs) -> Result<serde_json::Value> {
         out.insert(key.into(), serde_json::to_value(&rows)?);
     }
     let s0 = &splits[0];
-    out.insert("split".into(), serde_json::json!({"train": s0.train.len(), "valid": s0.valid.len(), "test": s0.test.len(), "by": "vessel and time", "repeats": repeats}));
+    out.insert("split".into(), serde_json::json!({"train": s0.train.len(), "valid": s0.valid.len(), "test": s0.test.len(), "by": a.split.name(), "repeats": repeats}));
     out.insert("params".into(), serde_json::to_value(&params)?);
     Ok(serde_json::Value::Object(out))
 }

@@ -52,9 +52,11 @@ pub struct TrainArgs {
     /// Training windows start every this many points.
     #[arg(long)]
     pub stride: Option<usize>,
-    /// local (positions relative to each trajectory's centroid, centroids drawn from the
-    /// training windows') or region (the paper's normalisation over the region).
-    #[arg(long, default_value = "local")]
+    /// velocity (displacements between consecutive points; positions their running sum,
+    /// placed at a centroid drawn near the training windows'), local (positions relative to
+    /// each trajectory's centroid, placed likewise) or region (the paper's normalisation over
+    /// the region).
+    #[arg(long, default_value = "velocity")]
     pub frame: String,
     #[arg(long)]
     pub json: bool,
@@ -77,6 +79,10 @@ pub struct SampleArgs {
     /// First time of the generated tracks (default: the training data's first time).
     #[arg(long)]
     pub start: Option<String>,
+    /// Land polygons (GeoJSON, optionally gzipped): a track placed with a point on land is
+    /// placed again elsewhere. Default: the embedded Natural Earth land of the default region.
+    #[arg(long)]
+    pub land: Option<PathBuf>,
     #[arg(long)]
     pub out: PathBuf,
     #[arg(long)]
@@ -232,13 +238,14 @@ pub struct Generated {
 
 /// `n` tracks from the model folder `model` (DDIM with `ddim` steps, or ancestral DDPM), with
 /// static data drawn from the training tracks, starting at `start` (default: the training
-/// data's first time).
+/// data's first time), placed off the land of `land` (a file; default the embedded land).
 pub fn generate(
     model: &Path,
     n: usize,
     ddim: Option<usize>,
     seed: u64,
     start: Option<i64>,
+    land: Option<&Path>,
 ) -> Result<Generated> {
     let (cfg, dm, st) = seaway_learn::traffic::load(model)?;
     if st.steps == 0 {
@@ -256,10 +263,39 @@ pub fn generate(
             .unwrap_or(0)
     });
     let statics: Vec<_> = train.iter().map(|t| t.vessel.clone()).collect();
+    // The mask covers the training tracks with a margin of two degrees for the placements.
+    let mut bbox = seaway_core::geo::BBox::empty();
+    for p in train.iter().flat_map(|t| &t.points) {
+        bbox.extend(seaway_core::geo::LatLon::new(p.lat_deg, p.lon_deg));
+    }
+    let bbox = seaway_core::geo::BBox::new(
+        bbox.lat_min_deg - 2.0,
+        bbox.lat_max_deg + 2.0,
+        bbox.lon_min_deg - 2.0,
+        bbox.lon_max_deg + 2.0,
+    );
+    let mask = match land {
+        Some(p) => Some(load_land(p)?.mask(bbox, 0.01)),
+        None => {
+            let e = seaway_core::land::DEFAULT_REGION;
+            bbox.intersects(&e).then(|| Land::embedded().mask(e, 0.01))
+        }
+    };
+    let is_land = mask
+        .as_ref()
+        .map(|m| move |lat: f64, lon: f64| m.is_land(seaway_core::geo::LatLon::new(lat, lon)));
     let t = std::time::Instant::now();
     let x = dm.sample(n, ddim, seed);
     let sample_s = t.elapsed().as_secs_f64();
-    let tracks = dm.to_tracks(&x, t0, cfg.interval_ms, &statics, &cfg.centroids, seed);
+    let tracks = dm.to_tracks(
+        &x,
+        t0,
+        cfg.interval_ms,
+        &statics,
+        &cfg.centroids,
+        is_land.as_ref().map(|f| f as &dyn Fn(f64, f64) -> bool),
+        seed,
+    );
     Ok(Generated {
         tracks,
         cfg,
@@ -286,7 +322,7 @@ fn sample(a: SampleArgs) -> Result<()> {
         cfg,
         start_ms: t0,
         sample_s: secs,
-    } = generate(&a.model, a.n, ddim, a.seed, start)?;
+    } = generate(&a.model, a.n, ddim, a.seed, start, a.land.as_deref())?;
     let mut extra = std::collections::BTreeMap::new();
     extra.insert(
         "seaway.config".into(),

@@ -348,6 +348,7 @@ fn bench_dm(a: DmBenchArgs) -> Result<()> {
         lon_max: 1.0,
         sog_max_kn: 30.0,
         local_half_deg: None,
+        step_scale_nm: None,
     };
     let mut dm = Ddpm::new(cfg.clone(), norm, 0);
     // One fixed batch of smooth trajectories, as the PyTorch side uses.

@@ -120,6 +120,36 @@ fn synth_train_eval_predict_compare() {
             assert!(m[k].is_number(), "{k} missing in {m}");
         }
     }
+    // The default split draws vessel-days; `--split unseen` holds out whole vessels, and an
+    // unknown split is refused with the choices.
+    assert_eq!(c["split"]["by"], "vessel-day");
+    let u = ok_json(&seaway(&[
+        "fuel",
+        "compare",
+        "--data",
+        &p("r.csv"),
+        "--models",
+        "gbdt",
+        "--no-tune",
+        "--trees",
+        "10",
+        "--split",
+        "unseen",
+        "--json",
+    ]));
+    assert_eq!(u["split"]["by"], "unseen");
+    assert!(u["split"]["test"].as_u64().unwrap() < c["split"]["test"].as_u64().unwrap());
+    let o = seaway(&[
+        "fuel",
+        "compare",
+        "--data",
+        &p("r.csv"),
+        "--split",
+        "random",
+    ]);
+    assert_ne!(o.status.code(), Some(0));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(err.contains("vessel-day, later, unseen"), "{err}");
     // Bad input: the error names the file, the line and the column.
     let text = std::fs::read_to_string(d.join("r.csv")).unwrap();
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
