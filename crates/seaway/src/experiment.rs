@@ -290,11 +290,13 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path) -> Result<PathBuf> {
             t.generated_vessels = cfg.agents.generated_vessels;
             t.vessels -= cfg.agents.generated_vessels;
         }
+        // The reference policies meet the same held-out traffic as the agents' evaluation.
+        let eval_scenario = held_out_traffic(scenario.clone());
         let world = match &fuel_model {
-            Some(p) => World::with_fuel(scenario.clone(), Box::new(TrainedModel::load(p)?))?,
-            None => World::new(scenario.clone())?,
+            Some(p) => World::with_fuel(eval_scenario, Box::new(TrainedModel::load(p)?))?,
+            None => World::new(eval_scenario)?,
         };
-        let seeds: Vec<u64> = (0..cfg.agents.eval_seeds).collect();
+        let seeds: Vec<u64> = (EVAL_SEED0..EVAL_SEED0 + cfg.agents.eval_seeds).collect();
         let mut rows: Vec<MethodResult> = Vec::new();
         for name in &cfg.agents.methods {
             let (algo, curriculum, label) = method(name)?;
@@ -642,6 +644,17 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
     Ok(result)
 }
 
+/// Evaluation seeds start here: with [`held_out_traffic`] each is a traffic realisation that
+/// training (seeds modulo `seed_pool`, 16 by default) never met.
+pub const EVAL_SEED0: u64 = 1_000_000;
+
+/// The scenario with one traffic realisation per seed instead of `seed % seed_pool`, so the
+/// evaluation seeds from [`EVAL_SEED0`] meet traffic not seen in training.
+fn held_out_traffic(mut s: Scenario) -> Scenario {
+    s.traffic.seed_pool = u64::MAX;
+    s
+}
+
 /// Trains (or resumes, or reuses) one run and evaluates its greedy policy on `seeds`.
 #[allow(clippy::too_many_arguments)]
 fn agent_run(
@@ -755,7 +768,9 @@ fn agent_run(
         )?;
     }
     let r = load_run(dir)?;
-    let world = run_world(&r.config, dir)?;
+    let mut eval_cfg = r.config.clone();
+    eval_cfg.scenario = held_out_traffic(eval_cfg.scenario);
+    let world = run_world(&eval_cfg, dir)?;
     let ep = r.config.scenario.curriculum.episodes;
     Ok(evaluate(&r.agent, world, seeds, ep)?)
 }
@@ -951,13 +966,18 @@ fn build_report(
     sections.push(Section {
         title: "Set-up".into(),
         blocks: vec![Block::Text(format!(
-            "Agents: {} on {}, {} training episodes each, training seeds {:?}, each greedy policy evaluated on {} traffic seeds (at ω_f); mean ± sd over all evaluation episodes of all training seeds. Environment fuel model: {}. Wall time {:.0} s on {} threads. Every number here is in `metrics.json`; the resolved plan is `config.json`.",
+            "Agents: {} on {}, {} training episodes each, training seeds {:?}, each greedy policy evaluated on {} traffic realisations that training never met (seeds from 1000000, at ω_f); mean ± sd over all evaluation episodes of all training seeds. Environment fuel model: {}. Traffic: {}. Wall time {:.0} s on {} threads. Every number here is in `metrics.json`; the resolved plan is `config.json`.",
             a.methods.join(", "),
             a.cases.join(", "),
             a.episodes,
             a.seeds,
             a.eval_seeds,
             if a.fuel_model { "the GBDT of Table 1 (`fuel/gbdt.json`)" } else { "the physics formula" },
+            if a.generated_vessels > 0 {
+                format!("{} of the vessels present at a time are the diffusion model's samples (`traffic/generated.parquet`), the rest the embedded traffic", a.generated_vessels)
+            } else {
+                "the embedded traffic".into()
+            },
             metrics["meta"]["wall_s"].as_f64().unwrap_or(0.0),
             metrics["meta"]["threads"]
         ))],
