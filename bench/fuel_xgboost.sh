@@ -5,7 +5,9 @@
 #   bench/fuel_xgboost.sh [--json] [VESSELS DAYS] [TREES DEPTH LEARNING_RATE BINS]
 #
 # Defaults: 300 vessels × 60 days (432,000 hourly rows), 300 trees of depth 8, learning rate
-# 0.1, 256 bins. Sets up xgboost-cpu, numpy and pandas in bench/.venv on first use (PyPI).
+# 0.1, 256 bins, and the unseen-vessel split the figures in docs/benchmarks.md were measured on
+# (SPLIT=vessel-day or SPLIT=later in the environment for the others). Sets up xgboost-cpu,
+# numpy and pandas in bench/.venv on first use (PyPI).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 json=0
@@ -19,7 +21,7 @@ dir=$(mktemp -d /tmp/seaway-fuel-bench.XXXXXX)
 sw=./target/release/seaway
 $sw fuel synth --vessels "$vessels" --days "$days" --seed 1 --out "$dir/records.csv" >&2
 common=(--trees "$trees" --depth "$depth" --learning-rate "$lr" --bins "$bins" --early-stopping 0)
-$sw fuel compare --data "$dir/records.csv" --models gbdt --no-tune "${common[@]}" --export-split "$dir/split" --json > "$dir/seaway.json"
+$sw fuel compare --data "$dir/records.csv" --models gbdt --no-tune --split "${SPLIT:-unseen}" "${common[@]}" --export-split "$dir/split" --json > "$dir/seaway.json"
 $sw fuel train --data "$dir/records.csv" --model gbdt "${common[@]}" --out "$dir/gbdt.json" --json > /dev/null
 $sw fuel bench --model "$dir/gbdt.json" --data "$dir/records.csv" --json > "$dir/seaway_bench.json"
 bench/.venv/bin/python bench/fuel_xgboost.py "$dir/split/paper" "$trees" "$depth" "$lr" "$bins" "$threads" > "$dir/xgboost.json"

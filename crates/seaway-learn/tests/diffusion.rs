@@ -27,11 +27,13 @@ fn two_clusters() -> Vec<Track> {
         .collect()
 }
 
-#[test]
-fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() {
-    let dir = std::env::temp_dir().join(format!("seaway-dm-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let cfg = DmConfig {
+/// The models' initial weights come from the backend's one seeded generator: tests that build
+/// models one at a time stay reproducible.
+static ONE_MODEL_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// A small, fast model of 8-point windows (the default frame).
+fn small() -> DmConfig {
+    DmConfig {
         len: 8,
         diffusion_steps: 100,
         channels: 32,
@@ -39,8 +41,20 @@ fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() 
         batch_size: 64,
         learning_rate: 2e-3,
         stride: 1,
-        frame: "region".into(),
         ..DmConfig::default()
+    }
+}
+
+#[test]
+fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() {
+    let _one = ONE_MODEL_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    let dir = std::env::temp_dir().join(format!("seaway-dm-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let cfg = DmConfig {
+        frame: "region".into(),
+        ..small()
     };
     seaway_learn::traffic::create(&dir, two_clusters(), 60_000, cfg, 1500, 0.0, 3, "test").unwrap();
     let st = seaway_learn::traffic::train(&dir, &mut |_, _, _| {}).unwrap();
@@ -87,6 +101,9 @@ fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() 
 /// placed near the training tracks but not on them.
 #[test]
 fn the_velocity_frame_learns_step_lengths_and_headings() {
+    let _one = ONE_MODEL_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
     let dir = std::env::temp_dir().join(format!("seaway-dmv-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let tracks: Vec<Track> = (0..40)
@@ -116,17 +133,8 @@ fn the_velocity_frame_learns_step_lengths_and_headings() {
             }
         })
         .collect();
-    let cfg = DmConfig {
-        len: 8,
-        diffusion_steps: 100,
-        channels: 32,
-        blocks: 2,
-        batch_size: 64,
-        learning_rate: 2e-3,
-        stride: 1,
-        ..DmConfig::default()
-    };
-    assert_eq!(cfg.frame, "velocity");
+    let cfg = small();
+    assert_eq!(cfg.frame, "velocity", "the default frame");
     seaway_learn::traffic::create(&dir, tracks.clone(), 60_000, cfg, 1500, 0.0, 3, "test").unwrap();
     seaway_learn::traffic::train(&dir, &mut |_, _, _| {}).unwrap();
     let (rc, dm, _) = seaway_learn::traffic::load(&dir).unwrap();
