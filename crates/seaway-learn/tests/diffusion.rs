@@ -31,6 +31,16 @@ fn two_clusters() -> Vec<Track> {
 /// models one at a time stay reproducible.
 static ONE_MODEL_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// Holds the one-model lock and gives an empty model folder.
+fn alone(name: &str) -> (std::sync::MutexGuard<'static, ()>, std::path::PathBuf) {
+    let guard = ONE_MODEL_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    let dir = std::env::temp_dir().join(format!("{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    (guard, dir)
+}
+
 /// A small, fast model of 8-point windows (the default frame).
 fn small() -> DmConfig {
     DmConfig {
@@ -47,11 +57,7 @@ fn small() -> DmConfig {
 
 #[test]
 fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() {
-    let _one = ONE_MODEL_AT_A_TIME
-        .lock()
-        .unwrap_or_else(|e| e.into_inner());
-    let dir = std::env::temp_dir().join(format!("seaway-dm-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let (_one, dir) = alone("seaway-dm");
     let cfg = DmConfig {
         frame: "region".into(),
         ..small()
@@ -101,11 +107,7 @@ fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() 
 /// placed near the training tracks but not on them.
 #[test]
 fn the_velocity_frame_learns_step_lengths_and_headings() {
-    let _one = ONE_MODEL_AT_A_TIME
-        .lock()
-        .unwrap_or_else(|e| e.into_inner());
-    let dir = std::env::temp_dir().join(format!("seaway-dmv-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let (_one, dir) = alone("seaway-dmv");
     let tracks: Vec<Track> = (0..40)
         .map(|i| {
             let north = i % 2 == 0;
