@@ -161,7 +161,7 @@ impl World {
         }
         let frames_n = self.max_steps + 2;
         let hours = frames_n as f64 * s.time.step_min / 60.0 + 0.5;
-        let tracks: Vec<seaway_core::track::Track> = match s.traffic.source {
+        let mut tracks: Vec<seaway_core::track::Track> = match s.traffic.source {
             TrafficSource::Embedded => {
                 let cfg = seaway_ais::synth::SynthConfig {
                     region: "default".into(),
@@ -182,7 +182,6 @@ impl World {
                 .unwrap_or_default(),
             TrafficSource::None => Vec::new(),
         };
-        let mut tracks = tracks;
         let horizon_ms = frames_n as i64 * s.step_ms();
         tracks.extend(place_generated(
             &self.generated,

@@ -274,13 +274,7 @@ pub fn generate(
         bbox.lon_min_deg - 2.0,
         bbox.lon_max_deg + 2.0,
     );
-    let mask = match land {
-        Some(p) => Some(load_land(p)?.mask(bbox, 0.01)),
-        None => {
-            let e = seaway_core::land::DEFAULT_REGION;
-            bbox.intersects(&e).then(|| Land::embedded().mask(e, 0.01))
-        }
-    };
+    let mask = land_mask(land, bbox)?;
     let is_land = mask
         .as_ref()
         .map(|m| move |lat: f64, lon: f64| m.is_land(seaway_core::geo::LatLon::new(lat, lon)));
@@ -352,6 +346,21 @@ fn sample(a: SampleArgs) -> Result<()> {
     Ok(())
 }
 
+/// The land over `bbox` from a GeoJSON file, or else the embedded land of the default region
+/// where `bbox` meets it (none elsewhere).
+fn land_mask(
+    file: Option<&Path>,
+    bbox: seaway_core::geo::BBox,
+) -> Result<Option<seaway_core::land::LandMask>> {
+    Ok(match file {
+        Some(p) => Some(load_land(p)?.mask(bbox, 0.01)),
+        None => {
+            let e = seaway_core::land::DEFAULT_REGION;
+            bbox.intersects(&e).then(|| Land::embedded().mask(e, 0.01))
+        }
+    })
+}
+
 fn load_land(p: &Path) -> Result<Land> {
     let bytes = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
     let text = if bytes.starts_with(&[0x1f, 0x8b]) {
@@ -376,13 +385,7 @@ fn eval(a: EvalArgs) -> Result<()> {
     for p in real.iter().chain(&gen).flat_map(|t| &t.points) {
         bbox.extend(seaway_core::geo::LatLon::new(p.lat_deg, p.lon_deg));
     }
-    let land = match &a.land {
-        Some(p) => Some(load_land(p)?.mask(bbox, 0.01)),
-        None => {
-            let e = seaway_core::land::DEFAULT_REGION;
-            bbox.intersects(&e).then(|| Land::embedded().mask(e, 0.01))
-        }
-    };
+    let land = land_mask(a.land.as_deref(), bbox)?;
     let train = match &a.train {
         Some(p) => Some(read_tracks(p)?.0),
         None => None,
