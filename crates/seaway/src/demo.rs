@@ -14,6 +14,10 @@ pub struct DemoArgs {
     /// Seed of the whole plan (data, models, traffic, agents).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Training runs at a time, each in its own process (0: one per core). The results do not
+    /// depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
 }
 
 pub fn run(a: DemoArgs) -> Result<()> {
@@ -25,7 +29,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         cfg.agents.cases.join(", "),
         cfg.agents.episodes
     );
-    let report = run_plan(&cfg, &a.out)?;
+    let report = run_plan(&cfg, &a.out, crate::experiment::resolve_jobs(a.jobs))?;
     let frame = a.out.join("frame.png");
     crate::env_cmd::render_png("case1", a.seed, 60, &frame)?;
     println!(

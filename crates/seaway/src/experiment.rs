@@ -48,6 +48,22 @@ pub struct ExperimentArgs {
     /// Results folder: report.html, report.md, metrics.json, figures/, and each stage's outputs.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
+    /// Training runs at a time, each in its own process (0: one per core). The results do not
+    /// depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+    /// Internal: train the one run `case/method-sN` of the plan and stop (how `--jobs` works).
+    #[arg(long, hide = true)]
+    pub worker: Option<String>,
+}
+
+/// `--jobs 0`: one training process per core.
+pub fn resolve_jobs(jobs: usize) -> usize {
+    if jobs > 0 {
+        jobs
+    } else {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -255,14 +271,27 @@ impl ExperimentConfig {
 pub fn run(a: ExperimentArgs) -> Result<()> {
     let text = std::fs::read_to_string(&a.config)
         .with_context(|| format!("cannot read {}", a.config.display()))?;
-    let cfg = ExperimentConfig::parse(&text, &a.config.display().to_string())?;
-    let report = run_plan(&cfg, &a.out)?;
+    let source = a.config.display().to_string();
+    // A results folder's `config.json` (the resolved plan) runs again as it is.
+    let cfg = if a.config.extension().is_some_and(|e| e == "json") {
+        let c: ExperimentConfig =
+            serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+        c.validate().with_context(|| source.clone())?;
+        c
+    } else {
+        ExperimentConfig::parse(&text, &source)?
+    };
+    if let Some(key) = &a.worker {
+        return run_worker(&cfg, &a.out, key);
+    }
+    let report = run_plan(&cfg, &a.out, resolve_jobs(a.jobs))?;
     println!("report: {}", report.display());
     Ok(())
 }
 
-/// Runs (or resumes) the plan into `out` and returns the path of `report.html`.
-pub fn run_plan(cfg: &ExperimentConfig, out: &Path) -> Result<PathBuf> {
+/// Runs (or resumes) the plan into `out` and returns the path of `report.html`; `jobs` training
+/// runs at a time (1: all in this process).
+pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathBuf> {
     let t0 = Instant::now();
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     write_atomic(out.join("config.json"), &serde_json::to_vec_pretty(cfg)?)?;
@@ -276,20 +305,13 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path) -> Result<PathBuf> {
         .agents
         .fuel_model
         .then(|| out.join("fuel").join("gbdt.json"));
+    if jobs > 1 && n_runs > 1 {
+        train_in_workers(cfg, out, jobs.min(n_runs), &mut bar)?;
+    }
     let mut cases = Vec::new();
     let mut run_k = 0usize;
     for case in &cfg.agents.cases {
-        let mut scenario = Scenario::load(case)?;
-        if cfg.agents.generated_vessels > 0 {
-            // The diffusion model's tracks join the embedded traffic; the total stays the same.
-            let gen = out.join("traffic").join("generated.parquet");
-            let gen = std::fs::canonicalize(&gen)
-                .with_context(|| format!("cannot find {}", gen.display()))?;
-            let t = &mut scenario.traffic;
-            t.generated_path = Some(gen.display().to_string());
-            t.generated_vessels = cfg.agents.generated_vessels;
-            t.vessels -= cfg.agents.generated_vessels;
-        }
+        let scenario = case_scenario(cfg, out, case)?;
         // The reference policies meet the same held-out traffic as the agents' evaluation.
         let eval_scenario = held_out_traffic(scenario.clone());
         let world = match &fuel_model {
@@ -668,6 +690,27 @@ fn agent_run(
     seeds: &[u64],
     show: &mut dyn FnMut(f64, &str),
 ) -> Result<Vec<EpisodeMetrics>> {
+    train_agent(cfg, dir, algo, curriculum, scenario, seed, fuel_model, show)?;
+    let r = load_run(dir)?;
+    let mut eval_cfg = r.config.clone();
+    eval_cfg.scenario = held_out_traffic(eval_cfg.scenario);
+    let world = run_world(&eval_cfg, dir)?;
+    let ep = r.config.scenario.curriculum.episodes;
+    Ok(evaluate(&r.agent, world, seeds, ep)?)
+}
+
+/// Trains (or resumes, or reuses) one run in `dir`.
+#[allow(clippy::too_many_arguments)]
+fn train_agent(
+    cfg: &ExperimentConfig,
+    dir: &Path,
+    algo: &str,
+    curriculum: bool,
+    scenario: &Scenario,
+    seed: u64,
+    fuel_model: Option<&Path>,
+    show: &mut dyn FnMut(f64, &str),
+) -> Result<()> {
     let args = TrainArgs {
         algo: algo.into(),
         no_curriculum: !curriculum,
@@ -767,12 +810,176 @@ fn agent_run(
             },
         )?;
     }
-    let r = load_run(dir)?;
-    let mut eval_cfg = r.config.clone();
-    eval_cfg.scenario = held_out_traffic(eval_cfg.scenario);
-    let world = run_world(&eval_cfg, dir)?;
-    let ep = r.config.scenario.curriculum.episodes;
-    Ok(evaluate(&r.agent, world, seeds, ep)?)
+    Ok(())
+}
+
+/// A case's scenario as the plan trains it: the diffusion model's tracks join the embedded
+/// traffic, and the total stays the same.
+fn case_scenario(cfg: &ExperimentConfig, out: &Path, case: &str) -> Result<Scenario> {
+    let mut scenario = Scenario::load(case)?;
+    if cfg.agents.generated_vessels > 0 {
+        let gen = out.join("traffic").join("generated.parquet");
+        let gen = std::fs::canonicalize(&gen)
+            .with_context(|| format!("cannot find {}", gen.display()))?;
+        let t = &mut scenario.traffic;
+        t.generated_path = Some(gen.display().to_string());
+        t.generated_vessels = cfg.agents.generated_vessels;
+        t.vessels -= cfg.agents.generated_vessels;
+    }
+    Ok(scenario)
+}
+
+/// One training run of the plan: where it lives and what it trains.
+struct PlannedRun {
+    case: String,
+    method: String,
+    seed: u64,
+    dir: PathBuf,
+}
+
+impl PlannedRun {
+    /// `case1/crl-s0`: the run's name, and its folder under `runs/`.
+    fn key(&self) -> String {
+        format!("{}/{}-s{}", self.case, self.method, self.seed)
+    }
+}
+
+fn planned_runs(cfg: &ExperimentConfig, out: &Path) -> Result<Vec<PlannedRun>> {
+    let mut v = Vec::new();
+    for case in &cfg.agents.cases {
+        // The folder is named after the scenario (`case1`… for the built-in cases).
+        let name = Scenario::load(case)?.name;
+        for m in &cfg.agents.methods {
+            for &seed in &cfg.agents.seeds {
+                v.push(PlannedRun {
+                    case: case.clone(),
+                    method: m.clone(),
+                    seed,
+                    dir: out.join("runs").join(&name).join(format!("{m}-s{seed}")),
+                });
+            }
+        }
+    }
+    Ok(v)
+}
+
+/// Finished training episodes of a run folder (rows of its `episodes.csv`).
+fn episodes_done(dir: &Path) -> u64 {
+    std::fs::read(dir.join("episodes.csv"))
+        .map(|b| b.iter().filter(|&&c| c == b'\n').count().saturating_sub(1) as u64)
+        .unwrap_or(0)
+}
+
+/// Trains the plan's runs in `jobs` worker processes at a time (each a `seaway experiment
+/// --worker` of this binary, so every run keeps its own seeded generators and gives the same
+/// result as in one process); evaluation and the report follow in this process.
+fn train_in_workers(
+    cfg: &ExperimentConfig,
+    out: &Path,
+    jobs: usize,
+    bar: &mut Overall,
+) -> Result<()> {
+    let exe = std::env::current_exe().context("cannot find the seaway binary for the workers")?;
+    let plan = out.join("config.json");
+    let runs = planned_runs(cfg, out)?;
+    let total = (runs.len() as u64 * cfg.agents.episodes).max(1);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = (cores / jobs).max(1).to_string();
+    let mut pending: std::collections::VecDeque<&PlannedRun> = runs.iter().collect();
+    let mut running: Vec<(&PlannedRun, std::process::Child, PathBuf)> = Vec::new();
+    let mut failed: Option<(String, PathBuf, std::process::ExitStatus)> = None;
+    loop {
+        while failed.is_none() && running.len() < jobs {
+            let Some(r) = pending.pop_front() else { break };
+            let log = r.dir.with_extension("log");
+            std::fs::create_dir_all(log.parent().unwrap_or(out))?;
+            let file = std::fs::File::create(&log)
+                .with_context(|| format!("cannot write {}", log.display()))?;
+            let mut cmd = std::process::Command::new(&exe);
+            cmd.arg("experiment")
+                .arg("--config")
+                .arg(&plan)
+                .arg("--out")
+                .arg(out)
+                .arg("--worker")
+                .arg(r.key())
+                .stdin(std::process::Stdio::null())
+                .stdout(file.try_clone()?)
+                .stderr(file);
+            if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+                cmd.env("RAYON_NUM_THREADS", &threads);
+            }
+            let child = cmd
+                .spawn()
+                .with_context(|| format!("cannot start a worker for {}", r.key()))?;
+            running.push((r, child, log));
+        }
+        if running.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let mut still = Vec::new();
+        for (r, mut child, log) in running {
+            match child.try_wait()? {
+                None => still.push((r, child, log)),
+                Some(st) if st.success() => {}
+                Some(st) => failed = failed.or(Some((r.key(), log, st))),
+            }
+        }
+        running = still;
+        let done: u64 = runs
+            .iter()
+            .map(|r| episodes_done(&r.dir).min(cfg.agents.episodes))
+            .sum();
+        let names: Vec<String> = running.iter().map(|(r, ..)| r.key()).collect();
+        bar.show(
+            0.20 + 0.78 * done as f64 / total as f64,
+            &format!(
+                "training {} runs, {jobs} at a time; {} waiting; now {}",
+                runs.len(),
+                pending.len(),
+                names.join(", ")
+            ),
+        );
+    }
+    if let Some((key, log, st)) = failed {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let tail: Vec<&str> = text.lines().rev().take(8).collect();
+        bail!(
+            "training run {key} failed ({st}); its log {}:\n{}",
+            log.display(),
+            tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+        );
+    }
+    Ok(())
+}
+
+/// `--worker case/method-sN`: trains that one run of the plan, nothing else.
+fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
+    let runs = planned_runs(cfg, out)?;
+    let r = runs
+        .iter()
+        .find(|r| r.key() == key)
+        .with_context(|| format!("--worker: `{key}` is not a run of the plan"))?;
+    let (algo, curriculum, label) = method(&r.method)?;
+    let scenario = case_scenario(cfg, out, &r.case)?;
+    let fuel_model = cfg
+        .agents
+        .fuel_model
+        .then(|| out.join("fuel").join("gbdt.json"));
+    let mut bar = Overall::new();
+    train_agent(
+        cfg,
+        &r.dir,
+        algo,
+        curriculum,
+        &scenario,
+        r.seed,
+        fuel_model.as_deref(),
+        &mut |f, msg| bar.show(f, &format!("{label} {key}: {msg}")),
+    )?;
+    bar.done(&format!("{key} trained"));
+    Ok(())
 }
 
 /// (episode, return) of every finished training episode of a run.

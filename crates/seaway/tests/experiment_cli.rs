@@ -52,6 +52,18 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
 fn read_json(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
@@ -78,9 +90,11 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
         "--out",
         out.to_str().unwrap(),
     ];
-    let o = seaway(&args);
+    // Two training runs at a time, in worker processes; `--jobs 1` follows below.
+    let o = seaway(&[&args[..], &["--jobs", "2"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("report.html"));
+    assert!(out.join("runs/case1/crl-s0.log").exists(), "the worker's log");
 
     let m = read_json(&out.join("metrics.json"));
     for k in ["fuel", "case1", "ablation", "traffic"] {
@@ -179,6 +193,28 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     );
     let m2 = read_json(&out.join("metrics.json"));
     assert_eq!(m2["case1"], m["case1"], "same plan, same numbers");
+
+    // The runs trained in worker processes (`--jobs 2`) give what one process gives.
+    let one = d.join("one");
+    std::fs::create_dir_all(&one).unwrap();
+    for stage in ["fuel", "traffic"] {
+        copy_dir(&out.join(stage), &one.join(stage));
+    }
+    let o = seaway(&[
+        "experiment",
+        "--config",
+        plan.to_str().unwrap(),
+        "--out",
+        one.to_str().unwrap(),
+        "--jobs",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        read_json(&one.join("metrics.json"))["case1"],
+        m["case1"],
+        "--jobs 1 and --jobs 2 agree"
+    );
 
     browser_check(&out);
     let _ = std::fs::remove_dir_all(&d);
