@@ -161,6 +161,25 @@ pub fn nn_distance_nm(tracks: &[Track], train: &[Track]) -> Option<f64> {
     Some(d / tracks.len() as f64)
 }
 
+/// Mean over `queries` (training windows) of the distance to the nearest of `train` (windows of
+/// the same set) that belongs to another vessel (by MMSI): how far a vessel outside the set
+/// would lie from it, measured on the training set alone. `None` with fewer than two vessels.
+pub fn leave_one_vessel_out_nn_nm(queries: &[Track], train: &[Track]) -> Option<f64> {
+    use rayon::prelude::*;
+    let d: Vec<f64> = queries
+        .par_iter()
+        .map(|t| {
+            train
+                .iter()
+                .filter(|r| r.mmsi != t.mmsi && r.points.len() >= t.points.len())
+                .map(|r| track_dist(&t.points, &r.points[..t.points.len()]))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .filter(|d| d.is_finite())
+        .collect();
+    (!d.is_empty()).then(|| d.iter().sum::<f64>() / d.len() as f64)
+}
+
 /// The measures of `candidate` against `reference`; `train` windows for the nearest-neighbour
 /// distance; `land` for the land fraction.
 pub fn assess(

@@ -45,6 +45,23 @@ pub struct DmConfig {
     /// (the paper's normalisation over the region).
     #[serde(default = "default_frame")]
     pub frame: String,
+    /// The denoiser also sees where the window lies (its centroid, as Fourier features of the
+    /// region coordinates), so the motion it generates is the motion of that place: lanes run
+    /// the way the lanes there run. Sampling draws the place first. Velocity and local frames
+    /// only; model folders written before it read as `false`.
+    #[serde(default)]
+    pub condition_on_place: bool,
+}
+
+impl DmConfig {
+    /// Whether the denoiser sees the window's place (see `condition_on_place`).
+    pub fn conditioned(&self) -> bool {
+        self.condition_on_place && self.frame != "region"
+    }
+    /// Values per training window: `len × 3`, plus the encoded place when conditioned.
+    pub fn window_width(&self) -> usize {
+        self.len * 3 + if self.conditioned() { 2 } else { 0 }
+    }
 }
 
 fn default_frame() -> String {
@@ -65,6 +82,7 @@ impl Default for DmConfig {
             learning_rate: 2e-4,
             stride: 8,
             frame: default_frame(),
+            condition_on_place: true,
         }
     }
 }
@@ -220,6 +238,13 @@ impl Norm {
                 sog,
             ],
         }
+    }
+    /// A place (lat, lon) in the region's coordinates, ±1 at the training tracks' extremes.
+    pub fn encode_place(&self, c: [f64; 2]) -> [f32; 2] {
+        [
+            Self::enc(c[0], self.lat_min, self.lat_max),
+            Self::enc(c[1], self.lon_min, self.lon_max),
+        ]
     }
     pub fn decode(&self, x: [f32; 3], c: [f64; 2]) -> (f64, f64, f64) {
         let sog = Self::dec(x[2], 0.0, self.sog_max_kn).max(0.0);
@@ -429,9 +454,16 @@ fn novelty_bandwidth_nm(wins: &[&[TrackPoint]], owner: &[u32]) -> f64 {
     hi.exp()
 }
 
-/// Training windows: every `stride` points, `len` consecutive points, encoded `[len][3]`, with
-/// the index of their track (for static data).
-pub fn windows(tracks: &[Track], norm: &Norm, len: usize, stride: usize) -> (Vec<f32>, Vec<usize>) {
+/// Training windows: every `stride` points, `len` consecutive points, encoded `[len][3]` and,
+/// with `place`, followed by the window's encoded centroid (2 values); with the index of their
+/// track (for static data).
+pub fn windows(
+    tracks: &[Track],
+    norm: &Norm,
+    len: usize,
+    stride: usize,
+    place: bool,
+) -> (Vec<f32>, Vec<usize>) {
     let mut data = Vec::new();
     let mut owner = Vec::new();
     for (ti, t) in tracks.iter().enumerate() {
@@ -440,12 +472,36 @@ pub fn windows(tracks: &[Track], norm: &Norm, len: usize, stride: usize) -> (Vec
         }
         let mut s = 0;
         while s + len <= t.points.len() {
-            data.extend(norm.encode_window(&t.points[s..s + len]));
+            let w = &t.points[s..s + len];
+            data.extend(norm.encode_window(w));
+            if place {
+                data.extend(norm.encode_place(centroid(w)));
+            }
             owner.push(ti);
             s += stride.max(1);
         }
     }
     (data, owner)
+}
+
+/// Octaves of the Fourier features of a place: wavelengths from twice the region down to
+/// 1/64 of it.
+const PLACE_OCTAVES: usize = 8;
+const PLACE_FEATURES: usize = 4 * PLACE_OCTAVES;
+
+/// sin and cos of the encoded latitude and longitude at each octave, `[b][PLACE_FEATURES]`.
+fn place_features(places: &[f32]) -> Vec<f32> {
+    let mut out = Vec::with_capacity(places.len() / 2 * PLACE_FEATURES);
+    for p in places.chunks_exact(2) {
+        for &v in p {
+            for k in 0..PLACE_OCTAVES {
+                let a = std::f32::consts::PI * v * (1u32 << k) as f32 / 2.0;
+                out.push(a.sin());
+                out.push(a.cos());
+            }
+        }
+    }
+    out
 }
 
 /// A kernel-3, padding-1 temporal convolution on `[B, T, C]`: one product of the three shifted
@@ -491,6 +547,10 @@ pub struct Denoiser {
     pub input: Linear,
     pub emb1: Linear,
     pub emb2: Linear,
+    /// The place's Fourier features through two dense layers, added to the step embedding
+    /// (models conditioned on place only).
+    pub place1: Option<Linear>,
+    pub place2: Option<Linear>,
     pub blocks: Vec<ResBlock>,
     pub output: Linear,
 }
@@ -517,10 +577,13 @@ fn step_embedding(ts: &[usize]) -> Vec<f32> {
 impl Denoiser {
     pub fn new(cfg: &DmConfig, device: &Device) -> Self {
         let c = cfg.channels;
+        let place = cfg.conditioned();
         Self {
             input: LinearConfig::new(3, c).init(device),
             emb1: LinearConfig::new(EMB, c).init(device),
             emb2: LinearConfig::new(c, c).init(device),
+            place1: place.then(|| LinearConfig::new(PLACE_FEATURES, c).init(device)),
+            place2: place.then(|| LinearConfig::new(c, c).init(device)),
             blocks: (0..cfg.blocks)
                 .map(|_| ResBlock {
                     conv1: Conv1d3::new(c, c, device),
@@ -532,15 +595,23 @@ impl Denoiser {
         }
     }
 
-    /// `x` is `[B, T, 3]`, `ts` the step of each sample; returns predicted noise `[B, T, 3]`.
-    pub fn forward(&self, x: Tensor<3>, ts: &[usize]) -> Tensor<3> {
+    /// `x` is `[B, T, 3]`, `ts` the step of each sample, `places` (conditioned models) the
+    /// encoded place of each, `[B][2]`; returns predicted noise `[B, T, 3]`.
+    pub fn forward(&self, x: Tensor<3>, ts: &[usize], places: &[f32]) -> Tensor<3> {
         // ReLU, not SiLU: burn's flex backend evaluates exp element by element in scalar
         // code, which was a fifth of a training step.
         use burn::tensor::activation::relu as silu;
         let [b, t, _] = x.dims();
         let dev = x.device();
         let e = Tensor::<2>::from_data(TensorData::new(step_embedding(ts), [b, EMB]), &dev);
-        let e = silu(self.emb2.forward(silu(self.emb1.forward(e))));
+        let mut e = silu(self.emb2.forward(silu(self.emb1.forward(e))));
+        if let (Some(p1), Some(p2)) = (&self.place1, &self.place2) {
+            let f = Tensor::<2>::from_data(
+                TensorData::new(place_features(places), [b, PLACE_FEATURES]),
+                &dev,
+            );
+            e = e + silu(p2.forward(silu(p1.forward(f))));
+        }
         let c = self.emb2.weight.dims()[1];
         let mut h = self.input.forward(x.reshape([b * t, 3])).reshape([b, t, c]);
         for blk in &self.blocks {
@@ -586,26 +657,31 @@ impl Ddpm {
         }
     }
 
-    /// One gradient step on a random minibatch of `data` (`[n][len][3]`); returns the loss.
+    /// One gradient step on a random minibatch of `data` (windows as [`windows`] writes them,
+    /// [`DmConfig::window_width`] values each); returns the loss.
     pub fn train_step(&mut self, data: &[f32], rng: &mut impl Rng) -> f32 {
         let w = self.cfg.len * 3;
-        let n = data.len() / w;
+        let stride = self.cfg.window_width();
+        let n = data.len() / stride;
         let b = self.cfg.batch_size.min(n).max(1);
         let mut xt = Vec::with_capacity(b * w);
         let mut eps_all = Vec::with_capacity(b * w);
         let mut ts = Vec::with_capacity(b);
+        let mut places = Vec::new();
         for _ in 0..b {
             let k = rng.random_range(0..n);
             let t = rng.random_range(0..self.schedule.len());
             let eps: Vec<f32> = (0..w).map(|_| rng.sample(StandardNormal)).collect();
-            xt.extend(self.schedule.q_sample(&data[k * w..(k + 1) * w], t, &eps));
+            let win = &data[k * stride..(k + 1) * stride];
+            xt.extend(self.schedule.q_sample(&win[..w], t, &eps));
+            places.extend_from_slice(&win[w..]);
             eps_all.extend(eps);
             ts.push(t);
         }
         let dev = &self.device;
         let x = Tensor::<3>::from_data(TensorData::new(xt, [b, self.cfg.len, 3]), dev);
         let e = Tensor::<3>::from_data(TensorData::new(eps_all, [b, self.cfg.len, 3]), dev);
-        let loss = (self.model.forward(x, &ts) - e).square().mean();
+        let loss = (self.model.forward(x, &ts, &places) - e).square().mean();
         let lv = to_vec(loss.clone().detach())[0];
         let g = GradientsParams::from_grads(loss.backward(), &self.model);
         let s = self.spare.take().expect("spare between steps");
@@ -615,14 +691,40 @@ impl Ddpm {
         lv
     }
 
-    fn eps(&self, m: &Denoiser, x: &[f32], b: usize, t: usize, dev: &Device) -> Vec<f32> {
+    fn eps(
+        &self,
+        m: &Denoiser,
+        x: &[f32],
+        places: &[f32],
+        b: usize,
+        t: usize,
+        dev: &Device,
+    ) -> Vec<f32> {
         let xt = Tensor::<3>::from_data(TensorData::new(x.to_vec(), [b, self.cfg.len, 3]), dev);
-        to_vec(m.forward(xt, &vec![t; b]))
+        to_vec(m.forward(xt, &vec![t; b], places))
     }
 
     /// `n` normalised trajectories `[n][len][3]`: the ancestral sampler (every step, σ_t² = β_t)
     /// when `ddim_steps` is `None`, else DDIM (η = 0) over that many evenly spaced steps.
-    pub fn sample(&self, n: usize, ddim_steps: Option<usize>, seed: u64) -> Vec<f32> {
+    /// A model conditioned on place makes trajectory `i` at `places[i]` (lat, lon; `n` of them);
+    /// other models ignore `places`.
+    pub fn sample(
+        &self,
+        n: usize,
+        places: &[[f64; 2]],
+        ddim_steps: Option<usize>,
+        seed: u64,
+    ) -> Vec<f32> {
+        let cond = self.cfg.conditioned();
+        assert!(!cond || places.len() == n, "one place per trajectory");
+        let enc: Vec<f32> = if cond {
+            places
+                .iter()
+                .flat_map(|&c| self.norm.encode_place(c))
+                .collect()
+        } else {
+            Vec::new()
+        };
         let m = self.model.valid();
         let dev = self.device.clone().inner();
         let w = self.cfg.len * 3;
@@ -635,12 +737,18 @@ impl Ddpm {
         let mut left = n;
         while left > 0 {
             let b = left.min(chunk);
+            let first = n - left;
             left -= b;
+            let pl = if cond {
+                &enc[2 * first..2 * (first + b)]
+            } else {
+                &[][..]
+            };
             let mut x: Vec<f32> = (0..b * w).map(|_| rng.sample(StandardNormal)).collect();
             match ddim_steps {
                 None => {
                     for t in (0..big_n).rev() {
-                        let e = self.eps(&m, &x, b, t, &dev);
+                        let e = self.eps(&m, &x, pl, b, t, &dev);
                         let beta = self.schedule.betas[t];
                         let ab = self.schedule.alpha_bar[t];
                         let c1 = 1.0 / (1.0 - beta).sqrt();
@@ -663,7 +771,7 @@ impl Ddpm {
                         (0..k).map(|i| i * (big_n - 1) / (k - 1).max(1)).collect();
                     for i in (0..taus.len()).rev() {
                         let t = taus[i];
-                        let e = self.eps(&m, &x, b, t, &dev);
+                        let e = self.eps(&m, &x, pl, b, t, &dev);
                         let ab = self.schedule.alpha_bar[t];
                         let ab_prev = if i > 0 {
                             self.schedule.alpha_bar[taus[i - 1]]
@@ -684,37 +792,89 @@ impl Ddpm {
         out
     }
 
-    /// Decodes normalised trajectories into tracks at `interval_ms` from `t0_ms`, each with the
-    /// static data of a training track drawn at random.
-    /// In the local and velocity frames each trajectory is placed at a centroid drawn from
-    /// `centroids`; where `is_land` says one of its points is on land, the centroid is drawn
-    /// again (up to 50 times, then the last draw stays).
-    #[allow(clippy::too_many_arguments)]
+    /// `n` trajectories with their places: places drawn from `centroids`, trajectories sampled
+    /// (at their places, for a model conditioned on place), and every one that `is_land` says
+    /// touches land made again — a new place, and a new trajectory where the trajectory depends
+    /// on the place — for up to 50 rounds (20 where it samples again); what still touches land
+    /// then stays, and `traffic eval` counts it.
+    pub fn generate(
+        &self,
+        n: usize,
+        centroids: &Centroids,
+        is_land: Option<&dyn Fn(f64, f64) -> bool>,
+        ddim_steps: Option<usize>,
+        seed: u64,
+    ) -> (Vec<f32>, Vec<[f64; 2]>) {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ 0x5EED);
+        let placed = self.norm.local_half_deg.is_some() || self.norm.step_scale_nm.is_some();
+        let mut places: Vec<[f64; 2]> = (0..n)
+            .map(|_| {
+                if placed {
+                    centroids.draw(&mut rng)
+                } else {
+                    [0.0, 0.0]
+                }
+            })
+            .collect();
+        let mut x = self.sample(n, &places, ddim_steps, seed);
+        let Some(land) = is_land else {
+            return (x, places);
+        };
+        let w = self.cfg.len * 3;
+        let again = self.cfg.conditioned() || !placed;
+        for round in 1..=if again { 20u64 } else { 50 } {
+            let bad: Vec<usize> = (0..n)
+                .filter(|&i| {
+                    self.norm
+                        .decode_window(&x[i * w..(i + 1) * w], places[i])
+                        .iter()
+                        .any(|p| land(p.0, p.1))
+                })
+                .collect();
+            if bad.is_empty() {
+                break;
+            }
+            for &i in &bad {
+                if placed {
+                    places[i] = centroids.draw(&mut rng);
+                }
+            }
+            if again {
+                let at: Vec<[f64; 2]> = bad.iter().map(|&i| places[i]).collect();
+                let y = self.sample(
+                    bad.len(),
+                    &at,
+                    ddim_steps,
+                    seed ^ round.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+                );
+                for (k, &i) in bad.iter().enumerate() {
+                    x[i * w..(i + 1) * w].copy_from_slice(&y[k * w..(k + 1) * w]);
+                }
+            }
+        }
+        (x, places)
+    }
+
+    /// Decodes normalised trajectories into tracks at `interval_ms` from `t0_ms`, trajectory
+    /// `i` placed at `places[i]` (local and velocity frames), each with the static data of a
+    /// training track drawn at random.
     pub fn to_tracks(
         &self,
         x: &[f32],
+        places: &[[f64; 2]],
         t0_ms: i64,
         interval_ms: i64,
         statics: &[VesselStatic],
-        centroids: &Centroids,
-        is_land: Option<&dyn Fn(f64, f64) -> bool>,
         seed: u64,
     ) -> Vec<Track> {
         let w = self.cfg.len * 3;
-        let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ 0x5EED);
-        let placed = self.norm.local_half_deg.is_some() || self.norm.step_scale_nm.is_some();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ 0x57A7);
         x.chunks_exact(w)
             .enumerate()
             .map(|(i, tr)| {
-                let mut pos = self.norm.decode_window(tr, centroids.draw(&mut rng));
-                if let (Some(land), true) = (is_land, placed) {
-                    for _ in 0..50 {
-                        if !pos.iter().any(|p| land(p.0, p.1)) {
-                            break;
-                        }
-                        pos = self.norm.decode_window(tr, centroids.draw(&mut rng));
-                    }
-                }
+                let pos = self
+                    .norm
+                    .decode_window(tr, places.get(i).copied().unwrap_or([0.0, 0.0]));
                 let points = pos
                     .iter()
                     .enumerate()

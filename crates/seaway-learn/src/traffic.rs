@@ -117,7 +117,7 @@ pub fn create(
         }
     }
     let cents = centroids(&train, model.len, model.stride);
-    let (win, _) = windows(&train, &norm, model.len, model.stride);
+    let (win, _) = windows(&train, &norm, model.len, model.stride, false);
     let n_win = win.len() / (model.len * 3);
     if n_win == 0 {
         return Err(DmError::Data(format!(
@@ -215,7 +215,13 @@ pub fn train(dir: &Path, progress: &mut dyn FnMut(u64, f64, f64)) -> Result<DmSt
     let (cfg, mut dm, mut st) = load(dir)?;
     let tp = dir.join("train.parquet");
     let (train, _) = seaway_ais::tracks::read_tracks(&tp).map_err(|e| ferr(&tp, e))?;
-    let (data, _) = windows(&train, &cfg.norm, cfg.model.len, cfg.model.stride);
+    let (data, _) = windows(
+        &train,
+        &cfg.norm,
+        cfg.model.len,
+        cfg.model.stride,
+        cfg.model.conditioned(),
+    );
     // Losses logged after the checkpoint a resume starts from are written again.
     let lp = dir.join("losses.csv");
     let text = std::fs::read_to_string(&lp).unwrap_or_else(|_| "step,loss,wall_s\n".into());

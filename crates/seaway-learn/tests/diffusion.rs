@@ -66,8 +66,8 @@ fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() 
     let st = seaway_learn::traffic::train(&dir, &mut |_, _, _| {}).unwrap();
     assert_eq!(st.steps, 1500);
     let (rc, dm, _) = seaway_learn::traffic::load(&dir).unwrap();
-    let x = dm.sample(200, None, 9);
-    let tracks = dm.to_tracks(&x, 0, 60_000, &[], &rc.centroids, None, 9);
+    let (x, places) = dm.generate(200, &rc.centroids, None, None, 9);
+    let tracks = dm.to_tracks(&x, &places, 0, 60_000, &[], 9);
     let mean_lat: Vec<f64> = tracks
         .iter()
         .map(|t| t.points.iter().map(|p| p.lat_deg).sum::<f64>() / t.points.len() as f64)
@@ -99,19 +99,22 @@ fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() 
 
     // The checkpoint reloads to the same weights: the same seed samples the same tracks.
     let (_, again, _) = seaway_learn::traffic::load(&dir).unwrap();
-    assert_eq!(dm.sample(4, Some(10), 1), again.sample(4, Some(10), 1));
+    assert_eq!(dm.sample(4, &[], Some(10), 1), again.sample(4, &[], Some(10), 1));
 }
 
-/// In the velocity frame (the default) the model outputs displacements: a briefly trained
-/// model of eastbound and northbound ships at 10 kn sails 1/6 nm a minute in both directions,
-/// placed near the training tracks but not on them.
+/// In the velocity frame (the default) the model outputs displacements, and it is conditioned
+/// on place (the default): a briefly trained model of eastbound ships in a southern lane and
+/// northbound ships in a northern one, 10 kn each, sails 1/6 nm a minute, placed near the
+/// training tracks but not on them, each the way its lane runs (without the place, 96 of 200).
 #[test]
-fn the_velocity_frame_learns_step_lengths_and_headings() {
+fn the_velocity_frame_learns_step_lengths_and_headings_by_place() {
     let (_one, dir) = alone("seaway-dmv");
     let tracks: Vec<Track> = (0..40)
         .map(|i| {
             let north = i % 2 == 0;
-            let (lat0, lon0) = (55.0 + (i / 2) as f64 * 0.05, 5.0 + (i % 7) as f64 * 0.04);
+            // Northbound ships lie a degree north of the eastbound ones.
+            let lat0 = if north { 56.0 } else { 55.0 } + (i / 2 % 10) as f64 * 0.05;
+            let lon0 = 5.0 + (i % 7) as f64 * 0.04;
             let step_deg = 10.0 / 60.0 / 60.0;
             Track {
                 track_id: i,
@@ -137,35 +140,34 @@ fn the_velocity_frame_learns_step_lengths_and_headings() {
         .collect();
     let cfg = small();
     assert_eq!(cfg.frame, "velocity", "the default frame");
+    assert!(cfg.conditioned(), "conditioned on place by default");
     seaway_learn::traffic::create(&dir, tracks.clone(), 60_000, cfg, 1500, 0.0, 3, "test").unwrap();
     seaway_learn::traffic::train(&dir, &mut |_, _, _| {}).unwrap();
     let (rc, dm, _) = seaway_learn::traffic::load(&dir).unwrap();
     // Neighbouring tracks are 1.7–3 nm apart: the placement's jitter is of that order.
     let bw_nm = rc.centroids.bandwidth_deg * 60.0;
     assert!((0.3..6.0).contains(&bw_nm), "bandwidth {bw_nm} nm");
-    let gen = dm.to_tracks(
-        &dm.sample(200, Some(20), 4),
-        0,
-        60_000,
-        &[],
-        &rc.centroids,
-        None,
-        4,
-    );
+    let (x, places) = dm.generate(200, &rc.centroids, None, Some(20), 4);
+    let gen = dm.to_tracks(&x, &places, 0, 60_000, &[], 4);
     let mut steps = Vec::new();
-    let (mut east, mut north) = (0, 0);
+    let (mut east, mut north, mut own_lane) = (0, 0, 0);
     for t in &gen {
         let (a, b) = (&t.points[0], &t.points[7]);
         let dn = (b.lat_deg - a.lat_deg) * 60.0;
         let de = (b.lon_deg - a.lon_deg) * 60.0 * a.lat_deg.to_radians().cos();
         let bearing = de.atan2(dn).to_degrees().rem_euclid(360.0);
+        let northern = a.lat_deg > 55.75;
         if (bearing - 90.0).abs() < 15.0 {
             east += 1;
+            own_lane += usize::from(!northern);
         } else if bearing < 15.0 || bearing > 345.0 {
             north += 1;
+            own_lane += usize::from(northern);
         }
         steps.push(dn.hypot(de) / 7.0);
     }
+    // Without the place a model mixes the two lanes' headings about half and half.
+    assert!(own_lane >= 170, "{own_lane} of 200 sail their lane's way");
     steps.sort_by(f64::total_cmp);
     let median = steps[steps.len() / 2];
     assert!((median - 1.0 / 6.0).abs() < 0.03, "median step {median} nm");

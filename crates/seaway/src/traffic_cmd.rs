@@ -2,7 +2,9 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use seaway_ais::quality::{assess, cut_windows, nn_distance_nm, random_walk, replay};
+use seaway_ais::quality::{
+    assess, cut_windows, leave_one_vessel_out_nn_nm, nn_distance_nm, random_walk, replay,
+};
 use seaway_ais::tracks::{read_tracks, write_tracks, TracksMeta};
 use seaway_core::land::Land;
 use seaway_core::track::Track;
@@ -58,6 +60,11 @@ pub struct TrainArgs {
     /// the region).
     #[arg(long, default_value = "velocity")]
     pub frame: String,
+    /// Do not show the denoiser where a window lies (by default it does, in the velocity and
+    /// local frames, so generated motion follows the place's lanes; sampling draws the place
+    /// first).
+    #[arg(long)]
+    pub no_place: bool,
     #[arg(long)]
     pub json: bool,
 }
@@ -163,6 +170,7 @@ fn train(a: TrainArgs) -> Result<()> {
                 batch_size: a.batch_size,
                 stride: a.stride.unwrap_or((a.len / 8).max(1)),
                 frame: a.frame.clone(),
+                condition_on_place: !a.no_place,
                 ..DmConfig::default()
             };
             seaway_learn::traffic::create(
@@ -279,17 +287,15 @@ pub fn generate(
         .as_ref()
         .map(|m| move |lat: f64, lon: f64| m.is_land(seaway_core::geo::LatLon::new(lat, lon)));
     let t = std::time::Instant::now();
-    let x = dm.sample(n, ddim, seed);
-    let sample_s = t.elapsed().as_secs_f64();
-    let tracks = dm.to_tracks(
-        &x,
-        t0,
-        cfg.interval_ms,
-        &statics,
+    let (x, places) = dm.generate(
+        n,
         &cfg.centroids,
         is_land.as_ref().map(|f| f as &dyn Fn(f64, f64) -> bool),
+        ddim,
         seed,
     );
+    let sample_s = t.elapsed().as_secs_f64();
+    let tracks = dm.to_tracks(&x, &places, t0, cfg.interval_ms, &statics, seed);
     Ok(Generated {
         tracks,
         cfg,
@@ -429,6 +435,9 @@ fn eval(a: EvalArgs) -> Result<()> {
         if let Some(h) = out.get("heldout_nn_dist_nm").and_then(|v| v.as_f64()) {
             println!("held-out real tracks: NN distance to train {h:.3} nm");
         }
+        if let Some(h) = out.get("train_lovo_nn_dist_nm").and_then(|v| v.as_f64()) {
+            println!("training tracks, each vessel against the others: NN distance {h:.3} nm");
+        }
     }
     Ok(())
 }
@@ -475,6 +484,12 @@ pub fn quality_table(
         out.insert(
             "heldout_nn_dist_nm".into(),
             serde_json::to_value(nn_distance_nm(&real_ref, &train_w))?,
+        );
+        // The same novelty measured inside the training set (each training vessel's windows
+        // against the other vessels'): a second reference that does not hang on one split.
+        out.insert(
+            "train_lovo_nn_dist_nm".into(),
+            serde_json::to_value(leave_one_vessel_out_nn_nm(&cut_windows(tr, len, len), &train_w))?,
         );
     }
     out.insert("len".into(), len.into());

@@ -339,6 +339,8 @@ fn bench_dm(a: DmBenchArgs) -> Result<()> {
     let cfg = DmConfig {
         len: a.len,
         batch_size: a.batch_size,
+        // The denoiser bench/dm_torch.sh runs in PyTorch: no place conditioning.
+        condition_on_place: false,
         ..DmConfig::default()
     };
     let norm = Norm {
@@ -363,7 +365,7 @@ fn bench_dm(a: DmBenchArgs) -> Result<()> {
     }
     let train_s = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let x = dm.sample(a.n, Some(a.ddim_steps), 1);
+    let x = dm.sample(a.n, &[], Some(a.ddim_steps), 1);
     let sample_s = t.elapsed().as_secs_f64();
     let r = serde_json::json!({
         "train_steps_per_s": a.steps as f64 / train_s,
