@@ -145,6 +145,10 @@ pub struct Traffic {
     pub generated_vessels: usize,
 }
 
+/// Evaluation seeds start here: in a scenario made by [`Scenario::held_out_traffic`] each is a
+/// traffic realisation that training (seeds modulo `seed_pool`, 16 by default) never met.
+pub const HELD_OUT_SEED0: u64 = 1_000_000;
+
 impl Default for Traffic {
     fn default() -> Self {
         Self {
@@ -299,6 +303,13 @@ const CASES: [(&str, [f64; 2], [f64; 2], f64); 3] = [
 ];
 
 impl Scenario {
+    /// The scenario with one traffic realisation per seed instead of `seed % seed_pool`, so
+    /// seeds from [`HELD_OUT_SEED0`] meet traffic not seen in training.
+    pub fn held_out_traffic(mut self) -> Scenario {
+        self.traffic.seed_pool = u64::MAX;
+        self
+    }
+
     /// A built-in case (`case1`, `case2`, `case3`).
     pub fn named(name: &str) -> Result<Scenario, ScenarioError> {
         let (n, from, to, window_h) = CASES

@@ -110,9 +110,15 @@ pub struct EvalArgs {
     pub run: Option<PathBuf>,
     #[arg(long, default_value = "case1")]
     pub scenario: String,
-    /// Episodes, with traffic seeds 0, 1, …
+    /// Episodes, with traffic seeds from --first-seed on.
     #[arg(long, default_value_t = 5)]
     pub seeds: u64,
+    /// The first traffic seed. Evaluation plays one traffic realisation per seed; the default,
+    /// 1,000,000, starts past anything training meets (it plays seeds modulo the scenario's
+    /// `seed_pool`, 16), so a trained policy is judged on traffic it never saw. `0` replays
+    /// training's first realisations.
+    #[arg(long, default_value_t = seaway_sim::scenario::HELD_OUT_SEED0)]
+    pub first_seed: u64,
     /// Curriculum episode index for the arrival threshold ω(e) (default: past the curriculum, ω_f).
     #[arg(long)]
     pub episode: Option<u64>,
@@ -445,19 +451,22 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         .map(|d| seaway_learn::train::load_run(d).map(|r| (d, r)))
         .transpose()?;
     // A run that trained with a fuel model is judged with it unless --fuel-model says otherwise.
+    let scn = Scenario::load(&a.scenario)?.held_out_traffic();
     let world = match (&run, &a.fuel_model) {
-        (Some((dir, r)), None) => {
-            let scn = Scenario::load(&a.scenario)?;
-            match seaway_learn::train::run_fuel_model(&r.config, dir)? {
-                Some(m) => World::with_fuel(scn, Box::new(m))?,
-                None => World::new(scn)?,
-            }
+        (Some((dir, r)), None) => match seaway_learn::train::run_fuel_model(&r.config, dir)? {
+            Some(m) => World::with_fuel(scn, Box::new(m))?,
+            None => World::new(scn)?,
+        },
+        (_, Some(p)) => {
+            let m = seaway_fuel::models::TrainedModel::load(p)
+                .with_context(|| format!("loading the fuel model {}", p.display()))?;
+            World::with_fuel(scn, Box::new(m))?
         }
-        _ => load_world(&a.scenario, a.fuel_model.as_deref())?,
+        (None, None) => World::new(scn)?,
     };
     let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);
     let mut env = NavEnv::new(world.clone())?;
-    let seeds: Vec<u64> = (0..a.seeds).collect();
+    let seeds: Vec<u64> = (a.first_seed..a.first_seed.saturating_add(a.seeds)).collect();
     let (eps, label): (Vec<EpisodeMetrics>, String) = match (run, &a.policy) {
         (Some((dir, r)), _) => (
             seaway_learn::train::evaluate(&r.agent, world.clone(), &seeds, episode)?,
@@ -492,10 +501,11 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         );
     } else {
         println!(
-            "{} on {} ({} seeds, ω = {:.1} nm)",
+            "{} on {} ({} traffic seeds from {}, ω = {:.1} nm)",
             label,
             world.scenario.name,
             a.seeds,
+            a.first_seed,
             world.scenario.curriculum.omega_nm(episode)
         );
         println!("| seed | outcome | AR | AFC (t) | ASS | arrival vs deadline (min) | CO2 (t) | closest (nm) |");

@@ -666,15 +666,11 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
     Ok(result)
 }
 
-/// Evaluation seeds start here: with [`held_out_traffic`] each is a traffic realisation that
-/// training (seeds modulo `seed_pool`, 16 by default) never met.
-pub const EVAL_SEED0: u64 = 1_000_000;
+/// Evaluation seeds: traffic realisations that training never met.
+pub const EVAL_SEED0: u64 = seaway_sim::scenario::HELD_OUT_SEED0;
 
-/// The scenario with one traffic realisation per seed instead of `seed % seed_pool`, so the
-/// evaluation seeds from [`EVAL_SEED0`] meet traffic not seen in training.
-fn held_out_traffic(mut s: Scenario) -> Scenario {
-    s.traffic.seed_pool = u64::MAX;
-    s
+fn held_out_traffic(s: Scenario) -> Scenario {
+    s.held_out_traffic()
 }
 
 /// Trains (or resumes, or reuses) one run and evaluates its greedy policy on `seeds`.
