@@ -12,6 +12,7 @@
 //! relu and a projection C → 3; e(t) is the 64-wide sinusoidal embedding through two dense
 //! layers with ReLU.
 
+use crate::dm_infer::FrozenDenoiser;
 use crate::nets::to_vec;
 use burn::module::{Module, Param};
 use burn::nn::{Linear, LinearConfig};
@@ -490,7 +491,7 @@ const PLACE_OCTAVES: usize = 8;
 const PLACE_FEATURES: usize = 4 * PLACE_OCTAVES;
 
 /// sin and cos of the encoded latitude and longitude at each octave, `[b][PLACE_FEATURES]`.
-fn place_features(places: &[f32]) -> Vec<f32> {
+pub(crate) fn place_features(places: &[f32]) -> Vec<f32> {
     let mut out = Vec::with_capacity(places.len() / 2 * PLACE_FEATURES);
     for p in places.chunks_exact(2) {
         for &v in p {
@@ -556,9 +557,9 @@ pub struct Denoiser {
 }
 
 /// Width of the sinusoidal step embedding.
-const EMB: usize = 64;
+pub(crate) const EMB: usize = 64;
 
-fn step_embedding(ts: &[usize]) -> Vec<f32> {
+pub(crate) fn step_embedding(ts: &[usize]) -> Vec<f32> {
     let half = EMB / 2;
     let mut out = Vec::with_capacity(ts.len() * EMB);
     for &t in ts {
@@ -691,23 +692,10 @@ impl Ddpm {
         lv
     }
 
-    fn eps(
-        &self,
-        m: &Denoiser,
-        x: &[f32],
-        places: &[f32],
-        b: usize,
-        t: usize,
-        dev: &Device,
-    ) -> Vec<f32> {
-        let xt = Tensor::<3>::from_data(TensorData::new(x.to_vec(), [b, self.cfg.len, 3]), dev);
-        to_vec(m.forward(xt, &vec![t; b], places))
-    }
-
     /// `n` normalised trajectories `[n][len][3]`: the ancestral sampler (every step, σ_t² = β_t)
     /// when `ddim_steps` is `None`, else DDIM (η = 0) over that many evenly spaced steps.
     /// A model conditioned on place makes trajectory `i` at `places[i]` (lat, lon; `n` of them);
-    /// other models ignore `places`.
+    /// other models ignore `places`. The denoiser runs as [`FrozenDenoiser`].
     pub fn sample(
         &self,
         n: usize,
@@ -717,79 +705,61 @@ impl Ddpm {
     ) -> Vec<f32> {
         let cond = self.cfg.conditioned();
         assert!(!cond || places.len() == n, "one place per trajectory");
-        let enc: Vec<f32> = if cond {
-            places
+        let net = FrozenDenoiser::of(&self.model.valid());
+        let pemb = if cond {
+            let enc: Vec<f32> = places
                 .iter()
                 .flat_map(|&c| self.norm.encode_place(c))
-                .collect()
+                .collect();
+            net.place_embedding(&place_features(&enc), n)
         } else {
             Vec::new()
         };
-        let m = self.model.valid();
-        let dev = self.device.clone().inner();
         let w = self.cfg.len * 3;
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-        let mut out = Vec::with_capacity(n * w);
-        // Measured on 2 cores: 128 rows of trajectories per forward beat 256 and 1,024
-        // (23.5 s, 25.4 s and 34.9 s for 1,000 tracks by DDIM-50): larger batches spill the cache.
-        let chunk = 128;
         let big_n = self.schedule.len();
-        let mut left = n;
-        while left > 0 {
-            let b = left.min(chunk);
-            let first = n - left;
-            left -= b;
-            let pl = if cond {
-                &enc[2 * first..2 * (first + b)]
-            } else {
-                &[][..]
-            };
-            let mut x: Vec<f32> = (0..b * w).map(|_| rng.sample(StandardNormal)).collect();
-            match ddim_steps {
-                None => {
-                    for t in (0..big_n).rev() {
-                        let e = self.eps(&m, &x, pl, b, t, &dev);
-                        let beta = self.schedule.betas[t];
-                        let ab = self.schedule.alpha_bar[t];
-                        let c1 = 1.0 / (1.0 - beta).sqrt();
-                        let c2 = beta / (1.0 - ab).sqrt();
-                        let sigma = beta.sqrt();
-                        for (xi, ei) in x.iter_mut().zip(&e) {
-                            let mean = c1 * (*xi as f64 - c2 * *ei as f64);
-                            let z: f64 = if t > 0 {
-                                rng.sample(StandardNormal)
-                            } else {
-                                0.0
-                            };
-                            *xi = (mean + sigma * z) as f32;
-                        }
-                    }
-                }
-                Some(k) => {
-                    let k = k.clamp(1, big_n);
-                    let taus: Vec<usize> =
-                        (0..k).map(|i| i * (big_n - 1) / (k - 1).max(1)).collect();
-                    for i in (0..taus.len()).rev() {
-                        let t = taus[i];
-                        let e = self.eps(&m, &x, pl, b, t, &dev);
-                        let ab = self.schedule.alpha_bar[t];
-                        let ab_prev = if i > 0 {
-                            self.schedule.alpha_bar[taus[i - 1]]
+        let mut x: Vec<f32> = (0..n * w).map(|_| rng.sample(StandardNormal)).collect();
+        match ddim_steps {
+            None => {
+                for t in (0..big_n).rev() {
+                    let e = net.forward(&x, n, t, &pemb);
+                    let beta = self.schedule.betas[t];
+                    let ab = self.schedule.alpha_bar[t];
+                    let c1 = 1.0 / (1.0 - beta).sqrt();
+                    let c2 = beta / (1.0 - ab).sqrt();
+                    let sigma = beta.sqrt();
+                    for (xi, ei) in x.iter_mut().zip(&e) {
+                        let mean = c1 * (*xi as f64 - c2 * *ei as f64);
+                        let z: f64 = if t > 0 {
+                            rng.sample(StandardNormal)
                         } else {
-                            1.0
+                            0.0
                         };
-                        for (xi, ei) in x.iter_mut().zip(&e) {
-                            let x0 = (*xi as f64 - (1.0 - ab).sqrt() * *ei as f64) / ab.sqrt();
-                            let x0 = x0.clamp(-1.5, 1.5);
-                            *xi =
-                                (ab_prev.sqrt() * x0 + (1.0 - ab_prev).sqrt() * *ei as f64) as f32;
-                        }
+                        *xi = (mean + sigma * z) as f32;
                     }
                 }
             }
-            out.extend(x);
+            Some(k) => {
+                let k = k.clamp(1, big_n);
+                let taus: Vec<usize> = (0..k).map(|i| i * (big_n - 1) / (k - 1).max(1)).collect();
+                for i in (0..taus.len()).rev() {
+                    let t = taus[i];
+                    let e = net.forward(&x, n, t, &pemb);
+                    let ab = self.schedule.alpha_bar[t];
+                    let ab_prev = if i > 0 {
+                        self.schedule.alpha_bar[taus[i - 1]]
+                    } else {
+                        1.0
+                    };
+                    for (xi, ei) in x.iter_mut().zip(&e) {
+                        let x0 = (*xi as f64 - (1.0 - ab).sqrt() * *ei as f64) / ab.sqrt();
+                        let x0 = x0.clamp(-1.5, 1.5);
+                        *xi = (ab_prev.sqrt() * x0 + (1.0 - ab_prev).sqrt() * *ei as f64) as f32;
+                    }
+                }
+            }
         }
-        out
+        x
     }
 
     /// `n` trajectories with their places: places drawn from `centroids`, trajectories sampled

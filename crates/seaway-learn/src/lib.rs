@@ -10,6 +10,7 @@
 
 pub mod checkpoint;
 pub mod diffusion;
+pub mod dm_infer;
 pub mod envs;
 pub mod nets;
 pub mod offpolicy;

@@ -99,7 +99,10 @@ fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() 
 
     // The checkpoint reloads to the same weights: the same seed samples the same tracks.
     let (_, again, _) = seaway_learn::traffic::load(&dir).unwrap();
-    assert_eq!(dm.sample(4, &[], Some(10), 1), again.sample(4, &[], Some(10), 1));
+    assert_eq!(
+        dm.sample(4, &[], Some(10), 1),
+        again.sample(4, &[], Some(10), 1)
+    );
 }
 
 /// In the velocity frame (the default) the model outputs displacements, and it is conditioned

@@ -489,7 +489,10 @@ pub fn quality_table(
         // against the other vessels'): a second reference that does not hang on one split.
         out.insert(
             "train_lovo_nn_dist_nm".into(),
-            serde_json::to_value(leave_one_vessel_out_nn_nm(&cut_windows(tr, len, len), &train_w))?,
+            serde_json::to_value(leave_one_vessel_out_nn_nm(
+                &cut_windows(tr, len, len),
+                &train_w,
+            ))?,
         );
     }
     out.insert("len".into(), len.into());

@@ -94,7 +94,10 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     let o = seaway(&[&args[..], &["--jobs", "2"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("report.html"));
-    assert!(out.join("runs/case1/crl-s0.log").exists(), "the worker's log");
+    assert!(
+        out.join("runs/case1/crl-s0.log").exists(),
+        "the worker's log"
+    );
 
     let m = read_json(&out.join("metrics.json"));
     for k in ["fuel", "case1", "ablation", "traffic"] {
