@@ -18,10 +18,11 @@ C, BLOCKS, N, EMB = 64, 4, 500, 64
 
 
 class Block(nn.Module):
-    def __init__(self):
+    # Dilations 1, 2, 4, 8 as seaway's default denoiser (DmConfig::dilated).
+    def __init__(self, d):
         super().__init__()
-        self.c1 = nn.Conv1d(C, C, 3, padding=1)
-        self.c2 = nn.Conv1d(C, C, 3, padding=1)
+        self.c1 = nn.Conv1d(C, C, 3, padding=d, dilation=d)
+        self.c2 = nn.Conv1d(C, C, 3, padding=d, dilation=d)
         self.emb = nn.Linear(C, C)
 
     def forward(self, h, e):
@@ -34,7 +35,7 @@ class Denoiser(nn.Module):
         super().__init__()
         self.inp = nn.Conv1d(3, C, 1)
         self.e1, self.e2 = nn.Linear(EMB, C), nn.Linear(C, C)
-        self.blocks = nn.ModuleList(Block() for _ in range(BLOCKS))
+        self.blocks = nn.ModuleList(Block(2 ** (i % 4)) for i in range(BLOCKS))
         self.out = nn.Conv1d(C, 3, 1)
 
     def forward(self, x, t):

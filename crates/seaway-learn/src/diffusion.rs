@@ -52,6 +52,11 @@ pub struct DmConfig {
     /// only; model folders written before it read as `false`.
     #[serde(default)]
     pub condition_on_place: bool,
+    /// The residual blocks' convolutions look 1, 2, 4, 8 (then again) points apart, so the
+    /// denoiser sees about 60 points of a window instead of 17 and keeps a long window on
+    /// course. Model folders written before it read as `false`.
+    #[serde(default)]
+    pub dilated: bool,
 }
 
 impl DmConfig {
@@ -84,6 +89,7 @@ impl Default for DmConfig {
             stride: 8,
             frame: default_frame(),
             condition_on_place: true,
+            dilated: true,
         }
     }
 }
@@ -505,8 +511,9 @@ pub(crate) fn place_features(places: &[f32]) -> Vec<f32> {
     out
 }
 
-/// A kernel-3, padding-1 temporal convolution on `[B, T, C]`: one product of the three shifted
-/// copies (concatenated on channels) with a `[3·C, O]` kernel.
+/// A kernel-3 temporal convolution on `[B, T, C]` with dilation `d` (taps at i − d, i, i + d,
+/// zero beyond the ends): one product of the three shifted copies (concatenated on channels)
+/// with a `[3·C, O]` kernel.
 #[derive(Module, Debug)]
 pub struct Conv1d3 {
     pub weight: Param<Tensor<2>>,
@@ -522,13 +529,22 @@ impl Conv1d3 {
             bias: Param::from_tensor(Tensor::random([c_out], d, device)),
         }
     }
-    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+    pub fn forward(&self, x: Tensor<3>, d: usize) -> Tensor<3> {
         let [b, t, c] = x.dims();
         let dev = x.device();
-        let z = || Tensor::<3>::zeros([b, 1, c], &dev);
-        // prev[i] = x[i − 1], next[i] = x[i + 1], zero beyond the ends.
-        let prev = Tensor::cat(vec![z(), x.clone().slice([0..b, 0..t - 1, 0..c])], 1);
-        let next = Tensor::cat(vec![x.clone().slice([0..b, 1..t, 0..c]), z()], 1);
+        // prev[i] = x[i − d], next[i] = x[i + d], zero beyond the ends.
+        let (prev, next) = if d >= t {
+            (
+                Tensor::<3>::zeros([b, t, c], &dev),
+                Tensor::<3>::zeros([b, t, c], &dev),
+            )
+        } else {
+            let z = || Tensor::<3>::zeros([b, d, c], &dev);
+            (
+                Tensor::cat(vec![z(), x.clone().slice([0..b, 0..t - d, 0..c])], 1),
+                Tensor::cat(vec![x.clone().slice([0..b, d..t, 0..c]), z()], 1),
+            )
+        };
         let cat = Tensor::cat(vec![prev, x, next], 2).reshape([b * t, 3 * c]);
         let o = self.weight.dims()[1];
         (cat.matmul(self.weight.val()) + self.bias.val().unsqueeze_dim(0)).reshape([b, t, o])
@@ -540,6 +556,8 @@ pub struct ResBlock {
     pub conv1: Conv1d3,
     pub conv2: Conv1d3,
     pub emb: Linear,
+    /// Both convolutions' dilation (a constant of the architecture, not a weight).
+    pub dilation: usize,
 }
 
 /// ε_θ(x_t, t).
@@ -586,10 +604,11 @@ impl Denoiser {
             place1: place.then(|| LinearConfig::new(PLACE_FEATURES, c).init(device)),
             place2: place.then(|| LinearConfig::new(c, c).init(device)),
             blocks: (0..cfg.blocks)
-                .map(|_| ResBlock {
+                .map(|i| ResBlock {
                     conv1: Conv1d3::new(c, c, device),
                     conv2: Conv1d3::new(c, c, device),
                     emb: LinearConfig::new(c, c).init(device),
+                    dilation: if cfg.dilated { 1 << (i % 4) } else { 1 },
                 })
                 .collect(),
             output: LinearConfig::new(c, 3).init(device),
@@ -617,8 +636,8 @@ impl Denoiser {
         let mut h = self.input.forward(x.reshape([b * t, 3])).reshape([b, t, c]);
         for blk in &self.blocks {
             let eb: Tensor<3> = blk.emb.forward(e.clone()).unsqueeze_dim(1);
-            let y = silu(blk.conv1.forward(silu(h.clone())) + eb);
-            h = h + blk.conv2.forward(y);
+            let y = silu(blk.conv1.forward(silu(h.clone()), blk.dilation) + eb);
+            h = h + blk.conv2.forward(y, blk.dilation);
         }
         self.output
             .forward(silu(h).reshape([b * t, c]))
@@ -938,24 +957,27 @@ mod tests {
         let conv = Conv1d3::new(2, 3, &dev);
         let (b, t) = (2, 5);
         let x: Vec<f32> = (0..b * t * 2).map(|i| (i as f32 * 0.3).sin()).collect();
-        let y = to_vec(conv.forward(Tensor::from_data(
-            TensorData::new(x.clone(), [b, t, 2]),
-            &dev,
-        )));
-        let (w, bias) = (to_vec(conv.weight.val()), to_vec(conv.bias.val()));
-        for n in 0..b {
-            for i in 0..t {
-                for o in 0..3 {
-                    let mut acc = bias[o];
-                    for (k, j) in [(0, i as i64 - 1), (1, i as i64), (2, i as i64 + 1)] {
-                        if j < 0 || j >= t as i64 {
-                            continue;
+        for d in [1usize, 2, 8] {
+            let y = to_vec(conv.forward(
+                Tensor::from_data(TensorData::new(x.clone(), [b, t, 2]), &dev),
+                d,
+            ));
+            let (w, bias) = (to_vec(conv.weight.val()), to_vec(conv.bias.val()));
+            let d = d as i64;
+            for n in 0..b {
+                for i in 0..t {
+                    for o in 0..3 {
+                        let mut acc = bias[o];
+                        for (k, j) in [(0, i as i64 - d), (1, i as i64), (2, i as i64 + d)] {
+                            if j < 0 || j >= t as i64 {
+                                continue;
+                            }
+                            for c in 0..2 {
+                                acc += w[(k * 2 + c) * 3 + o] * x[(n * t + j as usize) * 2 + c];
+                            }
                         }
-                        for c in 0..2 {
-                            acc += w[(k * 2 + c) * 3 + o] * x[(n * t + j as usize) * 2 + c];
-                        }
+                        assert!((y[(n * t + i) * 3 + o] - acc).abs() < 1e-5);
                     }
-                    assert!((y[(n * t + i) * 3 + o] - acc).abs() < 1e-5);
                 }
             }
         }

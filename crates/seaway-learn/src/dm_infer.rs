@@ -53,6 +53,7 @@ struct Block {
     conv2: Vec<f32>,
     conv2_b: Vec<f32>,
     emb: Dense,
+    dilation: usize,
 }
 
 pub struct FrozenDenoiser {
@@ -65,27 +66,29 @@ pub struct FrozenDenoiser {
     output: Dense,
 }
 
-/// Trajectories per rayon task: 8 × 65 rows × 64 channels × 4 bytes ≈ 133 KiB per buffer.
+/// Trajectories per rayon task: 8 × 72 rows × 64 channels × 4 bytes ≈ 147 KiB per buffer.
 const TASK: usize = 8;
 
-/// `dst[r] (+)= Σ_k lhs[r + k − 1] · W_k` over rows `1..rows − 1` of row-major `[rows][c]`
-/// buffers, `W` the `[3c][c]` kernel: the convolution as three products over shifted views.
-fn conv3(dst: &mut [f32], lhs: &[f32], w: &[f32], rows: usize, c: usize) {
-    let m = rows - 2;
+/// `dst[r] (+)= Σ_k lhs[r + (k − 1)·d] · W_k` over rows `p..rows − p` of row-major
+/// `[rows][c]` buffers (`p ≥ d` pad rows at each end), `W` the `[3c][c]` kernel: the dilated
+/// convolution as three products over shifted views.
+fn conv3(dst: &mut [f32], lhs: &[f32], w: &[f32], rows: usize, c: usize, p: usize, d: usize) {
+    assert!(d <= p && rows >= 2 * p && dst.len() >= rows * c && lhs.len() >= rows * c);
+    let m = rows - 2 * p;
     for k in 0..3 {
-        // SAFETY: every view lies inside its buffer: rows k..k + m of `lhs` and rows 1..m + 1
-        // of `dst`, each `c` wide with row stride `c`; `w` rows k·c..(k + 1)·c; `dst` does not
-        // alias `lhs` or `w`.
+        // SAFETY: every view lies inside its buffer (checked above): rows p + (k − 1)·d
+        // .. + m of `lhs` and rows p..p + m of `dst`, each `c` wide with row stride `c`; `w`
+        // rows k·c..(k + 1)·c of its 3c; `dst` does not alias `lhs` or `w`.
         unsafe {
             gemm::gemm(
                 m,
                 c,
                 c,
-                dst.as_mut_ptr().add(c),
+                dst.as_mut_ptr().add(p * c),
                 1,
                 c as isize,
                 k > 0,
-                lhs.as_ptr().add(k * c),
+                lhs.as_ptr().add((p + k * d - d) * c),
                 1,
                 c as isize,
                 w.as_ptr().add(k * c * c),
@@ -126,6 +129,7 @@ impl FrozenDenoiser {
                         conv2,
                         conv2_b,
                         emb: Dense::of(&b.emb),
+                        dilation: b.dilation,
                     }
                 })
                 .collect(),
@@ -173,8 +177,8 @@ impl FrozenDenoiser {
         out
     }
 
-    /// `nb` trajectories laid out with a zero row before, between and after them, so the
-    /// convolutions' shifted views read zeros beyond each trajectory's ends.
+    /// `nb` trajectories laid out with `p` (the largest dilation) zero rows before, between and
+    /// after them, so the convolutions' shifted views read zeros beyond each trajectory's ends.
     #[allow(clippy::too_many_arguments)]
     fn forward_task(
         &self,
@@ -187,8 +191,9 @@ impl FrozenDenoiser {
         first: usize,
     ) {
         let c = self.c;
-        let rows = nb * (len + 1) + 1;
-        let row = |s: usize, k: usize| s * (len + 1) + 1 + k;
+        let p = self.blocks.iter().map(|b| b.dilation).max().unwrap_or(1);
+        let rows = nb * (len + p) + p;
+        let row = |s: usize, k: usize| p + s * (len + p) + k;
         let mut h = vec![0.0f32; rows * c];
         let mut a = vec![0.0f32; rows * c];
         let mut y = vec![0.0f32; rows * c];
@@ -220,7 +225,7 @@ impl FrozenDenoiser {
             for (av, hv) in a.iter_mut().zip(&h) {
                 *av = hv.max(0.0);
             }
-            conv3(&mut y, &a, &blk.conv1, rows, c);
+            conv3(&mut y, &a, &blk.conv1, rows, c, p, blk.dilation);
             for s in 0..nb {
                 blk.emb.row(&e[s * c..(s + 1) * c], &mut eb);
                 for k in 0..len {
@@ -234,10 +239,10 @@ impl FrozenDenoiser {
             }
             // The pad rows of y hold what the shifted views wrote there: zero them.
             for s in 0..=nb {
-                let r = s * (len + 1);
-                y[r * c..(r + 1) * c].fill(0.0);
+                let r = s * (len + p);
+                y[r * c..(r + p) * c].fill(0.0);
             }
-            conv3(&mut a, &y, &blk.conv2, rows, c);
+            conv3(&mut a, &y, &blk.conv2, rows, c, p, blk.dilation);
             for s in 0..nb {
                 for k in 0..len {
                     let r = row(s, k);
@@ -278,8 +283,9 @@ mod tests {
             let cfg = DmConfig {
                 len: 13,
                 channels: 16,
-                blocks: 3,
+                blocks: 4,
                 condition_on_place: place,
+                dilated: place,
                 ..DmConfig::default()
             };
             let dev = crate::device();

@@ -339,7 +339,8 @@ fn bench_dm(a: DmBenchArgs) -> Result<()> {
     let cfg = DmConfig {
         len: a.len,
         batch_size: a.batch_size,
-        // The denoiser bench/dm_torch.sh runs in PyTorch: no place conditioning.
+        // The denoiser bench/dm_torch.sh runs in PyTorch (dilated, as the default): no place
+        // conditioning.
         condition_on_place: false,
         ..DmConfig::default()
     };
