@@ -160,6 +160,26 @@ pub fn create(
     Ok(cfg)
 }
 
+/// Raises (or lowers, not below what is done) a model folder's training budget to `steps`.
+pub fn extend(dir: &Path, steps: u64) -> Result<DmRunConfig, DmError> {
+    let mut cfg = load_config(dir)?;
+    let done = match crate::checkpoint::latest(dir)? {
+        Some(ck) => {
+            let sp = ck.join("state.json");
+            let st: DmState =
+                serde_json::from_str(&std::fs::read_to_string(&sp).map_err(|e| ferr(&sp, e))?)
+                    .map_err(|e| ferr(&sp, e))?;
+            st.steps
+        }
+        None => 0,
+    };
+    cfg.train_steps = steps.max(done);
+    let p = dir.join("config.json");
+    write_atomic(&p, &serde_json::to_vec_pretty(&cfg).expect("serialises"))
+        .map_err(|e| ferr(&p, e))?;
+    Ok(cfg)
+}
+
 pub fn load_config(dir: &Path) -> Result<DmRunConfig, DmError> {
     let p = dir.join("config.json");
     let t = std::fs::read_to_string(&p).map_err(|e| ferr(&p, e))?;

@@ -35,9 +35,9 @@ pub struct TrainArgs {
     /// Points per trajectory T.
     #[arg(long, default_value_t = 64)]
     pub len: usize,
-    /// Gradient steps.
-    #[arg(long, default_value_t = 3000)]
-    pub steps: u64,
+    /// Gradient steps [default: 3000]. With --resume, a larger number extends the training.
+    #[arg(long)]
+    pub steps: Option<u64>,
     /// Fraction of the vessels held out of training (written to heldout.parquet).
     #[arg(long, default_value_t = 0.2)]
     pub holdout: f64,
@@ -137,7 +137,12 @@ fn median_interval_ms(tracks: &[Track]) -> Option<i64> {
 
 fn train(a: TrainArgs) -> Result<()> {
     let dir = match (&a.resume, &a.out) {
-        (Some(d), _) => d.clone(),
+        (Some(d), _) => {
+            if let Some(n) = a.steps {
+                seaway_learn::traffic::extend(d, n)?;
+            }
+            d.clone()
+        }
         (None, Some(d)) => {
             if d.join("config.json").exists() {
                 bail!(
@@ -178,7 +183,7 @@ fn train(a: TrainArgs) -> Result<()> {
                 tracks,
                 interval_ms,
                 model,
-                a.steps,
+                a.steps.unwrap_or(3000),
                 a.holdout,
                 a.seed,
                 &tp.display().to_string(),

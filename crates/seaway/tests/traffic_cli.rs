@@ -63,6 +63,22 @@ fn train_sample_eval_and_resume() {
         "--json",
     ]));
     assert_eq!(r["steps"], 30);
+    // --steps with --resume extends the budget from the last checkpoint.
+    let r = ok_json(&seaway(&[
+        "traffic",
+        "train",
+        "--resume",
+        &p("dm"),
+        "--steps",
+        "40",
+        "--json",
+    ]));
+    assert_eq!(r["steps"], 40);
+    let losses = std::fs::read_to_string(d.join("dm/losses.csv")).unwrap();
+    assert!(
+        losses.lines().last().unwrap().starts_with("40,"),
+        "{losses}"
+    );
 
     let s = ok_json(&seaway(&[
         "traffic",
@@ -97,6 +113,7 @@ fn train_sample_eval_and_resume() {
         &p("dm/train.parquet"),
         "--json",
     ]));
+    assert!(e["train_lovo_nn_dist_nm"].is_number());
     for src in ["generated", "random_walk", "replay"] {
         for k in [
             "jsd_sog",
