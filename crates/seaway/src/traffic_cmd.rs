@@ -101,8 +101,11 @@ pub struct EvalArgs {
     /// Real tracks to judge against (the held-out set).
     #[arg(long)]
     pub real: PathBuf,
-    #[arg(long)]
-    pub generated: PathBuf,
+    /// Generated tracks; several files (e.g. one per sampling seed) give each measure as the
+    /// mean over them, with its standard deviation, and the baselines drawn as many times
+    /// (seeds --seed, --seed + 1, …).
+    #[arg(long, num_args = 1.., required = true)]
+    pub generated: Vec<PathBuf>,
     /// Training tracks: adds the random-walk and replay baselines and nearest-neighbour
     /// distances.
     #[arg(long)]
@@ -388,12 +391,20 @@ fn load_land(p: &Path) -> Result<Land> {
 
 fn eval(a: EvalArgs) -> Result<()> {
     let (real, _) = read_tracks(&a.real)?;
-    let (gen, gmeta) = read_tracks(&a.generated)?;
-    if real.is_empty() || gen.is_empty() {
-        bail!("both --real and --generated need tracks");
+    let gens = a
+        .generated
+        .iter()
+        .map(|p| Ok(read_tracks(p)?))
+        .collect::<Result<Vec<_>>>()?;
+    if real.is_empty() || gens.iter().any(|(g, _)| g.is_empty()) {
+        bail!("--real and every --generated file need tracks");
     }
     let mut bbox = seaway_core::geo::BBox::empty();
-    for p in real.iter().chain(&gen).flat_map(|t| &t.points) {
+    for p in real
+        .iter()
+        .chain(gens.iter().flat_map(|(g, _)| g))
+        .flat_map(|t| &t.points)
+    {
         bbox.extend(seaway_core::geo::LatLon::new(p.lat_deg, p.lon_deg));
     }
     let land = land_mask(a.land.as_deref(), bbox)?;
@@ -401,32 +412,43 @@ fn eval(a: EvalArgs) -> Result<()> {
         Some(p) => Some(read_tracks(p)?.0),
         None => None,
     };
-    let interval_ms = gmeta
-        .interval_s
-        .map(|s| (s * 1000.0) as i64)
-        .unwrap_or(60_000);
-    let out = quality_table(
-        &real,
-        &gen,
-        interval_ms,
-        train.as_deref(),
-        land.as_ref(),
-        a.seed,
-    )?;
+    let tables = gens
+        .iter()
+        .enumerate()
+        .map(|(i, (gen, gmeta))| {
+            let interval_ms = gmeta
+                .interval_s
+                .map(|s| (s * 1000.0) as i64)
+                .unwrap_or(60_000);
+            quality_table(
+                &real,
+                gen,
+                interval_ms,
+                train.as_deref(),
+                land.as_ref(),
+                a.seed + i as u64,
+            )
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let out = mean_table(&tables);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
+        let k = tables.len();
+        if k > 1 {
+            println!("mean ± sd over {k} generated files (and {k} draws of each baseline)");
+        }
         println!("| source | tracks | JSD SOG | JSD step | JSD turn | JSD density | on land | NN dist to train (nm) |");
         println!("|---|---|---|---|---|---|---|---|");
-        for k in ["generated", "random_walk", "replay"] {
-            if let Some(q) = out.get(k) {
-                let f = |n: &str| {
-                    q[n].as_f64()
-                        .map(|v| format!("{v:.3}"))
-                        .unwrap_or_else(|| "–".into())
+        for src in ["generated", "random_walk", "replay"] {
+            if let Some(q) = out.get(src) {
+                let f = |n: &str| match (q[n].as_f64(), q["sd"][n].as_f64()) {
+                    (Some(v), Some(sd)) => format!("{v:.3} ± {sd:.3}"),
+                    (Some(v), None) => format!("{v:.3}"),
+                    _ => "–".into(),
                 };
                 println!(
-                    "| {k} | {} | {} | {} | {} | {} | {} | {} |",
+                    "| {src} | {} | {} | {} | {} | {} | {} | {} |",
                     q["tracks"],
                     f("jsd_sog"),
                     f("jsd_step"),
@@ -445,6 +467,44 @@ fn eval(a: EvalArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// One table from several: each source's measures as the mean over the tables, with their
+/// standard deviations under `sd` (only when there are several) and `samples`, the count.
+fn mean_table(
+    tables: &[serde_json::Map<String, serde_json::Value>],
+) -> serde_json::Map<String, serde_json::Value> {
+    use serde_json::Value;
+    let mut out = tables[0].clone();
+    if tables.len() < 2 {
+        return out;
+    }
+    for src in ["generated", "random_walk", "replay"] {
+        let Some(Value::Object(first)) = tables[0].get(src) else {
+            continue;
+        };
+        let mut mean = first.clone();
+        let mut sd = serde_json::Map::new();
+        for key in first.keys() {
+            if key == "tracks" {
+                continue;
+            }
+            let v: Vec<f64> = tables
+                .iter()
+                .filter_map(|t| t.get(src)?.get(key)?.as_f64())
+                .collect();
+            if v.len() == tables.len() {
+                let (m, s) = crate::fuel_cmd::mean_std(&v);
+                mean.insert(key.clone(), m.into());
+                sd.insert(key.clone(), s.into());
+            }
+        }
+        mean.insert("sd".into(), Value::Object(sd));
+        mean.insert("samples".into(), tables.len().into());
+        out.insert(src.into(), Value::Object(mean));
+    }
+    out.insert("samples".into(), tables.len().into());
+    out
 }
 
 /// The quality measures of `gen` against `real` (in windows of the generated length), and with

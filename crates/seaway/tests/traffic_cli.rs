@@ -134,6 +134,51 @@ fn train_sample_eval_and_resume() {
     );
     assert!(e["heldout_nn_dist_nm"].as_f64().unwrap() > 0.0);
 
+    // Several generated files: each measure is their mean, with its sd, and the baselines are
+    // drawn as many times; the first draw is the single-file table's.
+    ok_json(&seaway(&[
+        "traffic",
+        "sample",
+        "--model",
+        &p("dm"),
+        "--n",
+        "12",
+        "--sampler",
+        "ddim",
+        "--steps",
+        "5",
+        "--seed",
+        "4",
+        "--out",
+        &p("g2.parquet"),
+        "--json",
+    ]));
+    let e2 = ok_json(&seaway(&[
+        "traffic",
+        "eval",
+        "--real",
+        &p("dm/heldout.parquet"),
+        "--generated",
+        &p("g.parquet"),
+        &p("g2.parquet"),
+        "--train",
+        &p("dm/train.parquet"),
+        "--json",
+    ]));
+    assert_eq!(e2["samples"], 2);
+    for src in ["generated", "random_walk", "replay"] {
+        let (m, sd) = (
+            e2[src]["jsd_turn"].as_f64().unwrap(),
+            e2[src]["sd"]["jsd_turn"].as_f64().unwrap(),
+        );
+        let first = e[src]["jsd_turn"].as_f64().unwrap();
+        // Two values: their mean ± sd (population or sample) reaches the first.
+        assert!(
+            (m - first).abs() <= sd * 1.5 + 1e-12,
+            "{src}: {m} ± {sd} vs {first}"
+        );
+    }
+
     let o = seaway(&[
         "traffic",
         "sample",
