@@ -964,6 +964,10 @@ fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
         .fuel_model
         .then(|| out.join("fuel").join("gbdt.json"));
     let mut bar = Overall::new();
+    // A worker whose experiment process is gone stops (checkpoints are atomic, so a rerun
+    // resumes it) rather than train on beside a rerun's own worker.
+    #[cfg(unix)]
+    let parent = std::os::unix::process::parent_id();
     train_agent(
         cfg,
         &r.dir,
@@ -972,7 +976,14 @@ fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
         &scenario,
         r.seed,
         fuel_model.as_deref(),
-        &mut |f, msg| bar.show(f, &format!("{label} {key}: {msg}")),
+        &mut |f, msg| {
+            #[cfg(unix)]
+            if std::os::unix::process::parent_id() != parent {
+                eprintln!("{key}: the experiment process is gone; stopping");
+                std::process::exit(130);
+            }
+            bar.show(f, &format!("{label} {key}: {msg}"))
+        },
     )?;
     bar.done(&format!("{key} trained"));
     Ok(())
