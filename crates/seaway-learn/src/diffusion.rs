@@ -88,7 +88,9 @@ impl Default for DmConfig {
             learning_rate: 2e-4,
             stride: 8,
             frame: default_frame(),
-            condition_on_place: true,
+            // Measured on the synthetic and North Sea sets: place conditioning made SOG (and on
+            // the North Sea, step lengths) worse; see the README.
+            condition_on_place: false,
             dilated: true,
         }
     }

@@ -105,8 +105,8 @@ fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() 
     );
 }
 
-/// In the velocity frame (the default) the model outputs displacements, and it is conditioned
-/// on place (the default): a briefly trained model of eastbound ships in a southern lane and
+/// In the velocity frame (the default) the model outputs displacements, and conditioned on
+/// place (`--place`) it learns where which motion belongs: a briefly trained model of eastbound ships in a southern lane and
 /// northbound ships in a northern one, 10 kn each, sails 1/6 nm a minute, placed near the
 /// training tracks but not on them, each the way its lane runs (without the place, 96 of 200).
 #[test]
@@ -141,9 +141,12 @@ fn the_velocity_frame_learns_step_lengths_and_headings_by_place() {
             }
         })
         .collect();
-    let cfg = small();
+    let cfg = DmConfig {
+        condition_on_place: true,
+        ..small()
+    };
     assert_eq!(cfg.frame, "velocity", "the default frame");
-    assert!(cfg.conditioned(), "conditioned on place by default");
+    assert!(cfg.conditioned());
     seaway_learn::traffic::create(&dir, tracks.clone(), 60_000, cfg, 1500, 0.0, 3, "test").unwrap();
     seaway_learn::traffic::train(&dir, &mut |_, _, _| {}).unwrap();
     let (rc, dm, _) = seaway_learn::traffic::load(&dir).unwrap();

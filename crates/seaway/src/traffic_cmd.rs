@@ -60,11 +60,10 @@ pub struct TrainArgs {
     /// the region).
     #[arg(long, default_value = "velocity")]
     pub frame: String,
-    /// Do not show the denoiser where a window lies (by default it does, in the velocity and
-    /// local frames, so generated motion follows the place's lanes; sampling draws the place
-    /// first).
+    /// Show the denoiser where each window lies (velocity and local frames), so generated
+    /// motion can follow the place's lanes; sampling then draws the place first.
     #[arg(long)]
-    pub no_place: bool,
+    pub place: bool,
     #[arg(long)]
     pub json: bool,
 }
@@ -178,7 +177,7 @@ fn train(a: TrainArgs) -> Result<()> {
                 batch_size: a.batch_size,
                 stride: a.stride.unwrap_or((a.len / 8).max(1)),
                 frame: a.frame.clone(),
-                condition_on_place: !a.no_place,
+                condition_on_place: a.place,
                 ..DmConfig::default()
             };
             seaway_learn::traffic::create(
