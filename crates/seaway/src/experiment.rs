@@ -114,6 +114,8 @@ pub struct TrafficPlan {
     /// Tracks generated (DDIM) for the quality table.
     pub samples: usize,
     pub sampler_steps: usize,
+    /// The denoiser sees where each window lies (`seaway traffic train --place`).
+    pub place: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -176,10 +178,11 @@ impl Default for TrafficPlan {
             vessels: 300,
             interval_min: 10.0,
             len: 64,
-            steps: 1500,
+            steps: 9000,
             holdout: 0.3,
             samples: 300,
             sampler_steps: 50,
+            place: true,
         }
     }
 }
@@ -569,7 +572,8 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
 /// samples, and the quality table against held-out vessels with the baselines.
 fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<Value> {
     let t = &cfg.traffic;
-    let settings = json!({"traffic": t, "seed": cfg.seed, "version": 1});
+    // Version 2: dilated denoiser blocks and place conditioning.
+    let settings = json!({"traffic": t, "seed": cfg.seed, "version": 2});
     if stage_ready(dir, &settings)? {
         return read_result(dir);
     }
@@ -603,6 +607,7 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
         let model = seaway_learn::diffusion::DmConfig {
             len: t.len,
             stride: (t.len / 8).max(1),
+            condition_on_place: t.place,
             ..Default::default()
         };
         seaway_learn::traffic::create(
