@@ -338,7 +338,7 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
                     scenario.name,
                     run_k + 1
                 );
-                let eps = agent_run(
+                train_agent(
                     cfg,
                     &dir,
                     algo,
@@ -346,9 +346,9 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
                     &scenario,
                     seed,
                     fuel_model.as_deref(),
-                    &seeds,
                     &mut |f, msg| bar.show(frac0 + span * f.min(1.0), &format!("{what}: {msg}")),
                 )?;
+                let eps = evaluate_run(&dir, &seeds)?;
                 runs.push(eps);
                 curves.push(training_curve(&dir.join("episodes.csv"))?);
                 run_k += 1;
@@ -678,20 +678,8 @@ fn held_out_traffic(s: Scenario) -> Scenario {
     s.held_out_traffic()
 }
 
-/// Trains (or resumes, or reuses) one run and evaluates its greedy policy on `seeds`.
-#[allow(clippy::too_many_arguments)]
-fn agent_run(
-    cfg: &ExperimentConfig,
-    dir: &Path,
-    algo: &str,
-    curriculum: bool,
-    scenario: &Scenario,
-    seed: u64,
-    fuel_model: Option<&Path>,
-    seeds: &[u64],
-    show: &mut dyn FnMut(f64, &str),
-) -> Result<Vec<EpisodeMetrics>> {
-    train_agent(cfg, dir, algo, curriculum, scenario, seed, fuel_model, show)?;
+/// A trained run's greedy policy on `seeds` of held-out traffic.
+fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
     let r = load_run(dir)?;
     let mut eval_cfg = r.config.clone();
     eval_cfg.scenario = held_out_traffic(eval_cfg.scenario);

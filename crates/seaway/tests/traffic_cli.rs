@@ -80,39 +80,44 @@ fn train_sample_eval_and_resume() {
         "{losses}"
     );
 
-    let s = ok_json(&seaway(&[
-        "traffic",
-        "sample",
-        "--model",
-        &p("dm"),
-        "--n",
-        "12",
-        "--sampler",
-        "ddim",
-        "--steps",
-        "5",
-        "--seed",
-        "3",
-        "--out",
-        &p("g.parquet"),
-        "--json",
-    ]));
+    // 12 tracks by DDIM-5 with a sampling seed.
+    let sample = |seed: &str, out: &str| {
+        ok_json(&seaway(&[
+            "traffic",
+            "sample",
+            "--model",
+            &p("dm"),
+            "--n",
+            "12",
+            "--sampler",
+            "ddim",
+            "--steps",
+            "5",
+            "--seed",
+            seed,
+            "--out",
+            &p(out),
+            "--json",
+        ]))
+    };
+    let s = sample("3", "g.parquet");
     assert_eq!(s["tracks"], 12);
     // The generated file is a tracks file like any other.
     let st = ok_json(&seaway(&["ais", "stats", &p("g.parquet"), "--json"]));
     assert_eq!(st["tracks"], 12);
 
-    let e = ok_json(&seaway(&[
-        "traffic",
-        "eval",
-        "--real",
-        &p("dm/heldout.parquet"),
-        "--generated",
-        &p("g.parquet"),
-        "--train",
-        &p("dm/train.parquet"),
-        "--json",
-    ]));
+    // `traffic eval` of generated files against the held-out tracks, with the baselines.
+    let eval = |generated: &[&str]| {
+        let mut args = vec!["traffic", "eval", "--real"];
+        let (real, train) = (p("dm/heldout.parquet"), p("dm/train.parquet"));
+        let gens: Vec<String> = generated.iter().map(|g| p(g)).collect();
+        args.push(&real);
+        args.push("--generated");
+        args.extend(gens.iter().map(|g| g.as_str()));
+        args.extend(["--train", &train, "--json"]);
+        ok_json(&seaway(&args))
+    };
+    let e = eval(&["g.parquet"]);
     assert!(e["train_lovo_nn_dist_nm"].is_number());
     for src in ["generated", "random_walk", "replay"] {
         for k in [
@@ -136,35 +141,8 @@ fn train_sample_eval_and_resume() {
 
     // Several generated files: each measure is their mean, with its sd, and the baselines are
     // drawn as many times; the first draw is the single-file table's.
-    ok_json(&seaway(&[
-        "traffic",
-        "sample",
-        "--model",
-        &p("dm"),
-        "--n",
-        "12",
-        "--sampler",
-        "ddim",
-        "--steps",
-        "5",
-        "--seed",
-        "4",
-        "--out",
-        &p("g2.parquet"),
-        "--json",
-    ]));
-    let e2 = ok_json(&seaway(&[
-        "traffic",
-        "eval",
-        "--real",
-        &p("dm/heldout.parquet"),
-        "--generated",
-        &p("g.parquet"),
-        &p("g2.parquet"),
-        "--train",
-        &p("dm/train.parquet"),
-        "--json",
-    ]));
+    sample("4", "g2.parquet");
+    let e2 = eval(&["g.parquet", "g2.parquet"]);
     assert_eq!(e2["samples"], 2);
     for src in ["generated", "random_walk", "replay"] {
         let (m, sd) = (
