@@ -679,13 +679,33 @@ fn held_out_traffic(s: Scenario) -> Scenario {
 }
 
 /// A trained run's greedy policy on `seeds` of held-out traffic.
+/// The result is kept in `evaluation.json` beside the run, keyed by the seeds and the
+/// checkpoint it judged, so a rerun (or the main process after a worker) reads it back.
 fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
+    let checkpoint = std::fs::read_to_string(dir.join("checkpoint")).unwrap_or_default();
+    let key = json!({"seeds": seeds, "checkpoint": checkpoint.trim()});
+    let cache = dir.join("evaluation.json");
+    if let Some(v) = std::fs::read_to_string(&cache)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+    {
+        if v.get("key") == Some(&key) {
+            if let Ok(eps) = serde_json::from_value(v["episodes"].clone()) {
+                return Ok(eps);
+            }
+        }
+    }
     let r = load_run(dir)?;
     let mut eval_cfg = r.config.clone();
     eval_cfg.scenario = held_out_traffic(eval_cfg.scenario);
     let world = run_world(&eval_cfg, dir)?;
     let ep = r.config.scenario.curriculum.episodes;
-    Ok(evaluate(&r.agent, world, seeds, ep)?)
+    let eps = evaluate(&r.agent, world, seeds, ep)?;
+    write_atomic(
+        &cache,
+        &serde_json::to_vec(&json!({"key": key, "episodes": eps}))?,
+    )?;
+    Ok(eps)
 }
 
 /// Trains (or resumes, or reuses) one run in `dir`.
@@ -978,7 +998,11 @@ fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
             bar.show(f, &format!("{label} {key}: {msg}"))
         },
     )?;
-    bar.done(&format!("{key} trained"));
+    // The evaluation too, so the main process only reads it back.
+    let seeds: Vec<u64> = (EVAL_SEED0..EVAL_SEED0 + cfg.agents.eval_seeds).collect();
+    bar.show(1.0, &format!("{key}: evaluating on {} seeds", seeds.len()));
+    evaluate_run(&r.dir, &seeds)?;
+    bar.done(&format!("{key} trained and evaluated"));
     Ok(())
 }
 
