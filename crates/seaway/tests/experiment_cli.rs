@@ -98,6 +98,10 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
         out.join("runs/case1/crl-s0.log").exists(),
         "the worker's log"
     );
+    assert!(
+        out.join("runs/case1/ddpg-s0/evaluation.json").exists(),
+        "the worker's evaluation, read back by the report"
+    );
 
     let m = read_json(&out.join("metrics.json"));
     for k in ["fuel", "case1", "ablation", "traffic"] {
