@@ -532,16 +532,45 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
         seed: cfg.seed,
         ..ParamArgs::default()
     };
-    let table = compare_value(&CompareArgs {
-        data: data.clone(),
-        models: f.models.join(","),
-        p: p.clone(),
-        no_tune: !f.tune,
-        repeats: f.repeats,
-        split: f.split,
-        export_split: None,
-        json: true,
-    })?;
+    // One model at a time, each kept in `model-NAME.json`: an interrupted stage resumes at the
+    // model it was fitting (on the full plan one model takes the better part of an hour). Each
+    // model's result depends only on the records, the split and its own seed, so this gives
+    // what one comparison of all of them gives.
+    let mut rows: Vec<Value> = Vec::new();
+    let mut split_info = Value::Null;
+    for (i, name) in f.models.iter().enumerate() {
+        let cache = dir.join(format!("model-{name}.json"));
+        let key = json!({"settings": settings, "model": name});
+        let kept = std::fs::read_to_string(&cache)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+            .filter(|v| v.get("key") == Some(&key));
+        let v = match kept {
+            Some(v) => v,
+            None => {
+                bar.show(
+                    0.02 + 0.06 * i as f64 / f.models.len() as f64,
+                    &format!("fuel models: {name} on {} records", recs.len()),
+                );
+                let table = compare_value(&CompareArgs {
+                    data: data.clone(),
+                    models: name.clone(),
+                    p: p.clone(),
+                    no_tune: !f.tune,
+                    repeats: f.repeats,
+                    split: f.split,
+                    export_split: None,
+                    json: true,
+                })?;
+                let v = json!({"key": key, "rows": table["models"], "split": table["split"]});
+                write_atomic(&cache, &serde_json::to_vec_pretty(&v)?)?;
+                v
+            }
+        };
+        rows.extend(v["rows"].as_array().cloned().unwrap_or_default());
+        split_info = v["split"].clone();
+    }
+    let table = json!({"models": rows, "split": split_info});
     bar.show(0.08, "fuel models: the environment's GBDT");
     let split = split(&recs, f.split, cfg.seed);
     let enc = FeatureEncoder::new(FeatureMode::Paper);

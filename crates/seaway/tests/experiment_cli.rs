@@ -223,6 +223,23 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
         "--jobs 1 and --jobs 2 agree"
     );
 
+    // An interrupted fuel stage resumes model by model: without its result and with one
+    // model's file gone, the rerun refits that model alone and the table is the same.
+    let gbdt_file = out.join("fuel/model-gbdt.json");
+    let gbdt_before = std::fs::read(&gbdt_file).unwrap();
+    std::fs::remove_file(out.join("fuel/result.json")).unwrap();
+    std::fs::remove_file(out.join("fuel/model-rf.json")).unwrap();
+    let o = seaway(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(&gbdt_file).unwrap(), gbdt_before, "gbdt kept");
+    assert!(out.join("fuel/model-rf.json").exists(), "rf fitted again");
+    let m3 = read_json(&out.join("metrics.json"));
+    for k in ["gbdt", "rf"] {
+        for c in ["mae", "rmse", "r2"] {
+            assert_eq!(m3["fuel"][k][c], m["fuel"][k][c], "fuel.{k}.{c}");
+        }
+    }
+
     browser_check(&out);
     let _ = std::fs::remove_dir_all(&d);
 }
