@@ -931,7 +931,11 @@ fn train_in_workers(
             let Some(r) = pending.pop_front() else { break };
             let log = r.dir.with_extension("log");
             std::fs::create_dir_all(log.parent().unwrap_or(out))?;
-            let file = std::fs::File::create(&log)
+            // Appended to: a resumed run's log keeps what came before.
+            let file = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&log)
                 .with_context(|| format!("cannot write {}", log.display()))?;
             let mut cmd = std::process::Command::new(&exe);
             cmd.arg("experiment")
