@@ -143,41 +143,37 @@ pub fn cut_windows(tracks: &[Track], len: usize, stride: usize) -> Vec<Track> {
 
 /// Mean over `tracks` of the distance to the nearest of `train` (equal-length windows).
 pub fn nn_distance_nm(tracks: &[Track], train: &[Track]) -> Option<f64> {
-    use rayon::prelude::*;
-    if tracks.is_empty() || train.is_empty() {
-        return None;
-    }
-    let d: f64 = tracks
-        .par_iter()
-        .map(|t| {
-            train
-                .iter()
-                .filter(|r| r.points.len() >= t.points.len())
-                .map(|r| track_dist(&t.points, &r.points[..t.points.len()]))
-                .fold(f64::INFINITY, f64::min)
-        })
-        .filter(|d| d.is_finite())
-        .sum();
-    Some(d / tracks.len() as f64)
+    let (sum, _) = nearest_sum_nm(tracks, train, false)?;
+    Some(sum / tracks.len() as f64)
 }
 
 /// Mean over `queries` (training windows) of the distance to the nearest of `train` (windows of
 /// the same set) that belongs to another vessel (by MMSI): how far a vessel outside the set
 /// would lie from it, measured on the training set alone. `None` with fewer than two vessels.
 pub fn leave_one_vessel_out_nn_nm(queries: &[Track], train: &[Track]) -> Option<f64> {
+    let (sum, n) = nearest_sum_nm(queries, train, true)?;
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// Sum over `queries` of the distance to the nearest window of `train` at least as long (of
+/// another vessel with `other_vessel`), and how many queries had one.
+fn nearest_sum_nm(queries: &[Track], train: &[Track], other_vessel: bool) -> Option<(f64, usize)> {
     use rayon::prelude::*;
+    if queries.is_empty() || train.is_empty() {
+        return None;
+    }
     let d: Vec<f64> = queries
         .par_iter()
         .map(|t| {
             train
                 .iter()
-                .filter(|r| r.mmsi != t.mmsi && r.points.len() >= t.points.len())
+                .filter(|r| r.points.len() >= t.points.len() && !(other_vessel && r.mmsi == t.mmsi))
                 .map(|r| track_dist(&t.points, &r.points[..t.points.len()]))
                 .fold(f64::INFINITY, f64::min)
         })
         .filter(|d| d.is_finite())
         .collect();
-    (!d.is_empty()).then(|| d.iter().sum::<f64>() / d.len() as f64)
+    Some((d.iter().sum(), d.len()))
 }
 
 /// The measures of `candidate` against `reference`; `train` windows for the nearest-neighbour

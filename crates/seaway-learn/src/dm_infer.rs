@@ -66,7 +66,7 @@ pub struct FrozenDenoiser {
     output: Dense,
 }
 
-/// Trajectories per rayon task: 8 × 72 rows × 64 channels × 4 bytes ≈ 147 KiB per buffer.
+/// Trajectories per rayon task: (8 × 72 + 8) rows × 64 channels × 4 bytes ≈ 146 KiB per buffer.
 const TASK: usize = 8;
 
 /// `dst[r] (+)= Σ_k lhs[r + (k − 1)·d] · W_k` over rows `p..rows − p` of row-major

@@ -164,13 +164,7 @@ pub fn create(
 pub fn extend(dir: &Path, steps: u64) -> Result<DmRunConfig, DmError> {
     let mut cfg = load_config(dir)?;
     let done = match crate::checkpoint::latest(dir)? {
-        Some(ck) => {
-            let sp = ck.join("state.json");
-            let st: DmState =
-                serde_json::from_str(&std::fs::read_to_string(&sp).map_err(|e| ferr(&sp, e))?)
-                    .map_err(|e| ferr(&sp, e))?;
-            st.steps
-        }
+        Some(ck) => read_state(&ck)?.steps,
         None => 0,
     };
     cfg.train_steps = steps.max(done);
@@ -205,15 +199,20 @@ pub fn save(dir: &Path, dm: &Ddpm, st: &DmState) -> Result<(), DmError> {
     })
 }
 
+/// A checkpoint's `state.json`.
+fn read_state(ck: &Path) -> Result<DmState, DmError> {
+    let sp = ck.join("state.json");
+    serde_json::from_str(&std::fs::read_to_string(&sp).map_err(|e| ferr(&sp, e))?)
+        .map_err(|e| ferr(&sp, e))
+}
+
 /// The model of a folder at its latest checkpoint (fresh weights when there is none).
 pub fn load(dir: &Path) -> Result<(DmRunConfig, Ddpm, DmState), DmError> {
     let cfg = load_config(dir)?;
     let mut dm = Ddpm::new(cfg.model.clone(), cfg.norm, cfg.seed);
     let mut st = DmState::default();
     if let Some(ck) = crate::checkpoint::latest(dir)? {
-        let sp = ck.join("state.json");
-        st = serde_json::from_str(&std::fs::read_to_string(&sp).map_err(|e| ferr(&sp, e))?)
-            .map_err(|e| ferr(&sp, e))?;
+        st = read_state(&ck)?;
         let mp = ck.join("model.bpk");
         dm.model = dm
             .model

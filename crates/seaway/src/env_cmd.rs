@@ -81,7 +81,11 @@ pub struct BenchArgs {
 
 /// The scenario's world, with a trained fuel model when one is given.
 pub fn load_world(scenario: &str, fuel_model: Option<&std::path::Path>) -> Result<Arc<World>> {
-    let scn = Scenario::load(scenario)?;
+    world_with(Scenario::load(scenario)?, fuel_model)
+}
+
+/// The world of `scn`, its fuel from a trained model file when one is given.
+fn world_with(scn: Scenario, fuel_model: Option<&std::path::Path>) -> Result<Arc<World>> {
     Ok(match fuel_model {
         Some(p) => {
             let m = seaway_fuel::models::TrainedModel::load(p)
@@ -457,12 +461,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
             Some(m) => World::with_fuel(scn, Box::new(m))?,
             None => World::new(scn)?,
         },
-        (_, Some(p)) => {
-            let m = seaway_fuel::models::TrainedModel::load(p)
-                .with_context(|| format!("loading the fuel model {}", p.display()))?;
-            World::with_fuel(scn, Box::new(m))?
-        }
-        (None, None) => World::new(scn)?,
+        _ => world_with(scn, a.fuel_model.as_deref())?,
     };
     let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);
     let mut env = NavEnv::new(world.clone())?;

@@ -6,7 +6,7 @@
 
 use crate::env_cmd::policy_named;
 use crate::fuel_cmd::{compare_value, matrix, mean_std, targets, CompareArgs, ParamArgs};
-use crate::traffic_cmd::{generate, quality_table};
+use crate::traffic_cmd::{generate, quality_tables};
 use crate::train_cmd::{agent_config, TrainArgs};
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -62,8 +62,12 @@ pub fn resolve_jobs(jobs: usize) -> usize {
     if jobs > 0 {
         jobs
     } else {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
+        cores()
     }
+}
+
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -304,10 +308,7 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
     let fuel = fuel_stage(cfg, &out.join("fuel"), &mut bar)?;
     bar.show(0.10, "traffic diffusion model");
     let traffic = traffic_stage(cfg, &out.join("traffic"), &mut bar)?;
-    let fuel_model = cfg
-        .agents
-        .fuel_model
-        .then(|| out.join("fuel").join("gbdt.json"));
+    let fuel_model = env_fuel_model(cfg, out);
     if jobs > 1 && n_runs > 1 {
         train_in_workers(cfg, out, jobs.min(n_runs), &mut bar)?;
     }
@@ -316,21 +317,18 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
     for case in &cfg.agents.cases {
         let scenario = case_scenario(cfg, out, case)?;
         // The reference policies meet the same held-out traffic as the agents' evaluation.
-        let eval_scenario = held_out_traffic(scenario.clone());
+        let eval_scenario = scenario.clone().held_out_traffic();
         let world = match &fuel_model {
             Some(p) => World::with_fuel(eval_scenario, Box::new(TrainedModel::load(p)?))?,
             None => World::new(eval_scenario)?,
         };
-        let seeds: Vec<u64> = (EVAL_SEED0..EVAL_SEED0 + cfg.agents.eval_seeds).collect();
+        let seeds = eval_seeds(cfg);
         let mut rows: Vec<MethodResult> = Vec::new();
         for name in &cfg.agents.methods {
             let (algo, curriculum, label) = method(name)?;
             let (mut runs, mut curves) = (Vec::new(), Vec::new());
             for &seed in &cfg.agents.seeds {
-                let dir = out
-                    .join("runs")
-                    .join(&scenario.name)
-                    .join(format!("{name}-s{seed}"));
+                let dir = run_dir(out, &scenario.name, name, seed);
                 let frac0 = 0.20 + 0.78 * run_k as f64 / n_runs.max(1) as f64;
                 let span = 0.78 / n_runs.max(1) as f64;
                 let what = format!(
@@ -541,11 +539,7 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
     for (i, name) in f.models.iter().enumerate() {
         let cache = dir.join(format!("model-{name}.json"));
         let key = json!({"settings": settings, "model": name});
-        let kept = std::fs::read_to_string(&cache)
-            .ok()
-            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-            .filter(|v| v.get("key") == Some(&key));
-        let v = match kept {
+        let v = match read_keyed(&cache, &key) {
             Some(v) => v,
             None => {
                 bar.show(
@@ -682,14 +676,14 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
     let (train_t, _) = read_tracks(&dm_dir.join("train.parquet"))?;
     let (held, _) = read_tracks(&dm_dir.join("heldout.parquet"))?;
     let land = Land::embedded().mask(seaway_core::land::DEFAULT_REGION, 0.01);
-    let q = quality_table(
+    let q = quality_tables(
         &held,
-        &gen,
-        dcfg.interval_ms,
+        &[(&gen, dcfg.interval_ms)],
         Some(&train_t),
         Some(&land),
         cfg.seed,
-    )?;
+    )?
+    .remove(0);
     let result = json!({
         "quality": q,
         "train_tracks": dcfg.train_tracks,
@@ -703,8 +697,32 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
 /// Evaluation seeds: traffic realisations that training never met.
 pub const EVAL_SEED0: u64 = seaway_sim::scenario::HELD_OUT_SEED0;
 
-fn held_out_traffic(s: Scenario) -> Scenario {
-    s.held_out_traffic()
+/// A kept result file (`{"key": …, …}`) when it was written for `key`; anything else (missing,
+/// unreadable, another key) means the work is to be done again.
+fn read_keyed(path: &Path, key: &Value) -> Option<Value> {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .filter(|v| v.get("key") == Some(key))
+}
+
+/// The plan's evaluation seeds: `eval_seeds` from [`EVAL_SEED0`].
+fn eval_seeds(cfg: &ExperimentConfig) -> Vec<u64> {
+    (EVAL_SEED0..EVAL_SEED0 + cfg.agents.eval_seeds).collect()
+}
+
+/// The trained GBDT the environment calls, when the plan asks for it.
+fn env_fuel_model(cfg: &ExperimentConfig, out: &Path) -> Option<PathBuf> {
+    cfg.agents
+        .fuel_model
+        .then(|| out.join("fuel").join("gbdt.json"))
+}
+
+/// `runs/<scenario>/<method>-s<seed>`: where one training run lives.
+fn run_dir(out: &Path, scenario: &str, method: &str, seed: u64) -> PathBuf {
+    out.join("runs")
+        .join(scenario)
+        .join(format!("{method}-s{seed}"))
 }
 
 /// A trained run's greedy policy on `seeds` of held-out traffic.
@@ -714,19 +732,14 @@ fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
     let checkpoint = std::fs::read_to_string(dir.join("checkpoint")).unwrap_or_default();
     let key = json!({"seeds": seeds, "checkpoint": checkpoint.trim()});
     let cache = dir.join("evaluation.json");
-    if let Some(v) = std::fs::read_to_string(&cache)
-        .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-    {
-        if v.get("key") == Some(&key) {
-            if let Ok(eps) = serde_json::from_value(v["episodes"].clone()) {
-                return Ok(eps);
-            }
+    if let Some(v) = read_keyed(&cache, &key) {
+        if let Ok(eps) = serde_json::from_value(v["episodes"].clone()) {
+            return Ok(eps);
         }
     }
     let r = load_run(dir)?;
     let mut eval_cfg = r.config.clone();
-    eval_cfg.scenario = held_out_traffic(eval_cfg.scenario);
+    eval_cfg.scenario = eval_cfg.scenario.held_out_traffic();
     let world = run_world(&eval_cfg, dir)?;
     let ep = r.config.scenario.curriculum.episodes;
     let eps = evaluate(&r.agent, world, seeds, ep)?;
@@ -893,7 +906,7 @@ fn planned_runs(cfg: &ExperimentConfig, out: &Path) -> Result<Vec<PlannedRun>> {
                     case: case.clone(),
                     method: m.clone(),
                     seed,
-                    dir: out.join("runs").join(&name).join(format!("{m}-s{seed}")),
+                    dir: run_dir(out, &name, m, seed),
                 });
             }
         }
@@ -921,14 +934,19 @@ fn train_in_workers(
     let plan = out.join("config.json");
     let runs = planned_runs(cfg, out)?;
     let total = (runs.len() as u64 * cfg.agents.episodes).max(1);
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let threads = (cores / jobs).max(1).to_string();
-    let mut pending: std::collections::VecDeque<&PlannedRun> = runs.iter().collect();
-    let mut running: Vec<(&PlannedRun, std::process::Child, PathBuf)> = Vec::new();
+    let threads = (cores() / jobs).max(1).to_string();
+    let mut pending: std::collections::VecDeque<usize> = (0..runs.len()).collect();
+    let mut running: Vec<(usize, std::process::Child, PathBuf)> = Vec::new();
     let mut failed: Option<(String, PathBuf, std::process::ExitStatus)> = None;
+    // Finished episodes per run, counted once, then again only while a worker writes them.
+    let mut done: Vec<u64> = runs
+        .iter()
+        .map(|r| episodes_done(&r.dir).min(cfg.agents.episodes))
+        .collect();
     loop {
         while failed.is_none() && running.len() < jobs {
-            let Some(r) = pending.pop_front() else { break };
+            let Some(k) = pending.pop_front() else { break };
+            let r = &runs[k];
             let log = r.dir.with_extension("log");
             std::fs::create_dir_all(log.parent().unwrap_or(out))?;
             // Appended to: a resumed run's log keeps what came before.
@@ -954,28 +972,28 @@ fn train_in_workers(
             let child = cmd
                 .spawn()
                 .with_context(|| format!("cannot start a worker for {}", r.key()))?;
-            running.push((r, child, log));
+            running.push((k, child, log));
         }
         if running.is_empty() {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(500));
         let mut still = Vec::new();
-        for (r, mut child, log) in running {
-            match child.try_wait()? {
-                None => still.push((r, child, log)),
+        for (k, mut child, log) in running {
+            let status = child.try_wait()?;
+            // Counted after the check, so a run's last count follows its last episode.
+            done[k] = episodes_done(&runs[k].dir).min(cfg.agents.episodes);
+            match status {
+                None => still.push((k, child, log)),
                 Some(st) if st.success() => {}
-                Some(st) => failed = failed.or(Some((r.key(), log, st))),
+                Some(st) => failed = failed.or(Some((runs[k].key(), log, st))),
             }
         }
         running = still;
-        let done: u64 = runs
-            .iter()
-            .map(|r| episodes_done(&r.dir).min(cfg.agents.episodes))
-            .sum();
-        let names: Vec<String> = running.iter().map(|(r, ..)| r.key()).collect();
+        let episodes: u64 = done.iter().sum();
+        let names: Vec<String> = running.iter().map(|(k, ..)| runs[*k].key()).collect();
         bar.show(
-            0.20 + 0.78 * done as f64 / total as f64,
+            0.20 + 0.78 * episodes as f64 / total as f64,
             &format!(
                 "training {} runs, {jobs} at a time; {} waiting; now {}",
                 runs.len(),
@@ -1005,10 +1023,7 @@ fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
         .with_context(|| format!("--worker: `{key}` is not a run of the plan"))?;
     let (algo, curriculum, label) = method(&r.method)?;
     let scenario = case_scenario(cfg, out, &r.case)?;
-    let fuel_model = cfg
-        .agents
-        .fuel_model
-        .then(|| out.join("fuel").join("gbdt.json"));
+    let fuel_model = env_fuel_model(cfg, out);
     let mut bar = Overall::new();
     // A worker whose experiment process is gone stops (checkpoints are atomic, so a rerun
     // resumes it) rather than train on beside a rerun's own worker.
@@ -1032,7 +1047,7 @@ fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
         },
     )?;
     // The evaluation too, so the main process only reads it back.
-    let seeds: Vec<u64> = (EVAL_SEED0..EVAL_SEED0 + cfg.agents.eval_seeds).collect();
+    let seeds = eval_seeds(cfg);
     bar.show(1.0, &format!("{key}: evaluating on {} seeds", seeds.len()));
     evaluate_run(&r.dir, &seeds)?;
     bar.done(&format!("{key} trained and evaluated"));

@@ -411,24 +411,14 @@ fn eval(a: EvalArgs) -> Result<()> {
         Some(p) => Some(read_tracks(p)?.0),
         None => None,
     };
-    let tables = gens
+    let sets: Vec<(&[Track], i64)> = gens
         .iter()
-        .enumerate()
-        .map(|(i, (gen, gmeta))| {
-            let interval_ms = gmeta
-                .interval_s
-                .map(|s| (s * 1000.0) as i64)
-                .unwrap_or(60_000);
-            quality_table(
-                &real,
-                gen,
-                interval_ms,
-                train.as_deref(),
-                land.as_ref(),
-                a.seed + i as u64,
-            )
+        .map(|(gen, gmeta)| {
+            let interval_ms = gmeta.interval_s.map(|s| (s * 1000.0) as i64);
+            (gen.as_slice(), interval_ms.unwrap_or(60_000))
         })
-        .collect::<Result<Vec<_>>>()?;
+        .collect();
+    let tables = quality_tables(&real, &sets, train.as_deref(), land.as_ref(), a.seed)?;
     let out = mean_table(&tables);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -506,60 +496,68 @@ fn mean_table(
     out
 }
 
-/// The quality measures of `gen` against `real` (in windows of the generated length), and with
-/// training tracks the random-walk and replay baselines and the held-out NN distance: the
-/// object `traffic eval --json` prints.
-pub fn quality_table(
+/// The quality measures of each generated set (tracks, interval) against `real` (in windows of
+/// the generated length), and with training tracks the random-walk and replay baselines (seeds
+/// `seed`, `seed + 1`, … one per set) and the held-out and leave-one-vessel-out NN distances,
+/// which depend on the window length only and are measured once per length: the objects
+/// `traffic eval --json` prints (one per set, before [`mean_table`]).
+pub fn quality_tables(
     real: &[Track],
-    gen: &[Track],
-    interval_ms: i64,
+    gens: &[(&[Track], i64)],
     train: Option<&[Track]>,
     land: Option<&seaway_core::land::LandMask>,
     seed: u64,
-) -> Result<serde_json::Map<String, serde_json::Value>> {
-    let len = gen.iter().map(|t| t.points.len()).max().unwrap_or(2);
-    // Judge real tracks in windows of the generated length, so step and turn statistics
-    // compare like with like.
-    let real_w = cut_windows(real, len, len);
-    let real_ref = if real_w.is_empty() {
-        real.to_vec()
-    } else {
-        real_w
-    };
-    let train_w = train
-        .map(|t| cut_windows(t, len, (len / 8).max(1)))
-        .unwrap_or_default();
-    let mut out = serde_json::Map::new();
-    out.insert(
-        "generated".into(),
-        serde_json::to_value(assess(&real_ref, gen, &train_w, land))?,
-    );
-    if let Some(tr) = train {
-        let rw = random_walk(tr, gen.len(), len, interval_ms, seed);
+) -> Result<Vec<serde_json::Map<String, serde_json::Value>>> {
+    use serde_json::Value;
+    // Per window length: the real windows, the training windows, and the two NN references.
+    let mut refs: std::collections::BTreeMap<usize, (Vec<Track>, Vec<Track>, Value, Value)> =
+        Default::default();
+    let mut tables = Vec::new();
+    for (i, &(gen, interval_ms)) in gens.iter().enumerate() {
+        let len = gen.iter().map(|t| t.points.len()).max().unwrap_or(2);
+        let (real_ref, train_w, heldout_nn, lovo_nn) = refs.entry(len).or_insert_with(|| {
+            // Judge real tracks in windows of the generated length, so step and turn
+            // statistics compare like with like.
+            let real_w = cut_windows(real, len, len);
+            let real_ref = if real_w.is_empty() {
+                real.to_vec()
+            } else {
+                real_w
+            };
+            let train_w = train
+                .map(|t| cut_windows(t, len, (len / 8).max(1)))
+                .unwrap_or_default();
+            let heldout = nn_distance_nm(&real_ref, &train_w).into();
+            // The same novelty measured inside the training set (each training vessel's
+            // windows against the other vessels'): a reference that does not hang on one split.
+            let lovo = train
+                .and_then(|t| leave_one_vessel_out_nn_nm(&cut_windows(t, len, len), &train_w))
+                .into();
+            (real_ref, train_w, heldout, lovo)
+        });
+        let seed = seed + i as u64;
+        let mut out = serde_json::Map::new();
         out.insert(
-            "random_walk".into(),
-            serde_json::to_value(assess(&real_ref, &rw, &train_w, land))?,
+            "generated".into(),
+            serde_json::to_value(assess(real_ref, gen, train_w, land))?,
         );
-        let rp = replay(&train_w, gen.len(), seed);
-        out.insert(
-            "replay".into(),
-            serde_json::to_value(assess(&real_ref, &rp, &train_w, land))?,
-        );
-        out.insert(
-            "heldout_nn_dist_nm".into(),
-            serde_json::to_value(nn_distance_nm(&real_ref, &train_w))?,
-        );
-        // The same novelty measured inside the training set (each training vessel's windows
-        // against the other vessels'): a second reference that does not hang on one split.
-        out.insert(
-            "train_lovo_nn_dist_nm".into(),
-            serde_json::to_value(leave_one_vessel_out_nn_nm(
-                &cut_windows(tr, len, len),
-                &train_w,
-            ))?,
-        );
+        if let Some(tr) = train {
+            let rw = random_walk(tr, gen.len(), len, interval_ms, seed);
+            out.insert(
+                "random_walk".into(),
+                serde_json::to_value(assess(real_ref, &rw, train_w, land))?,
+            );
+            let rp = replay(train_w, gen.len(), seed);
+            out.insert(
+                "replay".into(),
+                serde_json::to_value(assess(real_ref, &rp, train_w, land))?,
+            );
+            out.insert("heldout_nn_dist_nm".into(), heldout_nn.clone());
+            out.insert("train_lovo_nn_dist_nm".into(), lovo_nn.clone());
+        }
+        out.insert("len".into(), len.into());
+        out.insert("real_windows".into(), real_ref.len().into());
+        tables.push(out);
     }
-    out.insert("len".into(), len.into());
-    out.insert("real_windows".into(), real_ref.len().into());
-    Ok(out)
+    Ok(tables)
 }
