@@ -3,7 +3,8 @@
 //! Required columns: `vessel_id`, `timestamp` (ISO 8601, UTC), `lat`, `lon`, `distance_nm`,
 //! `sog_kn`, `loa_m`, `beam_m`, `gt`, `ship_type`, `fcr_mt_per_h`. Optional: `stw_kn`,
 //! `current_kn` (current along track; SOG − STW when absent), `mode` (`sea`, `port`, `anchor`),
-//! `wave_height_m`, `fouling_pct`, and the four fuels `hfo_t`, `lsfo_t`, `do_t`, `lsgo_t`
+//! `wave_height_m`, `fouling_pct`, `load_frac` (cargo carried as a fraction of capacity, 0 in
+//! ballast), and the four fuels `hfo_t`, `lsfo_t`, `do_t`, `lsgo_t`
 //! (tonnes in the record's hour; their sum is `fcr_mt_per_h`).
 
 use crate::ship::FuelShipType;
@@ -57,6 +58,8 @@ pub struct Record {
     pub mode: Option<Mode>,
     pub wave_height_m: Option<f64>,
     pub fouling_pct: Option<f64>,
+    /// Cargo carried as a fraction of capacity (0: in ballast, 1: fully laden).
+    pub load_frac: Option<f64>,
     pub hfo_t: Option<f64>,
     pub lsfo_t: Option<f64>,
     pub do_t: Option<f64>,
@@ -89,7 +92,7 @@ impl Record {
     }
 }
 
-pub const COLUMNS: [&str; 21] = [
+pub const COLUMNS: [&str; 22] = [
     "vessel_id",
     "timestamp",
     "lat",
@@ -105,6 +108,7 @@ pub const COLUMNS: [&str; 21] = [
     "mode",
     "wave_height_m",
     "fouling_pct",
+    "load_frac",
     "hfo_t",
     "lsfo_t",
     "do_t",
@@ -185,6 +189,7 @@ pub fn write_records(path: &Path, records: &[Record]) -> Result<(), RecordsError
                 r.mode.map(|m| m.name().to_string()).unwrap_or_default(),
                 opt(r.wave_height_m),
                 opt(r.fouling_pct),
+                opt(r.load_frac),
                 opt(r.hfo_t),
                 opt(r.lsfo_t),
                 opt(r.do_t),
@@ -339,11 +344,12 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
             mode,
             wave_height_m: onum(13)?,
             fouling_pct: onum(14)?,
-            hfo_t: onum(15)?,
-            lsfo_t: onum(16)?,
-            do_t: onum(17)?,
-            lsgo_t: onum(18)?,
-            fcr_mt_per_h: num(19)?,
+            load_frac: onum(15)?,
+            hfo_t: onum(16)?,
+            lsfo_t: onum(17)?,
+            do_t: onum(18)?,
+            lsgo_t: onum(19)?,
+            fcr_mt_per_h: num(20)?,
         };
         if !(-90.0..=90.0).contains(&r.lat_deg) {
             return Err(bad(
@@ -357,8 +363,13 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
                 format!("longitude {} is outside [-180, 180]", r.lon_deg),
             ));
         }
+        if let Some(l) = r.load_frac {
+            if !(0.0..=1.0).contains(&l) {
+                return Err(bad(15, format!("load fraction {l} is outside [0, 1]")));
+            }
+        }
         if r.fcr_mt_per_h < 0.0 {
-            return Err(bad(19, format!("negative fuel rate {}", r.fcr_mt_per_h)));
+            return Err(bad(20, format!("negative fuel rate {}", r.fcr_mt_per_h)));
         }
         out.push(r);
     }

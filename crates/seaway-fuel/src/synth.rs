@@ -14,6 +14,10 @@
 //!   35° N, the Southern Ocean's westerlies south of 35° S), wandering hour to hour;
 //! - currents: a wandering along-track component, so SOG differs from STW;
 //! - hull fouling: added resistance growing month by month until a cleaning;
+//! - loading: tankers, bulk and gas carriers sail laden one way and in ballast back (at about
+//!   half the laden displacement), liners carry a part load that changes leg by leg; power at a
+//!   given speed goes with displacement^(2/3) (admiralty), and none of the paper's 86 features
+//!   sees it, as in real noon reports without the draught;
 //! - port and anchor hours burn auxiliary fuel only; the four fuels are split as operated
 //!   (HFO with a scrubber or LSFO on the main engine, DO at sea and LSGO in port on the
 //!   auxiliaries); readings carry measurement noise.
@@ -129,6 +133,91 @@ struct Vessel {
     fouling_rate: f64,
 }
 
+/// How a type's cargo changes from leg to leg.
+#[derive(Clone, Copy)]
+enum Trade {
+    /// Laden one way, in ballast back (now and then laden again on a triangle trade).
+    Tramp,
+    /// A part load that changes leg by leg.
+    Liner,
+    /// Passengers and vehicles: little change.
+    Passenger,
+}
+
+fn trade(ty: FuelShipType) -> Trade {
+    use FuelShipType::*;
+    match ty {
+        BulkCarrier | OilTanker | ChemicalTanker | GasCarrier | LngCarrier => Trade::Tramp,
+        ContainerShip | GeneralCargo | VehicleCarrier | RoRo | RefrigeratedCargo => Trade::Liner,
+        RoPax | Passenger => Trade::Passenger,
+    }
+}
+
+/// Displacement in ballast (no cargo) over displacement fully laden: lightship plus ballast
+/// water. Tankers and bulk carriers roughly halve (a VLCC: ~340 kt laden, ~160 kt in ballast);
+/// LNG is light cargo; ro-ro and passenger cargo weighs little against the hull.
+fn ballast_displacement_frac(ty: FuelShipType) -> f64 {
+    use FuelShipType::*;
+    match ty {
+        BulkCarrier | OilTanker => 0.5,
+        ChemicalTanker => 0.55,
+        GasCarrier => 0.65,
+        LngCarrier => 0.75,
+        ContainerShip | GeneralCargo | RefrigeratedCargo => 0.6,
+        VehicleCarrier | RoRo => 0.8,
+        RoPax | Passenger => 0.9,
+    }
+}
+
+/// Probability that a tramp ship laden on one leg sails laden on the next (a triangle trade).
+const TRAMP_LADEN_AGAIN: f64 = 0.2;
+/// Cargo fraction of a laden tramp leg, of a liner leg, and of a passenger ship's leg.
+const TRAMP_LADEN: (f64, f64) = (0.85, 1.0);
+const LINER_LOAD: (f64, f64) = (0.3, 1.0);
+const PASSENGER_LOAD: (f64, f64) = (0.6, 1.0);
+
+/// The cargo fraction of the next leg, given the last one.
+fn next_load_frac(ty: FuelShipType, last: f64, rng: &mut StdRng) -> f64 {
+    match trade(ty) {
+        Trade::Tramp => {
+            if last > 0.0 && !rng.random_bool(TRAMP_LADEN_AGAIN) {
+                0.0
+            } else {
+                rng.random_range(TRAMP_LADEN.0..TRAMP_LADEN.1)
+            }
+        }
+        Trade::Liner => rng.random_range(LINER_LOAD.0..LINER_LOAD.1),
+        Trade::Passenger => rng.random_range(PASSENGER_LOAD.0..PASSENGER_LOAD.1),
+    }
+}
+
+/// Power at a given speed relative to full load: (displacement / laden displacement)^(2/3).
+fn displacement_power(ty: FuelShipType, load_frac: f64) -> f64 {
+    let b = ballast_displacement_frac(ty);
+    (b + (1.0 - b) * load_frac).powf(2.0 / 3.0)
+}
+
+/// The mean of [`displacement_power`] over a type's legs, so that the calibration stays on
+/// MRV's medians (which mix laden and ballast legs): midpoint sums over the load ranges and,
+/// for tramps, the laden and ballast shares of the two-state chain (laden 1 / (2 − p)).
+fn mean_displacement_power(ty: FuelShipType) -> f64 {
+    let mean_over = |(lo, hi): (f64, f64)| {
+        const N: usize = 64;
+        (0..N)
+            .map(|i| displacement_power(ty, lo + (hi - lo) * (i as f64 + 0.5) / N as f64))
+            .sum::<f64>()
+            / N as f64
+    };
+    match trade(ty) {
+        Trade::Tramp => {
+            let laden = 1.0 / (2.0 - TRAMP_LADEN_AGAIN);
+            laden * mean_over(TRAMP_LADEN) + (1.0 - laden) * displacement_power(ty, 0.0)
+        }
+        Trade::Liner => mean_over(LINER_LOAD),
+        Trade::Passenger => mean_over(PASSENGER_LOAD),
+    }
+}
+
 /// Generates the fleet's records, vessel by vessel in parallel; same config, same records.
 pub fn generate_fleet(cfg: &FleetConfig) -> Vec<Record> {
     let total: f64 = TYPES.iter().map(|t| f64::from(t.mrv_ships)).sum();
@@ -188,6 +277,9 @@ pub fn generate_vessel(
     let mut months_since_clean = rng.random_range(0.0..24.0);
     let mut hs_noise = 0.0f64;
     let mut current = 0.0f64;
+    // The load on arrival at the first port: a tramp ship has as likely come in laden as not.
+    let mut load_frac = next_load_frac(ty, f64::from(u8::from(rng.random_bool(0.5))), rng);
+    let mean_disp_power = mean_displacement_power(ty);
     // Start part-way through a port stay, so fleets do not all sail at hour 0.
     let mut port_hours_left = rng.random_range(0.0..48.0) as i64;
     while h < hours {
@@ -201,6 +293,7 @@ pub fn generate_vessel(
                 PORTS[port].2,
                 Mode::Port,
                 months_since_clean,
+                load_frac,
                 rng,
             ));
             h += 1;
@@ -229,6 +322,8 @@ pub fn generate_vessel(
         let dest = LatLon::new(PORTS[next].1, PORTS[next].2);
         let leg_nm = here.distance_nm(dest);
         let leg_speed = v.v_ref * (1.0 + 0.07 * n01.sample(rng));
+        load_frac = next_load_frac(ty, load_frac, rng);
+        let disp_power = displacement_power(ty, load_frac) / mean_disp_power;
         let mut done_nm = 0.0;
         let mut leg_hour = 0;
         while done_nm < leg_nm && h < hours {
@@ -253,7 +348,7 @@ pub fn generate_vessel(
             let step_nm = sog.min(leg_nm - done_nm);
             let fouling = months_since_clean * v.fouling_rate / 100.0;
             let added = 0.015 * hs * hs + fouling;
-            let fcr_true = sea_fcr(&v, stw, added);
+            let fcr_true = sea_fcr(&v, stw, added, disp_power);
             let aux = aux_fcr(&v);
             let main = (fcr_true - aux).max(0.0);
             let noise = 1.0 + 0.05 * n01.sample(rng);
@@ -278,6 +373,7 @@ pub fn generate_vessel(
                 mode: Some(Mode::Sea),
                 wave_height_m: Some(hs),
                 fouling_pct: Some(fouling * 100.0),
+                load_frac: Some(load_frac),
                 hfo_t: Some(hfo),
                 lsfo_t: Some(lsfo),
                 do_t: Some(aux * noise),
@@ -308,6 +404,7 @@ pub fn generate_vessel(
                     dest.lon_deg + 0.05,
                     Mode::Anchor,
                     months_since_clean,
+                    load_frac,
                     rng,
                 ));
                 h += 1;
@@ -330,18 +427,21 @@ fn month_of(t: UnixMs) -> u32 {
         .unwrap_or(1)
 }
 
-/// Fuel at sea before noise, t/h.
-fn sea_fcr(v: &Vessel, stw: f64, added: f64) -> f64 {
+/// Fuel at sea before noise, t/h; `disp_power` is the loading's power factor relative to the
+/// type's mean.
+fn sea_fcr(v: &Vessel, stw: f64, added: f64, disp_power: f64) -> f64 {
     let fig = v.fig;
     let at_sea_ref = fig.mrv_fuel_t_per_h_at_sea * (1.0 - fig.mrv_berth_share);
     let scale = (v.gt / fig.gt).powf(2.0 / 3.0);
     let main_ref = at_sea_ref * (1.0 - fig.aux_share) * scale;
     // Engine load relative to MCR: the design speed is 25 % above the operating speed.
     let v_design = v.v_ref * 1.25;
-    let load = ((stw / v_design).powi(3) * (1.0 + added)).min(1.1);
+    let load = ((stw / v_design).powi(3) * (1.0 + added) * disp_power).min(1.1);
     let load_ref = (1.0f64 / 1.25).powi(3) * (1.0 + MEAN_ADDED);
     let sfoc = |l: f64| 1.0 + 0.3 * (l - 0.75).powi(2);
-    let main = main_ref * (stw / v.v_ref).powi(3) * (1.0 + added) / (1.0 + MEAN_ADDED) * sfoc(load)
+    let main = main_ref * (stw / v.v_ref).powi(3) * (1.0 + added) / (1.0 + MEAN_ADDED)
+        * disp_power
+        * sfoc(load)
         / sfoc(load_ref);
     // Machinery regimes: with a shaft generator above 45 % MCR the main engine carries the
     // electrical load at its lower SFOC; below 35 % MCR the exhaust-gas boiler gives too little
@@ -408,6 +508,7 @@ fn idle_record(
     lon: f64,
     mode: Mode,
     months: f64,
+    load_frac: f64,
     rng: &mut StdRng,
 ) -> Record {
     let n = 1.0 + 0.05 * Normal::new(0.0, 1.0).unwrap().sample(rng);
@@ -432,6 +533,7 @@ fn idle_record(
         mode: Some(mode),
         wave_height_m: Some(mean_wave_height_m(month_of(t), lat, lon)),
         fouling_pct: Some(months * v.fouling_rate),
+        load_frac: Some(load_frac),
         hfo_t: Some(0.0),
         lsfo_t: Some(0.0),
         do_t: Some(if mode == Mode::Anchor { fcr } else { 0.0 }),

@@ -502,7 +502,8 @@ fn read_result(dir: &Path) -> Result<Value> {
 /// Table 1 and the environment's fuel model: generated noon reports, every model compared on
 /// the plan's split (every vessel-day on one side), and a GBDT trained on the training split for the environment.
 fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<Value> {
-    let settings = json!({"fuel": cfg.fuel, "seed": cfg.seed, "version": 1});
+    // Version 2: the generator's loading condition (laden and ballast legs).
+    let settings = json!({"fuel": cfg.fuel, "seed": cfg.seed, "version": 2});
     if stage_ready(dir, &settings)? && dir.join("gbdt.json").exists() {
         return read_result(dir);
     }
