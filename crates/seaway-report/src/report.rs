@@ -12,6 +12,8 @@ pub struct Table {
     /// Also the key of this table in `metrics.json`.
     pub id: String,
     pub caption: String,
+    /// Heading of the first column, the row keys (`method` in the experiment's tables).
+    pub row_heading: String,
     /// Column keys (`metrics.json` field names) and their headings.
     pub columns: Vec<(String, String)>,
     /// Row key (`metrics.json` method name) and the cells, one per column.
@@ -62,9 +64,10 @@ impl Report {
                     Block::Table(t) => {
                         let _ = write!(
                             s,
-                            "<table id=\"{}\"><caption>{}</caption><thead><tr><th>method</th>",
+                            "<table id=\"{}\"><caption>{}</caption><thead><tr><th>{}</th>",
                             esc(&t.id),
-                            esc(&t.caption)
+                            esc(&t.caption),
+                            esc(&t.row_heading)
                         );
                         for (_, h) in &t.columns {
                             let _ = write!(s, "<th>{}</th>", esc(h));
@@ -107,7 +110,7 @@ impl Report {
                     }
                     Block::Table(t) => {
                         let _ = writeln!(s, "**{}**\n", t.caption);
-                        s.push_str("| method |");
+                        let _ = write!(s, "| {} |", t.row_heading);
                         for (_, h) in &t.columns {
                             let _ = write!(s, " {h} |");
                         }
@@ -208,6 +211,7 @@ mod tests {
                     Block::Table(Table {
                         id: "case1".into(),
                         caption: "Case 1".into(),
+                        row_heading: "method".into(),
                         columns: vec![("ar".into(), "AR".into()), ("afc".into(), "AFC (t)".into())],
                         rows: vec![
                             ("crl".into(), vec!["1.0 ± 0.1".into(), "2".into()]),

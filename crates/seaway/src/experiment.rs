@@ -1165,6 +1165,8 @@ fn metrics_json(
             "traffic_tracks": {"train": traffic["train_tracks"], "heldout": traffic["heldout_tracks"]},
         }),
     );
+    let findings = crate::paper::findings(&Value::Object(m.clone()));
+    m.insert("paper".into(), findings);
     Value::Object(m)
 }
 
@@ -1206,6 +1208,7 @@ fn value_table<'a>(
     Table {
         id: id.into(),
         caption: caption.into(),
+        row_heading: "method".into(),
         columns: cols
             .iter()
             .map(|c| (c.0.to_string(), c.1.to_string()))
@@ -1407,9 +1410,56 @@ fn build_report(
         title: "Traffic diffusion model".into(),
         blocks: tb,
     });
+    sections.push(paper_section(&metrics["paper"]));
     Report {
         title: cfg.title.clone(),
         sections,
+    }
+}
+
+/// The paper's findings against this run (`metrics.json` key `paper`).
+fn paper_section(p: &Value) -> Section {
+    let yes_no = |v: &Value| match v.as_bool() {
+        Some(true) => "yes",
+        Some(false) => "no",
+        None => "–",
+    };
+    let rows: Vec<(String, Vec<String>)> = p["findings"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|r| {
+            let s = |k: &str| r[k].as_str().unwrap_or("").to_string();
+            (
+                s("id"),
+                vec![
+                    s("finding"),
+                    s("paper"),
+                    s("here"),
+                    yes_no(&r["agrees"]).into(),
+                    yes_no(&r["clear"]).into(),
+                ],
+            )
+        })
+        .collect();
+    Section {
+        title: "Against the paper".into(),
+        blocks: vec![
+            Block::Text(format!(
+                "The findings the paper's text draws from its Tables 1–5, each judged on this run: {} of {} that this run can judge agree. Absolute values do not compare (the paper's environment, reward scale and fuel data are not public), so each finding is an ordering. A voyage fails with a negative AR in the paper and with an arrival rate below one half here. `clear`: the decisive gap exceeds its standard error over the evaluation episodes (episodes of one training seed are not independent, so this is optimistic); the paper had one run per method and no spread.",
+                p["agree"], p["judged"]
+            )),
+            Block::Table(Table {
+                id: "paper".into(),
+                caption: "The paper's findings, judged on this run".into(),
+                row_heading: "id".into(),
+                columns: ["finding", "paper", "here", "agrees", "clear"]
+                    .iter()
+                    .map(|c| (c.to_string(), c.to_string()))
+                    .collect(),
+                rows,
+            }),
+        ],
     }
 }
 

@@ -6,6 +6,7 @@ mod demo;
 mod env_cmd;
 mod experiment;
 mod fuel_cmd;
+mod paper;
 mod traffic_cmd;
 mod train_cmd;
 

@@ -158,6 +158,29 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
             checked += 1;
         }
     }
+    // The paper's findings: each row says what metrics.json's `paper` key says.
+    let findings = m["paper"]["findings"].as_array().expect("paper findings");
+    assert!(findings.len() >= 20);
+    for r in findings {
+        let id = r["id"].as_str().unwrap();
+        let row: std::collections::HashMap<String, String> = html_row(&html, "paper", id)
+            .unwrap_or_else(|| panic!("finding {id}"))
+            .into_iter()
+            .collect();
+        assert_eq!(row["here"], r["here"].as_str().unwrap(), "{id}");
+        let yes_no = match r["agrees"].as_bool() {
+            Some(true) => "yes",
+            Some(false) => "no",
+            None => "–",
+        };
+        assert_eq!(row["agrees"], yes_no, "{id}");
+    }
+    // Case 1 has all four of the paper's methods, so its findings are judged.
+    let safest = findings
+        .iter()
+        .find(|r| r["id"] == "case1.crl_safest")
+        .unwrap();
+    assert!(safest["agrees"].is_boolean(), "{safest}");
     assert!(checked > 50, "{checked} cells checked");
 
     for f in [
