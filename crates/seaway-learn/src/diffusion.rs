@@ -57,6 +57,10 @@ pub struct DmConfig {
     /// course. Model folders written before it read as `false`.
     #[serde(default)]
     pub dilated: bool,
+    /// Decay of an exponential moving average of the weights, kept beside them and used for
+    /// sampling (the DDPM papers' EMA); 0 keeps none. Model folders written before it read as 0.
+    #[serde(default)]
+    pub ema_decay: f64,
 }
 
 impl DmConfig {
@@ -92,6 +96,7 @@ impl Default for DmConfig {
             // the North Sea, step lengths) worse; see the README.
             condition_on_place: false,
             dilated: true,
+            ema_decay: 0.0,
         }
     }
 }
@@ -656,6 +661,11 @@ pub struct Ddpm {
     pub optim: ModuleOptimizer,
     pub device: Device,
     spare: Option<Denoiser>,
+    /// The moving average of the weights (`cfg.ema_decay` > 0), and how many updates it has had.
+    pub ema: Option<Denoiser>,
+    pub ema_updates: u64,
+    /// Sample with the last weights even where a moving average is kept.
+    pub sample_raw_weights: bool,
 }
 
 impl Ddpm {
@@ -672,6 +682,9 @@ impl Ddpm {
             schedule: Schedule::new(&cfg),
             spare: Some(Denoiser::new(&tiny, &device)),
             optim: AdamConfig::new().init(),
+            ema: (cfg.ema_decay > 0.0).then(|| model.clone()),
+            ema_updates: 0,
+            sample_raw_weights: false,
             model,
             norm,
             cfg,
@@ -710,7 +723,28 @@ impl Ddpm {
         let m = std::mem::replace(&mut self.model, s);
         let m = self.optim.step(self.cfg.learning_rate, m, g);
         self.spare = Some(std::mem::replace(&mut self.model, m));
+        if let Some(ema) = self.ema.take() {
+            // The decay warms up (as TensorFlow's ExponentialMovingAverage with num_updates),
+            // so the average is not anchored to the initial weights in a short training.
+            self.ema_updates += 1;
+            let u = self.ema_updates as f64;
+            let decay = self.cfg.ema_decay.min((1.0 + u) / (10.0 + u));
+            self.ema = Some(crate::offpolicy::soft_update(
+                ema,
+                &self.model,
+                (1.0 - decay) as f32,
+            ));
+        }
         lv
+    }
+
+    /// The weights sampling uses: the moving average where one is kept (unless
+    /// `sample_raw_weights`), else the last weights.
+    pub fn sampling_model(&self) -> &Denoiser {
+        match &self.ema {
+            Some(e) if !self.sample_raw_weights => e,
+            _ => &self.model,
+        }
     }
 
     /// `n` normalised trajectories `[n][len][3]`: the ancestral sampler (every step, σ_t² = β_t)
@@ -726,7 +760,7 @@ impl Ddpm {
     ) -> Vec<f32> {
         let cond = self.cfg.conditioned();
         assert!(!cond || places.len() == n, "one place per trajectory");
-        let net = FrozenDenoiser::of(&self.model.valid());
+        let net = FrozenDenoiser::of(&self.sampling_model().valid());
         let pemb = if cond {
             let enc: Vec<f32> = places
                 .iter()

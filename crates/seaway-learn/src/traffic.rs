@@ -191,6 +191,11 @@ pub fn save(dir: &Path, dm: &Ddpm, st: &DmState) -> Result<(), DmError> {
         dm.optim
             .save(tmp.join("optim.bpk"))
             .map_err(|e| ferr(tmp, format!("{e:?}")))?;
+        if let Some(ema) = &dm.ema {
+            ema.clone()
+                .save_file(tmp.join("ema.bpk"))
+                .map_err(|e| ferr(tmp, format!("{e:?}")))?;
+        }
         write_atomic(
             tmp.join("state.json"),
             &serde_json::to_vec_pretty(st).expect("serialises"),
@@ -219,6 +224,19 @@ pub fn load(dir: &Path) -> Result<(DmRunConfig, Ddpm, DmState), DmError> {
             .clone()
             .try_load_file(&mp)
             .map_err(|e| ferr(&mp, format!("{e:?}")))?;
+        // The moving average; a checkpoint from before it was kept starts it at the weights.
+        let ep = ck.join("ema.bpk");
+        if dm.ema.is_some() {
+            dm.ema = Some(if ep.exists() {
+                dm.model
+                    .clone()
+                    .try_load_file(&ep)
+                    .map_err(|e| ferr(&ep, format!("{e:?}")))?
+            } else {
+                dm.model.clone()
+            });
+            dm.ema_updates = st.steps;
+        }
         let op = ck.join("optim.bpk");
         dm.optim = burn::optim::AdamConfig::new()
             .init()

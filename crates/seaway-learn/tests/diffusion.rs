@@ -183,3 +183,37 @@ fn the_velocity_frame_learns_step_lengths_and_headings_by_place() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The moving average of the weights (`ema_decay`) is saved with each checkpoint and restored
+/// with it: a training stopped half-way and resumed ends with the moving average an
+/// uninterrupted one has, and sampling uses it (the last weights sample differently).
+#[test]
+fn the_weights_moving_average_checkpoints_and_resumes_exactly() {
+    let (_one, dir) = alone("seaway-dm-ema");
+    let cfg = DmConfig {
+        ema_decay: 0.99,
+        ..small()
+    };
+    let whole = dir.join("whole");
+    let halves = dir.join("halves");
+    for (d, steps) in [(&whole, 200), (&halves, 100)] {
+        seaway_learn::traffic::create(d, two_clusters(), 60_000, cfg.clone(), steps, 0.0, 3, "t")
+            .unwrap();
+        seaway_learn::traffic::train(d, &mut |_, _, _| {}).unwrap();
+    }
+    seaway_learn::traffic::extend(&halves, 200).unwrap();
+    let st = seaway_learn::traffic::train(&halves, &mut |_, _, _| {}).unwrap();
+    assert_eq!(st.steps, 200);
+    let (_, a, _) = seaway_learn::traffic::load(&whole).unwrap();
+    let (_, mut b, _) = seaway_learn::traffic::load(&halves).unwrap();
+    assert!(a.ema.is_some() && b.ema.is_some());
+    let ema = b.sample(4, &[], Some(10), 1);
+    assert_eq!(a.sample(4, &[], Some(10), 1), ema);
+    b.sample_raw_weights = true;
+    assert_ne!(
+        b.sample(4, &[], Some(10), 1),
+        ema,
+        "sampling uses the average"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -663,6 +663,7 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
         cfg.seed,
         None,
         None,
+        false,
     )?;
     let (gen, dcfg) = (g.tracks, g.cfg);
     write_tracks(

@@ -64,6 +64,10 @@ pub struct TrainArgs {
     /// motion can follow the place's lanes; sampling then draws the place first.
     #[arg(long)]
     pub place: bool,
+    /// Keep an exponential moving average of the weights with this decay and sample with it
+    /// (0: none).
+    #[arg(long, default_value_t = 0.0)]
+    pub ema_decay: f64,
     #[arg(long)]
     pub json: bool,
 }
@@ -89,6 +93,10 @@ pub struct SampleArgs {
     /// placed again elsewhere. Default: the embedded Natural Earth land of the default region.
     #[arg(long)]
     pub land: Option<PathBuf>,
+    /// Sample with the last training weights, not their moving average (models trained with
+    /// --ema-decay).
+    #[arg(long)]
+    pub raw_weights: bool,
     #[arg(long)]
     pub out: PathBuf,
     #[arg(long)]
@@ -167,6 +175,9 @@ fn train(a: TrainArgs) -> Result<()> {
             if a.batch_size == 0 || a.diffusion_steps == 0 {
                 bail!("--batch-size and --diffusion-steps must be at least 1");
             }
+            if !(0.0..1.0).contains(&a.ema_decay) {
+                bail!("--ema-decay {}: from 0 (none) to below 1", a.ema_decay);
+            }
             if a.schedule != "linear" && a.schedule != "cosine" {
                 bail!("--schedule {}: linear or cosine", a.schedule);
             }
@@ -178,6 +189,7 @@ fn train(a: TrainArgs) -> Result<()> {
                 stride: a.stride.unwrap_or((a.len / 8).max(1)),
                 frame: a.frame.clone(),
                 condition_on_place: a.place,
+                ema_decay: a.ema_decay,
                 ..DmConfig::default()
             };
             seaway_learn::traffic::create(
@@ -261,8 +273,10 @@ pub fn generate(
     seed: u64,
     start: Option<i64>,
     land: Option<&Path>,
+    raw_weights: bool,
 ) -> Result<Generated> {
-    let (cfg, dm, st) = seaway_learn::traffic::load(model)?;
+    let (cfg, mut dm, st) = seaway_learn::traffic::load(model)?;
+    dm.sample_raw_weights = raw_weights;
     if st.steps == 0 {
         bail!(
             "{}: the model has no checkpoint yet (train it first)",
@@ -329,7 +343,15 @@ fn sample(a: SampleArgs) -> Result<()> {
         cfg,
         start_ms: t0,
         sample_s: secs,
-    } = generate(&a.model, a.n, ddim, a.seed, start, a.land.as_deref())?;
+    } = generate(
+        &a.model,
+        a.n,
+        ddim,
+        a.seed,
+        start,
+        a.land.as_deref(),
+        a.raw_weights,
+    )?;
     let mut extra = std::collections::BTreeMap::new();
     extra.insert(
         "seaway.config".into(),
