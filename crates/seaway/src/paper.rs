@@ -65,7 +65,8 @@ const FUEL_MODELS: [&str; 6] = ["svr", "mlp", "et", "lgbm", "rf", "gbdt"];
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Claim {
-    /// `who` has the best `metric` of `among` (`higher`: larger is better).
+    /// `who` has the best `metric` of `among` (`higher`: larger is better; a "worst" claim is
+    /// a best one with `higher` turned round).
     Best {
         metric: &'static str,
         who: &'static str,
@@ -75,12 +76,6 @@ enum Claim {
     BestTwo {
         metric: &'static str,
         who: [&'static str; 2],
-        higher: bool,
-    },
-    /// `who` has the worst `metric`.
-    Worst {
-        metric: &'static str,
-        who: &'static str,
         higher: bool,
     },
     /// `a` does better than `b` on `metric`.
@@ -139,10 +134,10 @@ const FINDINGS: [Finding; 20] = [
         "fuel.svr_worst",
         "fuel",
         "SVR is the least accurate (R²)",
-        Worst {
+        Best {
             metric: "r2",
             who: "svr",
-            higher: true,
+            higher: false,
         },
     ),
     f(
@@ -466,22 +461,6 @@ fn judge<T: Copy>(
                 .collect::<Vec<_>>()
                 .join(", ");
             Some((holds, text, gap(r[1].1, r[2].1)))
-        }
-        Worst {
-            metric,
-            who,
-            higher,
-        } => {
-            let r = ranked(table, metric, higher, get, key);
-            if r.len() < 2 || !r.iter().any(|x| x.0 == who) {
-                return None;
-            }
-            let last = r[r.len() - 1];
-            let holds = last.0 == who;
-            let mine = r.iter().find(|x| x.0 == who)?.1;
-            let other = if holds { r[r.len() - 2] } else { last };
-            let text = format!("{who} {}; {} {}", show(mine), other.0, show(other.1));
-            Some((holds, text, gap(mine, other.1)))
         }
         Beats {
             metric,
