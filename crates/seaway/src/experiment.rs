@@ -1087,6 +1087,21 @@ fn stat(v: &[f64]) -> Value {
     json!({"mean": mean, "sd": sd, "n": v.len()})
 }
 
+/// Training reward early and late: per training seed, the mean return of the first and of the
+/// last quarter of its training episodes, as mean ± sd over seeds (how fast and how far each
+/// method learns; the paper's training-reward figure).
+fn training_quarters(curves: &[Vec<(f64, f64)>]) -> (Value, Value) {
+    let quarter = |cv: &[(f64, f64)], late: bool| {
+        let q = (cv.len() / 4).max(1).min(cv.len());
+        let part = if late { &cv[cv.len() - q..] } else { &cv[..q] };
+        part.iter().map(|p| p.1).sum::<f64>() / part.len() as f64
+    };
+    let kept: Vec<&Vec<(f64, f64)>> = curves.iter().filter(|c| !c.is_empty()).collect();
+    let early: Vec<f64> = kept.iter().map(|c| quarter(c, false)).collect();
+    let late: Vec<f64> = kept.iter().map(|c| quarter(c, true)).collect();
+    (stat(&early), stat(&late))
+}
+
 /// The per-method summary (mean ± sd over every evaluation episode of every training seed).
 fn summarize(eps: &[EpisodeMetrics]) -> Value {
     let f = |g: &dyn Fn(&EpisodeMetrics) -> Option<f64>| {
@@ -1133,7 +1148,13 @@ fn metrics_json(
     for c in cases {
         let mut rows = serde_json::Map::new();
         for r in &c.rows {
-            rows.insert(r.name.clone(), summarize(&r.episodes));
+            let mut v = summarize(&r.episodes);
+            if !r.curves.is_empty() {
+                let (early, late) = training_quarters(&r.curves);
+                v["training_early"] = early;
+                v["training_late"] = late;
+            }
+            rows.insert(r.name.clone(), v);
         }
         let ab: serde_json::Map<String, Value> = ["crl", "crl_wo_cl"]
             .iter()

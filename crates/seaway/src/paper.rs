@@ -87,6 +87,14 @@ enum Claim {
     },
     /// `who` fails the voyage (`false`: completes it).
     Fails { who: &'static str, fails: bool },
+    /// As `Beats`, on a measure the paper shows as a figure, not a table: its text says `a`
+    /// does better.
+    FigureBeats {
+        metric: &'static str,
+        a: &'static str,
+        b: &'static str,
+        figure: &'static str,
+    },
 }
 
 struct Finding {
@@ -109,7 +117,7 @@ const fn f(id: &'static str, table: &'static str, text: &'static str, claim: Cla
 use Claim::*;
 
 /// The findings the paper's text states (sections 4.1–4.5), in its order.
-const FINDINGS: [Finding; 20] = [
+const FINDINGS: [Finding; 23] = [
     f(
         "fuel.gbdt_best",
         "fuel",
@@ -312,6 +320,39 @@ const FINDINGS: [Finding; 20] = [
             higher: false,
         },
     ),
+    f(
+        "training.case1.crl_learns_faster",
+        "case1",
+        "Case 1: CRL's training reward rises faster than CRL w/o CL's (first quarter of training)",
+        FigureBeats {
+            metric: "training_early",
+            a: "crl",
+            b: "crl_wo_cl",
+            figure: "its training-reward figure: CRL rises faster and steadier",
+        },
+    ),
+    f(
+        "training.case2.crl_learns_faster",
+        "case2",
+        "Case 2: CRL's training reward rises faster than CRL w/o CL's (first quarter of training)",
+        FigureBeats {
+            metric: "training_early",
+            a: "crl",
+            b: "crl_wo_cl",
+            figure: "its training-reward figure: CRL rises faster and steadier",
+        },
+    ),
+    f(
+        "training.case3.crl_learns_faster",
+        "case3",
+        "Case 3: CRL's training reward rises faster than CRL w/o CL's (first quarter of training)",
+        FigureBeats {
+            metric: "training_early",
+            a: "crl",
+            b: "crl_wo_cl",
+            figure: "its training-reward figure: CRL rises faster and steadier",
+        },
+    ),
 ];
 
 /// One value with its spread: (mean, standard error); the standard error is `None` where
@@ -480,7 +521,7 @@ fn judge<T: Copy>(
                 gap(x, y),
             ))
         }
-        Fails { .. } => None,
+        Fails { .. } | FigureBeats { .. } => None,
     }
 }
 
@@ -509,6 +550,27 @@ pub fn findings(metrics: &Value) -> Value {
                 });
                 (p, h)
             }
+            FigureBeats {
+                metric,
+                a,
+                b,
+                figure,
+            } => (
+                Some((true, format!("{a} above {b} in {figure}"), None)),
+                judge(
+                    fnd.table,
+                    Beats {
+                        metric,
+                        a,
+                        b,
+                        higher: true,
+                    },
+                    &|t, w, m| run_value(metrics, t, w, m),
+                    |v| v.0,
+                    fmt_val,
+                    clear,
+                ),
+            ),
             c => (
                 judge(fnd.table, c, &paper_value, |x| x, fmt, |_, _| None),
                 judge(
@@ -586,6 +648,9 @@ mod tests {
                 "crl_wo_cl".into(),
                 row(wo.1, wo.2, wo.3, if wo.1 < 0.0 { 0.0 } else { 1.0 }),
             );
+            // The training-reward figure: CRL above CRL w/o CL early in training.
+            c["crl"]["training_early"] = stat(-50.0, 20.0, 3);
+            c["crl_wo_cl"]["training_early"] = stat(-400.0, 100.0, 3);
             m.insert(case.into(), Value::Object(c));
         }
         let v = findings(&Value::Object(m));

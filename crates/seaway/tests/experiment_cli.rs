@@ -160,7 +160,12 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     }
     // The paper's findings: each row says what metrics.json's `paper` key says.
     let findings = m["paper"]["findings"].as_array().expect("paper findings");
-    assert!(findings.len() >= 20);
+    assert!(findings.len() >= 23);
+    assert!(m["case1"]["crl"]["training_early"]["mean"].is_number());
+    assert!(
+        m["case1"]["planner"]["training_early"].is_null(),
+        "no training"
+    );
     for r in findings {
         let id = r["id"].as_str().unwrap();
         let row: std::collections::HashMap<String, String> = html_row(&html, "paper", id)
