@@ -159,15 +159,19 @@ impl Default for ExperimentConfig {
 
 impl Default for FuelPlan {
     fn default() -> Self {
+        // A year of a hundred ships (876,000 hourly records) and three draws of the split for
+        // the spread. On the 300 × 730-day fleet of `fuel synth`'s defaults (5.26 M records),
+        // generating it and comparing the SVR alone took 19 min of 2 cores, and the tree
+        // models' fits (four tuned settings each) grow with the rows.
         Self {
-            vessels: 300,
-            days: 730.0,
+            vessels: 100,
+            days: 365.0,
             models: ["svr", "mlp", "et", "lgbm", "rf", "gbdt"]
                 .map(String::from)
                 .to_vec(),
             tune: true,
             split: SplitKind::VesselDay,
-            repeats: 1,
+            repeats: 3,
             trees: 300,
             early_stopping: 20,
             scatter_points: 2000,
