@@ -318,6 +318,7 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
     }
     let mut cases = Vec::new();
     let mut run_k = 0usize;
+    let mut runs_s = 0.0;
     for case in &cfg.agents.cases {
         let scenario = case_scenario(cfg, out, case)?;
         // The reference policies meet the same held-out traffic as the agents' evaluation.
@@ -351,6 +352,7 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
                     &mut |f, msg| bar.show(frac0 + span * f.min(1.0), &format!("{what}: {msg}")),
                 )?;
                 let eps = evaluate_run(&dir, &seeds)?;
+                runs_s += run_wall_s(&dir);
                 runs.push(eps);
                 curves.push(training_curve(&dir.join("episodes.csv"))?);
                 run_k += 1;
@@ -393,7 +395,21 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
         });
     }
     bar.show(0.99, "report");
-    let metrics = metrics_json(cfg, &fuel, &traffic, &cases, t0.elapsed().as_secs_f64());
+    // Each stage's own time, summed over the invocations that did its work.
+    let stage_s = json!({
+        "fuel": fuel["wall_s"],
+        "traffic": traffic["wall_s"],
+        "training_runs": runs_s,
+        "jobs": jobs,
+    });
+    let metrics = metrics_json(
+        cfg,
+        &fuel,
+        &traffic,
+        &cases,
+        t0.elapsed().as_secs_f64(),
+        stage_s,
+    );
     write_atomic(
         out.join("metrics.json"),
         &serde_json::to_vec_pretty(&metrics)?,
@@ -541,6 +557,9 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
     // what one comparison of all of them gives.
     let mut rows: Vec<Value> = Vec::new();
     let mut split_info = Value::Null;
+    // Seconds each model's comparison took when it ran (caches from before they were timed
+    // count 0), then the environment's GBDT: the stage's own time, whatever the interruptions.
+    let mut compare_s = 0.0;
     for (i, name) in f.models.iter().enumerate() {
         let cache = dir.join(format!("model-{name}.json"));
         let key = json!({"settings": settings, "model": name});
@@ -551,6 +570,7 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
                     0.02 + 0.06 * i as f64 / f.models.len() as f64,
                     &format!("fuel models: {name} on {} records", recs.len()),
                 );
+                let started = Instant::now();
                 let table = compare_value(&CompareArgs {
                     data: data.clone(),
                     models: name.clone(),
@@ -561,14 +581,17 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
                     export_split: None,
                     json: true,
                 })?;
-                let v = json!({"key": key, "rows": table["models"], "split": table["split"]});
+                let v = json!({"key": key, "rows": table["models"], "split": table["split"],
+                               "wall_s": started.elapsed().as_secs_f64()});
                 write_atomic(&cache, &serde_json::to_vec_pretty(&v)?)?;
                 v
             }
         };
         rows.extend(v["rows"].as_array().cloned().unwrap_or_default());
         split_info = v["split"].clone();
+        compare_s += v["wall_s"].as_f64().unwrap_or(0.0);
     }
+    let env_started = Instant::now();
     let table = json!({"models": rows, "split": split_info});
     bar.show(0.08, "fuel models: the environment's GBDT");
     let split = split(&recs, f.split, cfg.seed);
@@ -591,6 +614,7 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
         "split": table["split"],
         "env_model": {"test": metrics(&pred, &ty), "rounds": m.rounds},
         "scatter": scatter,
+        "wall_s": compare_s + env_started.elapsed().as_secs_f64(),
     });
     stage_finish(dir, &settings, &result)?;
     Ok(result)
@@ -650,7 +674,7 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
         )?;
     }
     let total = t.steps.max(1) as f64;
-    seaway_learn::traffic::train(&dm_dir, &mut |s, loss, _| {
+    let dm_state = seaway_learn::traffic::train(&dm_dir, &mut |s, loss, _| {
         bar.show(
             0.10 + 0.09 * s as f64 / total,
             &format!(
@@ -660,6 +684,7 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
         )
     })?;
     bar.show(0.19, "traffic diffusion model: sampling and judging");
+    let judged = Instant::now();
     let g = generate(
         &dm_dir,
         t.samples,
@@ -695,6 +720,8 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
         "train_tracks": dcfg.train_tracks,
         "heldout_tracks": dcfg.heldout_tracks,
         "train_windows": dcfg.train_windows,
+        // Training (over every resume) plus sampling and judging.
+        "wall_s": dm_state.wall_s + judged.elapsed().as_secs_f64(),
     });
     stage_finish(dir, &settings, &result)?;
     Ok(result)
@@ -754,6 +781,18 @@ fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
         &serde_json::to_vec(&json!({"key": key, "episodes": eps}))?,
     )?;
     Ok(eps)
+}
+
+/// Seconds a run folder's training took, over every resume (its latest checkpoint's state).
+fn run_wall_s(dir: &Path) -> f64 {
+    let Ok(name) = std::fs::read_to_string(dir.join("checkpoint")) else {
+        return 0.0;
+    };
+    std::fs::read_to_string(dir.join(name.trim()).join("state.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .and_then(|v| v["wall_s"].as_f64())
+        .unwrap_or(0.0)
 }
 
 /// Trains (or resumes, or reuses) one run in `dir`.
@@ -1136,6 +1175,7 @@ fn metrics_json(
     traffic: &Value,
     cases: &[CaseResult],
     wall_s: f64,
+    stage_s: Value,
 ) -> Value {
     let mut m = serde_json::Map::new();
     let mut fm = serde_json::Map::new();
@@ -1184,6 +1224,7 @@ fn metrics_json(
         json!({
             "title": cfg.title,
             "wall_s": wall_s,
+            "stage_wall_s": stage_s,
             "threads": rayon::current_num_threads(),
             "seaway_version": env!("CARGO_PKG_VERSION"),
             "fuel_split": fuel["split"],
@@ -1272,10 +1313,11 @@ fn build_report(
 ) -> Report {
     let mut sections = Vec::new();
     let a = &cfg.agents;
+    let stage = &metrics["meta"]["stage_wall_s"];
     sections.push(Section {
         title: "Set-up".into(),
         blocks: vec![Block::Text(format!(
-            "Agents: {} on {}, {} training episodes each, training seeds {:?}, each greedy policy evaluated on {} traffic realisations that training never met (seeds from 1000000, at ω_f); mean ± sd over all evaluation episodes of all training seeds. Environment fuel model: {}. Traffic: {}. Wall time {:.0} s on {} threads. Every number here is in `metrics.json`; the resolved plan is `config.json`.",
+            "Agents: {} on {}, {} training episodes each, training seeds {:?}, each greedy policy evaluated on {} traffic realisations that training never met (seeds from 1000000, at ω_f); mean ± sd over all evaluation episodes of all training seeds. Environment fuel model: {}. Traffic: {}. This invocation took {:.0} s on {} threads; the stages' own times, over every invocation that did their work: fuel models {:.0} s, diffusion model {:.0} s, training runs {:.0} s in all ({} at a time). Every number here is in `metrics.json`; the resolved plan is `config.json`.",
             a.methods.join(", "),
             a.cases.join(", "),
             a.episodes,
@@ -1288,7 +1330,11 @@ fn build_report(
                 "the embedded traffic".into()
             },
             metrics["meta"]["wall_s"].as_f64().unwrap_or(0.0),
-            metrics["meta"]["threads"]
+            metrics["meta"]["threads"],
+            stage["fuel"].as_f64().unwrap_or(0.0),
+            stage["traffic"].as_f64().unwrap_or(0.0),
+            stage["training_runs"].as_f64().unwrap_or(0.0),
+            stage["jobs"],
         ))],
     });
     // Table 1.
