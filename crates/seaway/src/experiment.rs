@@ -1183,7 +1183,10 @@ fn metrics_json(
         if let Some(n) = r["name"].as_str() {
             fm.insert(
                 n.into(),
-                json!({"mae": r["mae"], "rmse": r["rmse"], "r2": r["r2"], "fit_s": r["fit_s"], "predict_s": r["predict_s"], "setting": r["setting"]}),
+                json!({"mae": r["mae"], "rmse": r["rmse"], "r2": r["r2"],
+                       "mae_std": r["mae_std"], "rmse_std": r["rmse_std"], "r2_std": r["r2_std"],
+                       "n": cfg.fuel.repeats.max(1),
+                       "fit_s": r["fit_s"], "predict_s": r["predict_s"], "setting": r["setting"]}),
             );
         }
     }
@@ -1357,13 +1360,40 @@ fn build_report(
             fuel["split"]["test"],
             if cfg.fuel.tune { "; each model's capacity chosen on the validation split" } else { "" }
         )),
-        Block::Table(value_table(
-            "fuel",
-            "Table 1: fuel consumption models on the test split",
-            &fuel_cols,
-            fm.iter().map(|(k, v)| (k.clone(), v)),
-            fmt_num,
-        )),
+        Block::Table(Table {
+            id: "fuel".into(),
+            caption: if cfg.fuel.repeats > 1 {
+                format!(
+                    "Table 1: fuel consumption models on the test split (mean ± sd over {} splits)",
+                    cfg.fuel.repeats
+                )
+            } else {
+                "Table 1: fuel consumption models on the test split".into()
+            },
+            row_heading: "method".into(),
+            columns: fuel_cols
+                .iter()
+                .map(|c| (c.0.to_string(), c.1.to_string()))
+                .collect(),
+            rows: fm
+                .iter()
+                .map(|(k, v)| {
+                    let cells = fuel_cols
+                        .iter()
+                        .map(|&(col, _, p)| {
+                            let sd = &v[format!("{col}_std")];
+                            match (v[col].as_f64(), sd.as_f64()) {
+                                (Some(m), Some(s)) if cfg.fuel.repeats > 1 => {
+                                    format!("{m:.p$} ± {s:.p$}")
+                                }
+                                _ => fmt_num(&v[col], p),
+                            }
+                        })
+                        .collect();
+                    (k.clone(), cells)
+                })
+                .collect(),
+        }),
     ];
     let mut sc = Figure::new(
         "fuel-scatter",

@@ -389,7 +389,13 @@ fn paper_value(table: &str, who: &str, metric: &str) -> Option<f64> {
 fn run_value(m: &Value, table: &str, who: &str, metric: &str) -> Option<Val> {
     let v = &m[table][who][metric];
     if let Some(x) = v.as_f64() {
-        return Some((x, None));
+        // Table 1's rows: a mean over `n` splits with its sd beside it as `METRIC_std`.
+        let row = &m[table][who];
+        let se = match (row[format!("{metric}_std")].as_f64(), row["n"].as_u64()) {
+            (Some(sd), Some(n)) if n > 1 => Some(sd / (n as f64).sqrt()),
+            _ => None,
+        };
+        return Some((x, se));
     }
     let mean = v["mean"].as_f64()?;
     let se = match (v["sd"].as_f64(), v["n"].as_u64()) {
@@ -674,7 +680,16 @@ mod tests {
         let best = get(&v, "fuel.gbdt_best");
         assert_eq!(best["agrees"], false);
         assert_eq!(best["here"], "rf 0.9800; gbdt 0.9700");
-        assert!(best["clear"].is_null(), "fuel rows carry no spread");
+        assert!(best["clear"].is_null(), "these fuel rows carry no spread");
+        // With the sd over three splits, the gap (0.01) is set against its standard error.
+        let spread = json!({"fuel": {"gbdt": {"r2": 0.97, "r2_std": 0.001, "n": 3},
+                                      "rf": {"r2": 0.98, "r2_std": 0.001, "n": 3}}});
+        let b = findings(&spread);
+        assert_eq!(get(&b, "fuel.gbdt_best")["clear"], true);
+        assert_eq!(
+            get(&b, "fuel.gbdt_best")["here"],
+            "rf 0.9800 (se 0.0005774); gbdt 0.9700 (se 0.0005774)"
+        );
         assert_eq!(get(&v, "fuel.gbdt_rf_best_two")["agrees"], false);
         assert_eq!(get(&v, "fuel.svr_worst")["agrees"], true);
         // CRL's ASS 1.0 against 1.04: lowest, but within the standard error (0.045).
