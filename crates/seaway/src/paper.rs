@@ -388,17 +388,16 @@ fn paper_value(table: &str, who: &str, metric: &str) -> Option<f64> {
 /// This run's value of `metric` for `who` in `table` of metrics.json.
 fn run_value(m: &Value, table: &str, who: &str, metric: &str) -> Option<Val> {
     let v = &m[table][who][metric];
-    if let Some(x) = v.as_f64() {
-        // Table 1's rows: a mean over `n` splits with its sd beside it as `METRIC_std`.
-        let row = &m[table][who];
-        let se = match (row[format!("{metric}_std")].as_f64(), row["n"].as_u64()) {
-            (Some(sd), Some(n)) if n > 1 => Some(sd / (n as f64).sqrt()),
-            _ => None,
-        };
-        return Some((x, se));
-    }
-    let mean = v["mean"].as_f64()?;
-    let se = match (v["sd"].as_f64(), v["n"].as_u64()) {
+    // A case table's `{"mean", "sd", "n"}`, or Table 1's mean over `n` splits with its sd
+    // beside it as `METRIC_std`.
+    let (mean, sd, n) = match v.as_f64() {
+        Some(x) => {
+            let row = &m[table][who];
+            (x, row[format!("{metric}_std")].as_f64(), row["n"].as_u64())
+        }
+        None => (v["mean"].as_f64()?, v["sd"].as_f64(), v["n"].as_u64()),
+    };
+    let se = match (sd, n) {
         (Some(sd), Some(n)) if n > 1 => Some(sd / (n as f64).sqrt()),
         _ => None,
     };
