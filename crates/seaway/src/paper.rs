@@ -328,7 +328,7 @@ const FINDINGS: [Finding; 23] = [
             metric: "training_early",
             a: "crl",
             b: "crl_wo_cl",
-            figure: "its training-reward figure: CRL rises faster and steadier",
+            figure: "its training-reward figure: CRL rises faster and steadier than CRL w/o CL",
         },
     ),
     f(
@@ -339,7 +339,7 @@ const FINDINGS: [Finding; 23] = [
             metric: "training_early",
             a: "crl",
             b: "crl_wo_cl",
-            figure: "its training-reward figure: CRL rises faster and steadier",
+            figure: "its training-reward figure: CRL rises faster and steadier than CRL w/o CL",
         },
     ),
     f(
@@ -350,7 +350,7 @@ const FINDINGS: [Finding; 23] = [
             metric: "training_early",
             a: "crl",
             b: "crl_wo_cl",
-            figure: "its training-reward figure: CRL rises faster and steadier",
+            figure: "its training-reward figure: CRL rises faster and steadier than CRL w/o CL",
         },
     ),
 ];
@@ -561,7 +561,7 @@ pub fn findings(metrics: &Value) -> Value {
                 b,
                 figure,
             } => (
-                Some((true, format!("{a} above {b} in {figure}"), None)),
+                Some((true, figure.to_string(), None)),
                 judge(
                     fnd.table,
                     Beats {
