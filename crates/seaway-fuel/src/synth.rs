@@ -541,3 +541,40 @@ fn idle_record(
         fcr_mt_per_h: fcr,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Over many legs a tramp ship sails in ballast on 1 − 1/(2 − p) of them (p: laden again),
+    /// a liner never does, and every type's loading power averages to 1 over its legs, so the
+    /// MRV calibration is kept.
+    #[test]
+    fn loading_follows_the_trade_and_averages_to_one() {
+        let mut rng = StdRng::seed_from_u64(7);
+        for ty in FuelShipType::ALL {
+            let (mut last, mut ballast, mut power) = (1.0, 0usize, 0.0);
+            let legs = 40_000;
+            for _ in 0..legs {
+                last = next_load_frac(ty, last, &mut rng);
+                ballast += usize::from(last == 0.0);
+                power += displacement_power(ty, last) / mean_displacement_power(ty);
+            }
+            let share = ballast as f64 / legs as f64;
+            let want = match trade(ty) {
+                Trade::Tramp => 1.0 - 1.0 / (2.0 - TRAMP_LADEN_AGAIN),
+                _ => 0.0,
+            };
+            assert!((share - want).abs() < 0.01, "{ty:?}: ballast on {share}");
+            let mean = power / legs as f64;
+            assert!(
+                (mean - 1.0).abs() < 0.005,
+                "{ty:?}: mean power factor {mean}"
+            );
+        }
+        // In ballast a bulk carrier needs (0.5)^(2/3) of its laden power at the same speed.
+        let ratio = displacement_power(FuelShipType::BulkCarrier, 0.0)
+            / displacement_power(FuelShipType::BulkCarrier, 1.0);
+        assert!((ratio - 0.5f64.powf(2.0 / 3.0)).abs() < 1e-12);
+    }
+}
