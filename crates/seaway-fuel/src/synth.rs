@@ -154,8 +154,9 @@ fn trade(ty: FuelShipType) -> Trade {
 }
 
 /// Displacement in ballast (no cargo) over displacement fully laden: lightship plus ballast
-/// water. Tankers and bulk carriers roughly halve (a VLCC: ~340 kt laden, ~160 kt in ballast);
-/// LNG is light cargo; ro-ro and passenger cargo weighs little against the hull.
+/// water. Modelling assumptions, not taken from a data set here: tankers and bulk carriers
+/// about halve (their cargo is most of their laden weight); LNG is light cargo; ro-ro and
+/// passenger cargo weighs little against the hull.
 fn ballast_displacement_frac(ty: FuelShipType) -> f64 {
     use FuelShipType::*;
     match ty {

@@ -513,11 +513,22 @@ pub fn save_checkpoint(dir: &Path, agent: &Agent, state: &RunState) -> Result<()
     })
 }
 
-fn load_checkpoint(ck: &Path, agent: &mut Agent) -> Result<RunState, TrainError> {
+/// A checkpoint folder's `state.json`.
+fn read_state(ck: &Path) -> Result<RunState, TrainError> {
     let sp = ck.join("state.json");
-    let st: RunState =
-        serde_json::from_str(&std::fs::read_to_string(&sp).map_err(|e| file_err(&sp, e))?)
-            .map_err(|e| file_err(&sp, e))?;
+    serde_json::from_str(&std::fs::read_to_string(&sp).map_err(|e| file_err(&sp, e))?)
+        .map_err(|e| file_err(&sp, e))
+}
+
+/// The state of a run folder's latest checkpoint (`None` before the first).
+pub fn latest_state(dir: &Path) -> Result<Option<RunState>, TrainError> {
+    latest_checkpoint(dir)?
+        .map(|ck| read_state(&ck))
+        .transpose()
+}
+
+fn load_checkpoint(ck: &Path, agent: &mut Agent) -> Result<RunState, TrainError> {
+    let st = read_state(ck)?;
     agent.load(ck)?;
     agent.import_state(&st);
     Ok(st)

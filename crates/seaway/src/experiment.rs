@@ -785,14 +785,10 @@ fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
 
 /// Seconds a run folder's training took, over every resume (its latest checkpoint's state).
 fn run_wall_s(dir: &Path) -> f64 {
-    let Ok(name) = std::fs::read_to_string(dir.join("checkpoint")) else {
-        return 0.0;
-    };
-    std::fs::read_to_string(dir.join(name.trim()).join("state.json"))
+    seaway_learn::train::latest_state(dir)
         .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-        .and_then(|v| v["wall_s"].as_f64())
-        .unwrap_or(0.0)
+        .flatten()
+        .map_or(0.0, |s| s.wall_s)
 }
 
 /// Trains (or resumes, or reuses) one run in `dir`.
@@ -1267,13 +1263,13 @@ const CASE_COLUMNS: [(&str, &str, usize); 8] = [
 ];
 
 /// A table whose rows are `metrics.json` objects and whose columns are (key, heading,
-/// decimals), each cell formatted by `cell`.
+/// decimals), each cell formatted by `cell(row, key, decimals)`.
 fn value_table<'a>(
     id: &str,
     caption: &str,
     cols: &[(&str, &str, usize)],
     rows: impl Iterator<Item = (String, &'a Value)>,
-    cell: fn(&Value, usize) -> String,
+    cell: fn(&Value, &str, usize) -> String,
 ) -> Table {
     Table {
         id: id.into(),
@@ -1284,8 +1280,34 @@ fn value_table<'a>(
             .map(|c| (c.0.to_string(), c.1.to_string()))
             .collect(),
         rows: rows
-            .map(|(k, v)| (k, cols.iter().map(|c| cell(&v[c.0], c.2)).collect()))
+            .map(|(k, v)| (k, cols.iter().map(|c| cell(v, c.0, c.2)).collect()))
             .collect(),
+    }
+}
+
+/// A case-table cell: the `{"mean", "sd"}` at `col`.
+fn stat_cell(row: &Value, col: &str, p: usize) -> String {
+    fmt_stat(&row[col], p)
+}
+
+/// A number at `col`; "mean ± sd" where the row holds a mean over `n` > 1 splits with its sd
+/// as `COL_std` (Table 1).
+fn num_cell(row: &Value, col: &str, p: usize) -> String {
+    match (row[col].as_f64(), row[format!("{col}_std")].as_f64()) {
+        (Some(m), Some(s)) if row["n"].as_u64().is_some_and(|n| n > 1) => {
+            format!("{m:.p$} ± {s:.p$}")
+        }
+        _ => fmt_num(&row[col], p),
+    }
+}
+
+/// Text at `col`, and booleans as yes / no ("–" for null).
+fn text_cell(row: &Value, col: &str, _: usize) -> String {
+    match &row[col] {
+        Value::String(s) => s.clone(),
+        Value::Bool(true) => "yes".into(),
+        Value::Bool(false) => "no".into(),
+        _ => "–".into(),
     }
 }
 
@@ -1302,7 +1324,7 @@ fn case_table(
         order
             .iter()
             .filter_map(|k| rows.get(k).map(|v| (k.clone(), v))),
-        fmt_stat,
+        stat_cell,
     )
 }
 
@@ -1360,9 +1382,9 @@ fn build_report(
             fuel["split"]["test"],
             if cfg.fuel.tune { "; each model's capacity chosen on the validation split" } else { "" }
         )),
-        Block::Table(Table {
-            id: "fuel".into(),
-            caption: if cfg.fuel.repeats > 1 {
+        Block::Table(value_table(
+            "fuel",
+            &if cfg.fuel.repeats > 1 {
                 format!(
                     "Table 1: fuel consumption models on the test split (mean ± sd over {} splits)",
                     cfg.fuel.repeats
@@ -1370,30 +1392,10 @@ fn build_report(
             } else {
                 "Table 1: fuel consumption models on the test split".into()
             },
-            row_heading: "method".into(),
-            columns: fuel_cols
-                .iter()
-                .map(|c| (c.0.to_string(), c.1.to_string()))
-                .collect(),
-            rows: fm
-                .iter()
-                .map(|(k, v)| {
-                    let cells = fuel_cols
-                        .iter()
-                        .map(|&(col, _, p)| {
-                            let sd = &v[format!("{col}_std")];
-                            match (v[col].as_f64(), sd.as_f64()) {
-                                (Some(m), Some(s)) if cfg.fuel.repeats > 1 => {
-                                    format!("{m:.p$} ± {s:.p$}")
-                                }
-                                _ => fmt_num(&v[col], p),
-                            }
-                        })
-                        .collect();
-                    (k.clone(), cells)
-                })
-                .collect(),
-        }),
+            &fuel_cols,
+            fm.iter().map(|(k, v)| (k.clone(), v)),
+            num_cell,
+        )),
     ];
     let mut sc = Figure::new(
         "fuel-scatter",
@@ -1502,7 +1504,7 @@ fn build_report(
                 .iter()
                 .filter(|k| !tm[**k].is_null())
                 .map(|k| (k.to_string(), &tm[*k])),
-            fmt_num,
+            num_cell,
         )),
     ];
     if let Some(f) = traffic_figure(&out.join("traffic")) {
@@ -1521,46 +1523,31 @@ fn build_report(
 
 /// The paper's findings against this run (`metrics.json` key `paper`).
 fn paper_section(p: &Value) -> Section {
-    let yes_no = |v: &Value| match v.as_bool() {
-        Some(true) => "yes",
-        Some(false) => "no",
-        None => "–",
-    };
-    let rows: Vec<(String, Vec<String>)> = p["findings"]
+    let cols: Vec<(&str, &str, usize)> = ["finding", "paper", "here", "agrees", "clear"]
+        .iter()
+        .map(|c| (*c, *c, 0))
+        .collect();
+    let rows = p["findings"]
         .as_array()
         .into_iter()
         .flatten()
-        .map(|r| {
-            let s = |k: &str| r[k].as_str().unwrap_or("").to_string();
-            (
-                s("id"),
-                vec![
-                    s("finding"),
-                    s("paper"),
-                    s("here"),
-                    yes_no(&r["agrees"]).into(),
-                    yes_no(&r["clear"]).into(),
-                ],
-            )
-        })
-        .collect();
+        .map(|r| (r["id"].as_str().unwrap_or("").to_string(), r));
+    let mut table = value_table(
+        "paper",
+        "The paper's findings, judged on this run",
+        &cols,
+        rows,
+        text_cell,
+    );
+    table.row_heading = "id".into();
     Section {
         title: "Against the paper".into(),
         blocks: vec![
             Block::Text(format!(
-                "The findings the paper's text draws from its Tables 1–5, each judged on this run: {} of {} that this run can judge agree. Absolute values do not compare (the paper's environment, reward scale and fuel data are not public), so each finding is an ordering. A voyage fails with a negative AR in the paper and with an arrival rate below one half here. `clear`: the decisive gap exceeds its standard error over the evaluation episodes (episodes of one training seed are not independent, so this is optimistic); the paper had one run per method and no spread.",
+                "The findings the paper's text draws from its Tables 1–5 and its training-reward figure, each judged on this run: {} of {} that this run can judge agree. Absolute values do not compare (the paper's environment, reward scale and fuel data are not public), so each finding is an ordering. A voyage fails with a negative AR in the paper and with an arrival rate below one half here. `clear`: the decisive gap exceeds its standard error over the evaluation episodes (episodes of one training seed are not independent, so this is optimistic); the paper had one run per method and no spread.",
                 p["agree"], p["judged"]
             )),
-            Block::Table(Table {
-                id: "paper".into(),
-                caption: "The paper's findings, judged on this run".into(),
-                row_heading: "id".into(),
-                columns: ["finding", "paper", "here", "agrees", "clear"]
-                    .iter()
-                    .map(|c| (c.to_string(), c.to_string()))
-                    .collect(),
-                rows,
-            }),
+            Block::Table(table),
         ],
     }
 }

@@ -61,8 +61,6 @@ pub const ABLATION_WO_CL: [(&str, f64, f64, f64); 3] = [
 
 /// The methods of the paper's Tables 2–4, among which "best" is judged.
 const PAPER_METHODS: [&str; 4] = ["crl", "cl_abddqn", "cl_a2c", "ddpg"];
-const FUEL_MODELS: [&str; 6] = ["svr", "mlp", "et", "lgbm", "rf", "gbdt"];
-
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Claim {
     /// `who` has the best `metric` of `among` (`higher`: larger is better; a "worst" claim is
@@ -405,11 +403,14 @@ fn run_value(m: &Value, table: &str, who: &str, metric: &str) -> Option<Val> {
 }
 
 /// The candidates a "best" claim ranks: every fuel model, or the paper's four methods.
-fn among(table: &str) -> &'static [&'static str] {
+fn among(table: &str) -> Vec<&'static str> {
     if table == "fuel" {
-        &FUEL_MODELS
+        seaway_fuel::models::ModelKind::ALL
+            .iter()
+            .map(|k| k.name())
+            .collect()
     } else {
-        &PAPER_METHODS
+        PAPER_METHODS.to_vec()
     }
 }
 
@@ -447,8 +448,8 @@ fn ranked<T: Copy>(
     key: fn(T) -> f64,
 ) -> Vec<(&'static str, T)> {
     let mut v: Vec<(&'static str, T)> = among(table)
-        .iter()
-        .filter_map(|w| get(table, w, metric).map(|x| (*w, x)))
+        .into_iter()
+        .filter_map(|w| get(table, w, metric).map(|x| (w, x)))
         .collect();
     v.sort_by(|a, b| {
         let o = key(a.1).total_cmp(&key(b.1));
