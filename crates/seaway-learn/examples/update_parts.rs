@@ -60,6 +60,16 @@ fn main() {
         let x = ib.conv2.pointwise.forward(ib.conv2.depthwise.forward(x));
         let _ = x.sum().backward();
     });
+    time("image branch: depthwise2 fwd+bwd", &|| {
+        let x = Tensor::<4>::ones([b, 32, 32, 16], &dev).require_grad();
+        let _ = ib.conv2.depthwise.forward(x).sum().backward();
+    });
+    time("depthwise2 as composed tensor ops", &|| {
+        let x = Tensor::<4>::ones([b, 32, 32, 16], &dev).require_grad();
+        let d = &ib.conv2.depthwise;
+        let y = seaway_learn::depthwise::composed(x, d.weight.val(), d.bias.val());
+        let _ = y.sum().backward();
+    });
     let flat: Vec<f32> = (0..b * 8192).map(|i| (i % 7) as f32 * 0.01).collect();
     time("dense 8192->64 fwd+bwd", &|| {
         let x = Tensor::<2>::from_data(TensorData::new(flat.clone(), [b, 8192]), &dev);

@@ -9,6 +9,7 @@
 //! and its CUDA backend behind the `cuda` feature.
 
 pub mod checkpoint;
+pub mod depthwise;
 pub mod diffusion;
 pub mod dm_infer;
 pub mod envs;

@@ -74,8 +74,8 @@ impl Pointwise {
 }
 
 /// A depthwise 3×3 convolution with stride 2 and padding 1 on channels-last `[B, H, W, C]`
-/// data (H and W even), as nine shifted views of the input's four stride-2 phases, each
-/// scaled per channel: no im2col, and the channel axis stays innermost for the arithmetic.
+/// data (H and W even): one burn operation with its own backward ([`crate::depthwise`]), the
+/// channel axis innermost for the arithmetic.
 #[derive(Module, Debug)]
 pub struct Depthwise {
     /// `[9, C]`: tap `3·dy + dx`.
@@ -94,49 +94,7 @@ impl Depthwise {
     }
 
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let [b, h, w, c] = x.dims();
-        let (h2, w2) = (h / 2, w / 2);
-        let xs: Tensor<6> = x.reshape([b, h2, 2, w2, 2, c]);
-        // phase(py, px)[i, j] = x[2i + py, 2j + px]
-        let phase = |py: usize, px: usize| -> Tensor<4> {
-            xs.clone()
-                .slice([0..b, 0..h2, py..py + 1, 0..w2, px..px + 1, 0..c])
-                .reshape([b, h2, w2, c])
-        };
-        let dev = self.weight.device();
-        // Shift down one row (or right one column), filling with the zero padding.
-        let down = |t: Tensor<4>| {
-            let z = Tensor::zeros([b, 1, w2, c], &dev);
-            Tensor::cat(vec![z, t.slice([0..b, 0..h2 - 1, 0..w2, 0..c])], 1)
-        };
-        let right = |t: Tensor<4>| {
-            let z = Tensor::zeros([b, h2, 1, c], &dev);
-            Tensor::cat(vec![z, t.slice([0..b, 0..h2, 0..w2 - 1, 0..c])], 2)
-        };
-        let (p00, p01, p10, p11) = (phase(0, 0), phase(0, 1), phase(1, 0), phase(1, 1));
-        // Tap (dy, dx) reads x[2i + dy − 1, 2j + dx − 1].
-        let taps = [
-            (0, down(right(p11.clone()))),
-            (1, down(p10.clone())),
-            (2, down(p11.clone())),
-            (3, right(p01.clone())),
-            (4, p00),
-            (5, p01),
-            (6, right(p11.clone())),
-            (7, p10),
-            (8, p11),
-        ];
-        let wv = self.weight.val();
-        let mut out: Option<Tensor<4>> = None;
-        for (k, t) in taps {
-            let wk: Tensor<4> = wv.clone().slice([k..k + 1, 0..c]).reshape([1, 1, 1, c]);
-            let term = t * wk;
-            out = Some(match out {
-                Some(o) => o + term,
-                None => term,
-            });
-        }
-        out.expect("nine taps") + self.bias.val().reshape([1, 1, 1, c])
+        crate::depthwise::depthwise3x3s2(x, self.weight.val(), self.bias.val())
     }
 }
 

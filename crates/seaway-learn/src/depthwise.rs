@@ -1,0 +1,399 @@
+//! The depthwise 3×3 convolution (stride 2, padding 1, channels-last) of the paper's image
+//! branch as one burn operation with its own backward, on burn's backend-extension API.
+//!
+//! Why: built from burn tensor operations (nine shifted views of the input's stride-2 phases,
+//! each scaled per channel and summed) the layer allocated a full activation per tap in the
+//! forward and again in the backward, and the two depthwise layers took about 60 % of a
+//! critic's forward+backward (`examples/update_parts.rs`). Here the forward, the input gradient
+//! and the weight gradient are each one pass over the data, parallel over the batch.
+//!
+//! On the CPU (`flex`) backend the kernels below run; with the `cuda` feature [`depthwise3x3s2`]
+//! keeps the composition of tensor operations (the GPU has its own convolution kernels).
+
+use burn::tensor::Tensor;
+
+/// `y[b, i, j, c] = bias[c] + Σ_{dy, dx} w[3·dy + dx, c] · x[b, 2i + dy − 1, 2j + dx − 1, c]`
+/// on channels-last `x: [B, H, W, C]` (H, W even; zero padding), `w: [9, C]`, `bias: [C]`;
+/// the output is `[B, H/2, W/2, C]`.
+pub fn depthwise3x3s2(x: Tensor<4>, w: Tensor<2>, bias: Tensor<1>) -> Tensor<4> {
+    #[cfg(not(feature = "cuda"))]
+    {
+        use burn::backend::Dispatch;
+        use ext::DepthwiseOps;
+        Tensor::from_dispatch(<Dispatch as DepthwiseOps>::depthwise3x3s2(
+            x.into_dispatch(),
+            w.into_dispatch(),
+            bias.into_dispatch(),
+        ))
+    }
+    #[cfg(feature = "cuda")]
+    {
+        composed(x, w, bias)
+    }
+}
+
+/// The same convolution from burn tensor operations (nine shifted views of the four stride-2
+/// phases): the reference the kernels are tested against, and the GPU path.
+pub fn composed(x: Tensor<4>, wv: Tensor<2>, bias: Tensor<1>) -> Tensor<4> {
+    let [b, h, w, c] = x.dims();
+    let (h2, w2) = (h / 2, w / 2);
+    let xs: Tensor<6> = x.reshape([b, h2, 2, w2, 2, c]);
+    // phase(py, px)[i, j] = x[2i + py, 2j + px]
+    let phase = |py: usize, px: usize| -> Tensor<4> {
+        xs.clone()
+            .slice([0..b, 0..h2, py..py + 1, 0..w2, px..px + 1, 0..c])
+            .reshape([b, h2, w2, c])
+    };
+    let dev = wv.device();
+    // Shift down one row (or right one column), filling with the zero padding.
+    let down = |t: Tensor<4>| {
+        let z = Tensor::zeros([b, 1, w2, c], &dev);
+        Tensor::cat(vec![z, t.slice([0..b, 0..h2 - 1, 0..w2, 0..c])], 1)
+    };
+    let right = |t: Tensor<4>| {
+        let z = Tensor::zeros([b, h2, 1, c], &dev);
+        Tensor::cat(vec![z, t.slice([0..b, 0..h2, 0..w2 - 1, 0..c])], 2)
+    };
+    let (p00, p01, p10, p11) = (phase(0, 0), phase(0, 1), phase(1, 0), phase(1, 1));
+    // Tap (dy, dx) reads x[2i + dy − 1, 2j + dx − 1].
+    let taps = [
+        (0, down(right(p11.clone()))),
+        (1, down(p10.clone())),
+        (2, down(p11.clone())),
+        (3, right(p01.clone())),
+        (4, p00),
+        (5, p01),
+        (6, right(p11.clone())),
+        (7, p10),
+        (8, p11),
+    ];
+    let mut out: Option<Tensor<4>> = None;
+    for (k, t) in taps {
+        let wk: Tensor<4> = wv.clone().slice([k..k + 1, 0..c]).reshape([1, 1, 1, c]);
+        let term = t * wk;
+        out = Some(match out {
+            Some(o) => o + term,
+            None => term,
+        });
+    }
+    out.expect("nine taps") + bias.reshape([1, 1, 1, c])
+}
+
+/// The kernels on plain slices, channels-last. `x: [b, h, w, c]`, `g` and `y`: `[b, h/2, w/2, c]`.
+pub mod kernel {
+    use rayon::prelude::*;
+
+    /// The input rows and columns tap `(dy, dx)` of output `(i, j)` reads: `2i + dy − 1`, or
+    /// `None` in the zero padding.
+    #[inline]
+    fn src(i: usize, d: usize, n: usize) -> Option<usize> {
+        (2 * i + d).checked_sub(1).filter(|&r| r < n)
+    }
+
+    pub fn forward(x: &[f32], [b, h, w, c]: [usize; 4], wt: &[f32], bias: &[f32]) -> Vec<f32> {
+        let (h2, w2) = (h / 2, w / 2);
+        let mut y = vec![0.0f32; b * h2 * w2 * c];
+        if y.is_empty() {
+            return y;
+        }
+        y.par_chunks_mut(h2 * w2 * c)
+            .zip(x.par_chunks(h * w * c))
+            .for_each(|(yb, xb)| {
+                for i in 0..h2 {
+                    for j in 0..w2 {
+                        let out = &mut yb[(i * w2 + j) * c..][..c];
+                        out.copy_from_slice(bias);
+                        for dy in 0..3 {
+                            let Some(r) = src(i, dy, h) else { continue };
+                            for dx in 0..3 {
+                                let Some(s) = src(j, dx, w) else { continue };
+                                let xin = &xb[(r * w + s) * c..][..c];
+                                let wk = &wt[(3 * dy + dx) * c..][..c];
+                                for ((o, &xv), &wv) in out.iter_mut().zip(xin).zip(wk) {
+                                    *o += xv * wv;
+                                }
+                            }
+                        }
+                    }
+                }
+            });
+        y
+    }
+
+    /// The gradient of the input: each output's gradient scattered back to the nine inputs it
+    /// read, per batch element (so no two threads write the same place).
+    pub fn input_grad(g: &[f32], [b, h, w, c]: [usize; 4], wt: &[f32]) -> Vec<f32> {
+        let (h2, w2) = (h / 2, w / 2);
+        let mut gx = vec![0.0f32; b * h * w * c];
+        if gx.is_empty() {
+            return gx;
+        }
+        gx.par_chunks_mut(h * w * c)
+            .zip(g.par_chunks(h2 * w2 * c))
+            .for_each(|(gxb, gb)| {
+                for i in 0..h2 {
+                    for j in 0..w2 {
+                        let go = &gb[(i * w2 + j) * c..][..c];
+                        for dy in 0..3 {
+                            let Some(r) = src(i, dy, h) else { continue };
+                            for dx in 0..3 {
+                                let Some(s) = src(j, dx, w) else { continue };
+                                let gin = &mut gxb[(r * w + s) * c..][..c];
+                                let wk = &wt[(3 * dy + dx) * c..][..c];
+                                for ((a, &gv), &wv) in gin.iter_mut().zip(go).zip(wk) {
+                                    *a += gv * wv;
+                                }
+                            }
+                        }
+                    }
+                }
+            });
+        gx
+    }
+
+    /// The gradients of the weights (`[9, c]`) and of the bias (`[c]`), as one `[10, c]` block:
+    /// per-batch-element partial sums reduced in a fixed order, so the result does not depend
+    /// on the thread count.
+    pub fn weight_grad(x: &[f32], g: &[f32], [b, h, w, c]: [usize; 4]) -> Vec<f32> {
+        let (h2, w2) = (h / 2, w / 2);
+        if b == 0 || h2 * w2 * c == 0 {
+            return vec![0.0; 10 * c];
+        }
+        let partial: Vec<Vec<f32>> = x
+            .par_chunks(h * w * c)
+            .zip(g.par_chunks(h2 * w2 * c))
+            .map(|(xb, gb)| {
+                let mut acc = vec![0.0f32; 10 * c];
+                for i in 0..h2 {
+                    for j in 0..w2 {
+                        let go = &gb[(i * w2 + j) * c..][..c];
+                        for (a, &gv) in acc[9 * c..].iter_mut().zip(go) {
+                            *a += gv;
+                        }
+                        for dy in 0..3 {
+                            let Some(r) = src(i, dy, h) else { continue };
+                            for dx in 0..3 {
+                                let Some(s) = src(j, dx, w) else { continue };
+                                let xin = &xb[(r * w + s) * c..][..c];
+                                let ak = &mut acc[(3 * dy + dx) * c..][..c];
+                                for ((a, &gv), &xv) in ak.iter_mut().zip(go).zip(xin) {
+                                    *a += gv * xv;
+                                }
+                            }
+                        }
+                    }
+                }
+                acc
+            })
+            .collect();
+        let mut out = vec![0.0f32; 10 * c];
+        for p in &partial {
+            for (o, v) in out.iter_mut().zip(p) {
+                *o += v;
+            }
+        }
+        out
+    }
+}
+
+#[cfg(not(feature = "cuda"))]
+mod ext {
+    use super::kernel;
+    use burn::backend::autodiff::checkpoint::base::Checkpointer;
+    use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+    use burn::backend::autodiff::grads::Gradients;
+    use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+    use burn::backend::tensor::FloatTensor;
+    use burn::backend::{backend_extension, Autodiff, Backend, Flex, TensorMetadata};
+    use burn::tensor::DType;
+    use burn_flex::FlexTensor;
+
+    /// The convolution and the two halves of its backward.
+    #[backend_extension(Flex, Autodiff)]
+    pub trait DepthwiseOps: Backend {
+        fn depthwise3x3s2(
+            x: FloatTensor<Self>,
+            w: FloatTensor<Self>,
+            bias: FloatTensor<Self>,
+        ) -> FloatTensor<Self>;
+        /// The input's gradient, `[B, H, W, C]` from the output's `[B, H/2, W/2, C]`.
+        fn depthwise3x3s2_input_grad(
+            grad: FloatTensor<Self>,
+            w: FloatTensor<Self>,
+            x_shape: [usize; 4],
+        ) -> FloatTensor<Self>;
+        /// The weights' (rows 0–8) and the bias's (row 9) gradients, `[10, C]`.
+        fn depthwise3x3s2_weight_grad(
+            x: FloatTensor<Self>,
+            grad: FloatTensor<Self>,
+        ) -> FloatTensor<Self>;
+    }
+
+    fn f32s(t: &FlexTensor) -> std::borrow::Cow<'_, [f32]> {
+        assert_eq!(t.dtype(), DType::F32, "the depthwise kernels run in f32");
+        match t.as_slice::<f32>() {
+            Some(s) => std::borrow::Cow::Borrowed(s),
+            None => std::borrow::Cow::Owned(
+                t.to_contiguous()
+                    .as_slice::<f32>()
+                    .expect("contiguous")
+                    .to_vec(),
+            ),
+        }
+    }
+
+    fn dims4(t: &FlexTensor) -> [usize; 4] {
+        let s = t.shape();
+        assert_eq!(s.num_dims(), 4, "depthwise input must be [B, H, W, C]");
+        [s[0], s[1], s[2], s[3]]
+    }
+
+    fn tensor(v: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
+        FlexTensor::from_data(burn::tensor::TensorData::new(v, shape))
+    }
+
+    impl DepthwiseOps for Flex {
+        fn depthwise3x3s2(x: FlexTensor, w: FlexTensor, bias: FlexTensor) -> FlexTensor {
+            let d = dims4(&x);
+            let y = kernel::forward(&f32s(&x), d, &f32s(&w), &f32s(&bias));
+            tensor(y, vec![d[0], d[1] / 2, d[2] / 2, d[3]])
+        }
+        fn depthwise3x3s2_input_grad(grad: FlexTensor, w: FlexTensor, d: [usize; 4]) -> FlexTensor {
+            tensor(kernel::input_grad(&f32s(&grad), d, &f32s(&w)), d.to_vec())
+        }
+        fn depthwise3x3s2_weight_grad(x: FlexTensor, grad: FlexTensor) -> FlexTensor {
+            let d = dims4(&x);
+            tensor(
+                kernel::weight_grad(&f32s(&x), &f32s(&grad), d),
+                vec![10, d[3]],
+            )
+        }
+    }
+
+    #[derive(Debug)]
+    struct DepthwiseBackward;
+
+    impl<B: Backend + DepthwiseOps> Backward<B, 3> for DepthwiseBackward {
+        /// The input and the weights, kept for the gradients.
+        type State = (FloatTensor<B>, FloatTensor<B>);
+
+        fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
+            let [node_x, node_w, node_b] = ops.parents;
+            let grad = grads.consume::<B>(&ops.node);
+            let (x, w) = ops.state;
+            let s = x.shape();
+            let c = s[3];
+            if node_w.is_some() || node_b.is_some() {
+                let gwb = B::depthwise3x3s2_weight_grad(x.clone(), grad.clone());
+                if let Some(n) = node_w {
+                    grads.register::<B>(
+                        n.id,
+                        B::float_slice(gwb.clone(), &[(0..9).into(), (0..c).into()]),
+                    );
+                }
+                if let Some(n) = node_b {
+                    let gb = B::float_slice(gwb, &[(9..10).into(), (0..c).into()]);
+                    grads.register::<B>(n.id, B::float_reshape(gb, [c].into()));
+                }
+            }
+            if let Some(n) = node_x {
+                grads.register::<B>(
+                    n.id,
+                    B::depthwise3x3s2_input_grad(grad, w, [s[0], s[1], s[2], s[3]]),
+                );
+            }
+        }
+    }
+
+    impl<B: Backend + DepthwiseOps, C: CheckpointStrategy> DepthwiseOps for Autodiff<B, C> {
+        fn depthwise3x3s2(
+            x: FloatTensor<Self>,
+            w: FloatTensor<Self>,
+            bias: FloatTensor<Self>,
+        ) -> FloatTensor<Self> {
+            let nodes = [x.node(), w.node(), bias.node()];
+            let (xp, wp, bp) = (
+                x.into_primitive(),
+                w.into_primitive(),
+                bias.into_primitive(),
+            );
+            match DepthwiseBackward
+                .prepare::<C>(nodes)
+                .compute_bound()
+                .stateful()
+            {
+                OpsKind::Tracked(prep) => {
+                    let y = B::depthwise3x3s2(xp.clone(), wp.clone(), bp);
+                    prep.finish((xp, wp), y)
+                }
+                OpsKind::UnTracked(prep) => prep.finish(B::depthwise3x3s2(xp, wp, bp)),
+            }
+        }
+        fn depthwise3x3s2_input_grad(
+            _grad: FloatTensor<Self>,
+            _w: FloatTensor<Self>,
+            _x_shape: [usize; 4],
+        ) -> FloatTensor<Self> {
+            unreachable!("the backward calls the inner backend's kernels")
+        }
+        fn depthwise3x3s2_weight_grad(
+            _x: FloatTensor<Self>,
+            _grad: FloatTensor<Self>,
+        ) -> FloatTensor<Self> {
+            unreachable!("the backward calls the inner backend's kernels")
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::TensorData;
+
+    fn values(n: usize, seed: usize) -> Vec<f32> {
+        (0..n)
+            .map(|i| (((i * 37 + seed * 11) % 101) as f32 / 50.0) - 1.0)
+            .collect()
+    }
+
+    /// The kernels' forward and all three gradients agree with burn's autodiff through the
+    /// composed tensor operations, on a batch with odd channel count and non-square images.
+    #[test]
+    fn kernels_match_autodiff_of_the_composed_layer() {
+        let dev = crate::device().autodiff();
+        let dims = [3usize, 8, 6, 5];
+        let n: usize = dims.iter().product();
+        let (xv, wv, bv) = (values(n, 1), values(9 * 5, 2), values(5, 3));
+        let r = values(3 * 4 * 3 * 5, 4);
+        let run = |f: fn(Tensor<4>, Tensor<2>, Tensor<1>) -> Tensor<4>| {
+            let x = Tensor::<4>::from_data(TensorData::new(xv.clone(), dims), &dev).require_grad();
+            let w =
+                Tensor::<2>::from_data(TensorData::new(wv.clone(), [9, 5]), &dev).require_grad();
+            let b = Tensor::<1>::from_data(TensorData::new(bv.clone(), [5]), &dev).require_grad();
+            let rt = Tensor::<4>::from_data(TensorData::new(r.clone(), [3, 4, 3, 5]), &dev);
+            let y = f(x.clone(), w.clone(), b.clone());
+            let yv = crate::nets::to_vec(y.clone());
+            let grads = (y * rt).sum().backward();
+            let g = |t: Vec<f32>| t;
+            (
+                yv,
+                g(crate::nets::to_vec(x.grad(&grads).expect("x grad"))),
+                g(crate::nets::to_vec(w.grad(&grads).expect("w grad"))),
+                g(crate::nets::to_vec(b.grad(&grads).expect("b grad"))),
+            )
+        };
+        let fast = run(depthwise3x3s2);
+        let slow = run(composed);
+        for (name, a, b) in [
+            ("output", &fast.0, &slow.0),
+            ("input grad", &fast.1, &slow.1),
+            ("weight grad", &fast.2, &slow.2),
+            ("bias grad", &fast.3, &slow.3),
+        ] {
+            assert_eq!(a.len(), b.len(), "{name}");
+            for (p, q) in a.iter().zip(b) {
+                assert!((p - q).abs() < 1e-4, "{name}: {p} vs {q}");
+            }
+        }
+    }
+}
