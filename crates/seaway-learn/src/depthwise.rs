@@ -196,16 +196,40 @@ pub mod kernel {
     }
 }
 
+/// A flex tensor's values as f32 (copied only when it is not contiguous).
+#[cfg(not(feature = "cuda"))]
+pub(crate) fn f32s(t: &burn_flex::FlexTensor) -> std::borrow::Cow<'_, [f32]> {
+    assert_eq!(
+        t.dtype(),
+        burn::tensor::DType::F32,
+        "the kernels run in f32"
+    );
+    match t.as_slice::<f32>() {
+        Some(s) => std::borrow::Cow::Borrowed(s),
+        None => std::borrow::Cow::Owned(
+            t.to_contiguous()
+                .as_slice::<f32>()
+                .expect("contiguous")
+                .to_vec(),
+        ),
+    }
+}
+
+/// A flex tensor of `shape` holding `v`.
+#[cfg(not(feature = "cuda"))]
+pub(crate) fn flex(v: Vec<f32>, shape: Vec<usize>) -> burn_flex::FlexTensor {
+    burn_flex::FlexTensor::from_data(burn::tensor::TensorData::new(v, shape))
+}
+
 #[cfg(not(feature = "cuda"))]
 mod ext {
-    use super::kernel;
+    use super::{f32s, flex, kernel};
     use burn::backend::autodiff::checkpoint::base::Checkpointer;
     use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
     use burn::backend::autodiff::grads::Gradients;
     use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
     use burn::backend::tensor::FloatTensor;
     use burn::backend::{backend_extension, Autodiff, Backend, Flex, TensorMetadata};
-    use burn::tensor::DType;
     use burn_flex::FlexTensor;
 
     /// The convolution and the two halves of its backward.
@@ -229,41 +253,24 @@ mod ext {
         ) -> FloatTensor<Self>;
     }
 
-    fn f32s(t: &FlexTensor) -> std::borrow::Cow<'_, [f32]> {
-        assert_eq!(t.dtype(), DType::F32, "the depthwise kernels run in f32");
-        match t.as_slice::<f32>() {
-            Some(s) => std::borrow::Cow::Borrowed(s),
-            None => std::borrow::Cow::Owned(
-                t.to_contiguous()
-                    .as_slice::<f32>()
-                    .expect("contiguous")
-                    .to_vec(),
-            ),
-        }
-    }
-
     fn dims4(t: &FlexTensor) -> [usize; 4] {
         let s = t.shape();
         assert_eq!(s.num_dims(), 4, "depthwise input must be [B, H, W, C]");
         [s[0], s[1], s[2], s[3]]
     }
 
-    fn tensor(v: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
-        FlexTensor::from_data(burn::tensor::TensorData::new(v, shape))
-    }
-
     impl DepthwiseOps for Flex {
         fn depthwise3x3s2(x: FlexTensor, w: FlexTensor, bias: FlexTensor) -> FlexTensor {
             let d = dims4(&x);
             let y = kernel::forward(&f32s(&x), d, &f32s(&w), &f32s(&bias));
-            tensor(y, vec![d[0], d[1] / 2, d[2] / 2, d[3]])
+            flex(y, vec![d[0], d[1] / 2, d[2] / 2, d[3]])
         }
         fn depthwise3x3s2_input_grad(grad: FlexTensor, w: FlexTensor, d: [usize; 4]) -> FlexTensor {
-            tensor(kernel::input_grad(&f32s(&grad), d, &f32s(&w)), d.to_vec())
+            flex(kernel::input_grad(&f32s(&grad), d, &f32s(&w)), d.to_vec())
         }
         fn depthwise3x3s2_weight_grad(x: FlexTensor, grad: FlexTensor) -> FlexTensor {
             let d = dims4(&x);
-            tensor(
+            flex(
                 kernel::weight_grad(&f32s(&x), &f32s(&grad), d),
                 vec![10, d[3]],
             )

@@ -519,8 +519,8 @@ pub(crate) fn place_features(places: &[f32]) -> Vec<f32> {
 }
 
 /// A kernel-3 temporal convolution on `[B, T, C]` with dilation `d` (taps at i − d, i, i + d,
-/// zero beyond the ends): one product of the three shifted copies (concatenated on channels)
-/// with a `[3·C, O]` kernel.
+/// zero beyond the ends) and a `[3·C, O]` kernel: one burn operation with its own backward
+/// ([`crate::temporal_conv`]).
 #[derive(Module, Debug)]
 pub struct Conv1d3 {
     pub weight: Param<Tensor<2>>,
@@ -537,24 +537,7 @@ impl Conv1d3 {
         }
     }
     pub fn forward(&self, x: Tensor<3>, d: usize) -> Tensor<3> {
-        let [b, t, c] = x.dims();
-        let dev = x.device();
-        // prev[i] = x[i − d], next[i] = x[i + d], zero beyond the ends.
-        let (prev, next) = if d >= t {
-            (
-                Tensor::<3>::zeros([b, t, c], &dev),
-                Tensor::<3>::zeros([b, t, c], &dev),
-            )
-        } else {
-            let z = || Tensor::<3>::zeros([b, d, c], &dev);
-            (
-                Tensor::cat(vec![z(), x.clone().slice([0..b, 0..t - d, 0..c])], 1),
-                Tensor::cat(vec![x.clone().slice([0..b, d..t, 0..c]), z()], 1),
-            )
-        };
-        let cat = Tensor::cat(vec![prev, x, next], 2).reshape([b * t, 3 * c]);
-        let o = self.weight.dims()[1];
-        (cat.matmul(self.weight.val()) + self.bias.val().unsqueeze_dim(0)).reshape([b, t, o])
+        crate::temporal_conv::conv1d3(x, self.weight.val(), self.bias.val(), d)
     }
 }
 

@@ -16,6 +16,7 @@ pub mod envs;
 pub mod nets;
 pub mod offpolicy;
 pub mod ppo;
+pub mod temporal_conv;
 pub mod traffic;
 pub mod train;
 

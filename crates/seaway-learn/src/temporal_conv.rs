@@ -1,0 +1,437 @@
+//! The diffusion model's kernel-3 dilated temporal convolution as one burn operation with its
+//! own backward, on burn's backend-extension API.
+//!
+//! Why: built from burn tensor operations (three shifted copies concatenated on channels, then
+//! one product with the `[3·C, O]` kernel) a training step spent most of its time copying: the
+//! same step with a plain `[C, O]` product in place of each convolution ran 2.8× faster. Here
+//! the forward and both gradients are three GEMM calls per trajectory over row-shifted views of
+//! one zero-padded copy of the input (as `dm_infer` samples), parallel over trajectories.
+//!
+//! On the CPU (`flex`) backend the kernels below run; with the `cuda` feature [`conv1d3`] keeps
+//! the composition of tensor operations.
+
+use burn::tensor::Tensor;
+
+/// `y[b, i] = bias + Σ_k x[b, i + (k − 1)·d] · W_k` on `x: [B, T, C]` (zero beyond the ends),
+/// `w: [3·C, O]` (rows `k·C..(k + 1)·C` are tap k), `bias: [O]`; the output is `[B, T, O]`.
+pub fn conv1d3(x: Tensor<3>, w: Tensor<2>, bias: Tensor<1>, d: usize) -> Tensor<3> {
+    #[cfg(not(feature = "cuda"))]
+    {
+        use burn::backend::Dispatch;
+        use ext::TemporalConvOps;
+        Tensor::from_dispatch(<Dispatch as TemporalConvOps>::conv1d3(
+            x.into_dispatch(),
+            w.into_dispatch(),
+            bias.into_dispatch(),
+            d,
+        ))
+    }
+    #[cfg(feature = "cuda")]
+    {
+        composed(x, w, bias, d)
+    }
+}
+
+/// The same convolution from burn tensor operations: the tested reference and the GPU path.
+pub fn composed(x: Tensor<3>, w: Tensor<2>, bias: Tensor<1>, d: usize) -> Tensor<3> {
+    let [b, t, c] = x.dims();
+    let dev = x.device();
+    // prev[i] = x[i − d], next[i] = x[i + d], zero beyond the ends.
+    let (prev, next) = if d >= t {
+        (
+            Tensor::<3>::zeros([b, t, c], &dev),
+            Tensor::<3>::zeros([b, t, c], &dev),
+        )
+    } else {
+        let z = || Tensor::<3>::zeros([b, d, c], &dev);
+        (
+            Tensor::cat(vec![z(), x.clone().slice([0..b, 0..t - d, 0..c])], 1),
+            Tensor::cat(vec![x.clone().slice([0..b, d..t, 0..c]), z()], 1),
+        )
+    };
+    let cat = Tensor::cat(vec![prev, x, next], 2).reshape([b * t, 3 * c]);
+    let o = w.dims()[1];
+    (cat.matmul(w) + bias.unsqueeze_dim(0)).reshape([b, t, o])
+}
+
+/// The kernels on plain row-major slices.
+pub mod kernel {
+    use rayon::prelude::*;
+
+    /// Trajectories per rayon task.
+    const TASK: usize = 8;
+
+    /// `[B, T, C]` laid out as `B` blocks of `d` zero rows then the `T` rows, and `d` zero rows
+    /// at the end: row `b·(T + d) + d + i` is `x[b, i]`, and the rows `d` before or after it
+    /// are its neighbours or zeros.
+    fn padded(x: &[f32], [b, t, c]: [usize; 3], d: usize) -> Vec<f32> {
+        let mut p = vec![0.0f32; (b * (t + d) + d) * c];
+        for (bi, xb) in x.chunks_exact(t * c).enumerate() {
+            let at = (bi * (t + d) + d) * c;
+            p[at..at + t * c].copy_from_slice(xb);
+        }
+        p
+    }
+
+    /// `dst (+)= lhs · rhs` for an `m × k` left and `k × n` right operand given by
+    /// pointers and (column, row) strides; `dst` is row-major `m × n`.
+    ///
+    /// # Safety
+    /// Every view must lie inside its buffer and `dst` must not alias the operands.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn gemm_acc(
+        dst: &mut [f32],
+        [m, n, k]: [usize; 3],
+        accumulate: bool,
+        lhs: *const f32,
+        (lhs_cs, lhs_rs): (isize, isize),
+        rhs: *const f32,
+        (rhs_cs, rhs_rs): (isize, isize),
+    ) {
+        debug_assert!(dst.len() >= m * n);
+        // SAFETY: the caller's contract.
+        unsafe {
+            gemm::gemm(
+                m,
+                n,
+                k,
+                dst.as_mut_ptr(),
+                1,
+                n as isize,
+                accumulate,
+                lhs,
+                lhs_cs,
+                lhs_rs,
+                rhs,
+                rhs_cs,
+                rhs_rs,
+                1.0f32,
+                1.0f32,
+                false,
+                false,
+                false,
+                gemm::Parallelism::None,
+            );
+        }
+    }
+
+    /// Forward: `[B, T, O]`.
+    pub fn forward(x: &[f32], dims: [usize; 3], w: &[f32], bias: &[f32], d: usize) -> Vec<f32> {
+        let [b, t, c] = dims;
+        let o = bias.len();
+        assert!(x.len() == b * t * c && w.len() == 3 * c * o);
+        let xp = padded(x, dims, d);
+        let mut y = vec![0.0f32; b * t * o];
+        y.par_chunks_mut(TASK * t * o)
+            .enumerate()
+            .for_each(|(task, yc)| {
+                for (j, yb) in yc.chunks_exact_mut(t * o).enumerate() {
+                    let bi = task * TASK + j;
+                    for row in yb.chunks_exact_mut(o) {
+                        row.copy_from_slice(bias);
+                    }
+                    let start = bi * (t + d) + d;
+                    for k in 0..3 {
+                        let r0 = start + k * d - d;
+                        assert!((r0 + t) * c <= xp.len());
+                        // SAFETY: rows r0..r0 + t of `xp` (checked) and tap k's rows of `w`
+                        // (k < 3, `w` is 3·c × o); `yb` is t × o and its own buffer.
+                        unsafe {
+                            gemm_acc(
+                                yb,
+                                [t, o, c],
+                                true,
+                                xp.as_ptr().add(r0 * c),
+                                (1, c as isize),
+                                w.as_ptr().add(k * c * o),
+                                (1, o as isize),
+                            );
+                        }
+                    }
+                }
+            });
+        y
+    }
+
+    /// The input's gradient `[B, T, C]` from the output's `g: [B, T, O]`:
+    /// `gx[i] = Σ_k g[i − (k − 1)·d] · W_kᵀ`.
+    pub fn input_grad(g: &[f32], [b, t, c]: [usize; 3], w: &[f32], d: usize) -> Vec<f32> {
+        let o = w.len() / (3 * c).max(1);
+        assert!(g.len() == b * t * o);
+        let gp = padded(g, [b, t, o], d);
+        let mut gx = vec![0.0f32; b * t * c];
+        gx.par_chunks_mut(TASK * t * c)
+            .enumerate()
+            .for_each(|(task, gc)| {
+                for (j, gb) in gc.chunks_exact_mut(t * c).enumerate() {
+                    let start = (task * TASK + j) * (t + d) + d;
+                    for k in 0..3 {
+                        let r0 = start + d - k * d;
+                        assert!((r0 + t) * o <= gp.len());
+                        // SAFETY: rows r0..r0 + t of `gp` (checked); W_kᵀ read through
+                        // transposed strides inside tap k's c × o block; `gb` is t × c.
+                        unsafe {
+                            gemm_acc(
+                                gb,
+                                [t, c, o],
+                                k > 0,
+                                gp.as_ptr().add(r0 * o),
+                                (1, o as isize),
+                                w.as_ptr().add(k * c * o),
+                                (o as isize, 1),
+                            );
+                        }
+                    }
+                }
+            });
+        gx
+    }
+
+    /// The kernel's (rows `0..3·C`) and the bias's (row `3·C`) gradients, `[3·C + 1, O]`:
+    /// `gW_k = Σ_{b, i} x[b, i + (k − 1)·d]ᵀ g[b, i]`, summed per task of trajectories and the
+    /// tasks' sums added in order, so the result does not depend on the thread count.
+    pub fn weight_grad(
+        x: &[f32],
+        g: &[f32],
+        [b, t, c]: [usize; 3],
+        o: usize,
+        d: usize,
+    ) -> Vec<f32> {
+        assert!(x.len() == b * t * c && g.len() == b * t * o);
+        let xp = padded(x, [b, t, c], d);
+        let tasks: Vec<usize> = (0..b.div_ceil(TASK)).collect();
+        let partial: Vec<Vec<f32>> = tasks
+            .par_iter()
+            .map(|&task| {
+                let mut acc = vec![0.0f32; (3 * c + 1) * o];
+                for bi in task * TASK..((task + 1) * TASK).min(b) {
+                    let gb = &g[bi * t * o..(bi + 1) * t * o];
+                    let start = bi * (t + d) + d;
+                    for k in 0..3 {
+                        let r0 = start + k * d - d;
+                        assert!((r0 + t) * c <= xp.len());
+                        // SAFETY: rows r0..r0 + t of `xp` read transposed (c × t); `gb` is
+                        // t × o; tap k's c × o block of `acc`.
+                        unsafe {
+                            gemm_acc(
+                                &mut acc[k * c * o..(k + 1) * c * o],
+                                [c, o, t],
+                                true,
+                                xp.as_ptr().add(r0 * c),
+                                (c as isize, 1),
+                                gb.as_ptr(),
+                                (1, o as isize),
+                            );
+                        }
+                    }
+                    for row in gb.chunks_exact(o) {
+                        for (a, v) in acc[3 * c * o..].iter_mut().zip(row) {
+                            *a += v;
+                        }
+                    }
+                }
+                acc
+            })
+            .collect();
+        let mut out = vec![0.0f32; (3 * c + 1) * o];
+        for p in &partial {
+            for (a, v) in out.iter_mut().zip(p) {
+                *a += v;
+            }
+        }
+        out
+    }
+}
+
+#[cfg(not(feature = "cuda"))]
+mod ext {
+    use super::kernel;
+    use crate::depthwise::{f32s, flex};
+    use burn::backend::autodiff::checkpoint::base::Checkpointer;
+    use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+    use burn::backend::autodiff::grads::Gradients;
+    use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+    use burn::backend::tensor::FloatTensor;
+    use burn::backend::{backend_extension, Autodiff, Backend, Flex, TensorMetadata};
+    use burn_flex::FlexTensor;
+
+    /// The convolution and the two halves of its backward.
+    #[backend_extension(Flex, Autodiff)]
+    pub trait TemporalConvOps: Backend {
+        fn conv1d3(
+            x: FloatTensor<Self>,
+            w: FloatTensor<Self>,
+            bias: FloatTensor<Self>,
+            d: usize,
+        ) -> FloatTensor<Self>;
+        /// The input's gradient, `[B, T, C]`.
+        fn conv1d3_input_grad(
+            grad: FloatTensor<Self>,
+            w: FloatTensor<Self>,
+            x_dims: [usize; 3],
+            d: usize,
+        ) -> FloatTensor<Self>;
+        /// The kernel's (rows `0..3·C`) and the bias's (row `3·C`) gradients.
+        fn conv1d3_weight_grad(
+            x: FloatTensor<Self>,
+            grad: FloatTensor<Self>,
+            d: usize,
+        ) -> FloatTensor<Self>;
+    }
+
+    fn dims3(t: &FlexTensor) -> [usize; 3] {
+        let s = t.shape();
+        assert_eq!(
+            s.num_dims(),
+            3,
+            "temporal convolution input must be [B, T, C]"
+        );
+        [s[0], s[1], s[2]]
+    }
+
+    impl TemporalConvOps for Flex {
+        fn conv1d3(x: FlexTensor, w: FlexTensor, bias: FlexTensor, d: usize) -> FlexTensor {
+            let [b, t, c] = dims3(&x);
+            let o = bias.shape()[0];
+            let y = kernel::forward(&f32s(&x), [b, t, c], &f32s(&w), &f32s(&bias), d);
+            flex(y, vec![b, t, o])
+        }
+        fn conv1d3_input_grad(g: FlexTensor, w: FlexTensor, x: [usize; 3], d: usize) -> FlexTensor {
+            let gx = kernel::input_grad(&f32s(&g), x, &f32s(&w), d);
+            flex(gx, x.to_vec())
+        }
+        fn conv1d3_weight_grad(x: FlexTensor, g: FlexTensor, d: usize) -> FlexTensor {
+            let dims = dims3(&x);
+            let o = g.shape()[2];
+            let gw = kernel::weight_grad(&f32s(&x), &f32s(&g), dims, o, d);
+            flex(gw, vec![3 * dims[2] + 1, o])
+        }
+    }
+
+    #[derive(Debug)]
+    struct Conv1d3Backward;
+
+    impl<B: Backend + TemporalConvOps> Backward<B, 3> for Conv1d3Backward {
+        /// The input, the kernel and the dilation.
+        type State = (FloatTensor<B>, FloatTensor<B>, usize);
+
+        fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
+            let [node_x, node_w, node_b] = ops.parents;
+            let grad = grads.consume::<B>(&ops.node);
+            let (x, w, d) = ops.state;
+            let s = x.shape();
+            let (c, o) = (s[2], w.shape()[1]);
+            if node_w.is_some() || node_b.is_some() {
+                let gwb = B::conv1d3_weight_grad(x.clone(), grad.clone(), d);
+                if let Some(n) = node_w {
+                    let gw = B::float_slice(gwb.clone(), &[(0..3 * c).into(), (0..o).into()]);
+                    grads.register::<B>(n.id, gw);
+                }
+                if let Some(n) = node_b {
+                    let gb = B::float_slice(gwb, &[(3 * c..3 * c + 1).into(), (0..o).into()]);
+                    grads.register::<B>(n.id, B::float_reshape(gb, [o].into()));
+                }
+            }
+            if let Some(n) = node_x {
+                grads.register::<B>(n.id, B::conv1d3_input_grad(grad, w, [s[0], s[1], c], d));
+            }
+        }
+    }
+
+    impl<B: Backend + TemporalConvOps, C: CheckpointStrategy> TemporalConvOps for Autodiff<B, C> {
+        fn conv1d3(
+            x: FloatTensor<Self>,
+            w: FloatTensor<Self>,
+            bias: FloatTensor<Self>,
+            d: usize,
+        ) -> FloatTensor<Self> {
+            let nodes = [x.node(), w.node(), bias.node()];
+            let (xp, wp, bp) = (
+                x.into_primitive(),
+                w.into_primitive(),
+                bias.into_primitive(),
+            );
+            match Conv1d3Backward
+                .prepare::<C>(nodes)
+                .compute_bound()
+                .stateful()
+            {
+                OpsKind::Tracked(prep) => {
+                    let y = B::conv1d3(xp.clone(), wp.clone(), bp, d);
+                    prep.finish((xp, wp, d), y)
+                }
+                OpsKind::UnTracked(prep) => prep.finish(B::conv1d3(xp, wp, bp, d)),
+            }
+        }
+        fn conv1d3_input_grad(
+            _: FloatTensor<Self>,
+            _: FloatTensor<Self>,
+            _: [usize; 3],
+            _: usize,
+        ) -> FloatTensor<Self> {
+            unreachable!("the backward calls the inner backend's kernels")
+        }
+        fn conv1d3_weight_grad(
+            _: FloatTensor<Self>,
+            _: FloatTensor<Self>,
+            _: usize,
+        ) -> FloatTensor<Self> {
+            unreachable!("the backward calls the inner backend's kernels")
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::TensorData;
+
+    fn values(n: usize, seed: usize) -> Vec<f32> {
+        (0..n)
+            .map(|i| (((i * 37 + seed * 11) % 101) as f32 / 50.0) - 1.0)
+            .collect()
+    }
+
+    /// The kernels' forward and all three gradients agree with burn's autodiff through the
+    /// composed tensor operations, for dilations inside and beyond the window and a batch that
+    /// is not a multiple of the task size.
+    #[test]
+    fn kernels_match_autodiff_of_the_composed_layer() {
+        let dev = crate::device().autodiff();
+        let (b, t, c, o) = (11usize, 10usize, 5usize, 4usize);
+        for d in [1usize, 2, 4, 12] {
+            let (xv, wv, bv) = (values(b * t * c, 1), values(3 * c * o, 2), values(o, 3));
+            let r = values(b * t * o, 4);
+            let run = |f: fn(Tensor<3>, Tensor<2>, Tensor<1>, usize) -> Tensor<3>| {
+                let x = Tensor::<3>::from_data(TensorData::new(xv.clone(), [b, t, c]), &dev)
+                    .require_grad();
+                let w = Tensor::<2>::from_data(TensorData::new(wv.clone(), [3 * c, o]), &dev)
+                    .require_grad();
+                let bias =
+                    Tensor::<1>::from_data(TensorData::new(bv.clone(), [o]), &dev).require_grad();
+                let rt = Tensor::<3>::from_data(TensorData::new(r.clone(), [b, t, o]), &dev);
+                let y = f(x.clone(), w.clone(), bias.clone(), d);
+                let yv = crate::nets::to_vec(y.clone());
+                let grads = (y * rt).sum().backward();
+                (
+                    yv,
+                    crate::nets::to_vec(x.grad(&grads).expect("x grad")),
+                    crate::nets::to_vec(w.grad(&grads).expect("w grad")),
+                    crate::nets::to_vec(bias.grad(&grads).expect("bias grad")),
+                )
+            };
+            let (fast, slow) = (run(conv1d3), run(composed));
+            for (name, p, q) in [
+                ("output", &fast.0, &slow.0),
+                ("input grad", &fast.1, &slow.1),
+                ("weight grad", &fast.2, &slow.2),
+                ("bias grad", &fast.3, &slow.3),
+            ] {
+                assert_eq!(p.len(), q.len(), "{name}, d = {d}");
+                for (u, v) in p.iter().zip(q) {
+                    assert!((u - v).abs() < 1e-3, "{name}, d = {d}: {u} vs {v}");
+                }
+            }
+        }
+    }
+}
