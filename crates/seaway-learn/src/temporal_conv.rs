@@ -4,8 +4,9 @@
 //! Why: built from burn tensor operations (three shifted copies concatenated on channels, then
 //! one product with the `[3·C, O]` kernel) a training step spent most of its time copying: the
 //! same step with a plain `[C, O]` product in place of each convolution ran 2.8× faster. Here
-//! the forward and both gradients are three GEMM calls per trajectory over row-shifted views of
-//! one zero-padded copy of the input (as `dm_infer` samples), parallel over trajectories.
+//! the forward and both gradients are three GEMM calls per task of eight trajectories over
+//! row-shifted views of one zero-padded copy of the input (as `dm_infer` samples), the tasks in
+//! parallel.
 //!
 //! On the CPU (`flex`) backend the kernels below run; with the `cuda` feature [`conv1d3`] keeps
 //! the composition of tensor operations.
@@ -64,7 +65,7 @@ pub mod kernel {
     /// `[B, T, C]` laid out as `B` blocks of `d` zero rows then the `T` rows, and `d` zero rows
     /// at the end: row `b·(T + d) + d + i` is `x[b, i]`, and the rows `d` before or after it
     /// are its neighbours or zeros.
-    fn padded(x: &[f32], [b, t, c]: [usize; 3], d: usize) -> Vec<f32> {
+    pub fn padded(x: &[f32], [b, t, c]: [usize; 3], d: usize) -> Vec<f32> {
         let mut p = vec![0.0f32; (b * (t + d) + d) * c];
         for (bi, xb) in x.chunks_exact(t * c).enumerate() {
             let at = (bi * (t + d) + d) * c;
@@ -115,119 +116,138 @@ pub mod kernel {
         }
     }
 
-    /// Forward: `[B, T, O]`.
-    pub fn forward(x: &[f32], dims: [usize; 3], w: &[f32], bias: &[f32], d: usize) -> Vec<f32> {
+    /// The rows of one task's products in the padded layout: its `n` trajectories from
+    /// trajectory `b0`, the gaps between them included (their rows are computed and dropped,
+    /// which keeps every operand one strided view): first row and count.
+    fn task_rows(b0: usize, n: usize, t: usize, d: usize) -> (usize, usize) {
+        (b0 * (t + d) + d, n * (t + d) - d)
+    }
+
+    /// `dst` (`m × cols`, padded-layout rows of one task) gets the rows of its `n` trajectories
+    /// copied into `out` (`n` blocks of `t × cols`).
+    fn unpad(dst: &[f32], out: &mut [f32], t: usize, d: usize, cols: usize) {
+        for (j, ob) in out.chunks_exact_mut(t * cols).enumerate() {
+            let at = j * (t + d) * cols;
+            ob.copy_from_slice(&dst[at..at + t * cols]);
+        }
+    }
+
+    /// Rows of the padded layout of `b` trajectories of `t` points.
+    pub fn padded_rows(b: usize, t: usize, d: usize) -> usize {
+        b * (t + d) + d
+    }
+
+    /// Forward from the [`padded`] input: `[B, T, O]`.
+    pub fn forward(xp: &[f32], dims: [usize; 3], w: &[f32], bias: &[f32], d: usize) -> Vec<f32> {
         let [b, t, c] = dims;
         let o = bias.len();
-        assert!(x.len() == b * t * c && w.len() == 3 * c * o);
-        let xp = padded(x, dims, d);
+        assert!(xp.len() == padded_rows(b, t, d) * c && w.len() == 3 * c * o);
         let mut y = vec![0.0f32; b * t * o];
         y.par_chunks_mut(TASK * t * o)
             .enumerate()
             .for_each(|(task, yc)| {
-                for (j, yb) in yc.chunks_exact_mut(t * o).enumerate() {
-                    let bi = task * TASK + j;
-                    for row in yb.chunks_exact_mut(o) {
-                        row.copy_from_slice(bias);
-                    }
-                    let start = bi * (t + d) + d;
-                    for k in 0..3 {
-                        let r0 = start + k * d - d;
-                        assert!((r0 + t) * c <= xp.len());
-                        // SAFETY: rows r0..r0 + t of `xp` (checked) and tap k's rows of `w`
-                        // (k < 3, `w` is 3·c × o); `yb` is t × o and its own buffer.
-                        unsafe {
-                            gemm_acc(
-                                yb,
-                                [t, o, c],
-                                true,
-                                xp.as_ptr().add(r0 * c),
-                                (1, c as isize),
-                                w.as_ptr().add(k * c * o),
-                                (1, o as isize),
-                            );
-                        }
+                let n = yc.len() / (t * o).max(1);
+                let (r, m) = task_rows(task * TASK, n, t, d);
+                let mut dst = vec![0.0f32; m * o];
+                for row in dst.chunks_exact_mut(o) {
+                    row.copy_from_slice(bias);
+                }
+                for k in 0..3 {
+                    let r0 = r + k * d - d;
+                    assert!((r0 + m) * c <= xp.len());
+                    // SAFETY: rows r0..r0 + m of `xp` (checked) and tap k's rows of `w`
+                    // (k < 3, `w` is 3·c × o); `dst` is m × o and its own buffer.
+                    unsafe {
+                        gemm_acc(
+                            &mut dst,
+                            [m, o, c],
+                            true,
+                            xp.as_ptr().add(r0 * c),
+                            (1, c as isize),
+                            w.as_ptr().add(k * c * o),
+                            (1, o as isize),
+                        );
                     }
                 }
+                unpad(&dst, yc, t, d, o);
             });
         y
     }
 
-    /// The input's gradient `[B, T, C]` from the output's `g: [B, T, O]`:
+    /// The input's gradient `[B, T, C]` from the output's, [`padded`] (`gp`):
     /// `gx[i] = Σ_k g[i − (k − 1)·d] · W_kᵀ`.
-    pub fn input_grad(g: &[f32], [b, t, c]: [usize; 3], w: &[f32], d: usize) -> Vec<f32> {
+    pub fn input_grad(gp: &[f32], [b, t, c]: [usize; 3], w: &[f32], d: usize) -> Vec<f32> {
         let o = w.len() / (3 * c).max(1);
-        assert!(g.len() == b * t * o);
-        let gp = padded(g, [b, t, o], d);
+        assert!(gp.len() == padded_rows(b, t, d) * o);
         let mut gx = vec![0.0f32; b * t * c];
         gx.par_chunks_mut(TASK * t * c)
             .enumerate()
             .for_each(|(task, gc)| {
-                for (j, gb) in gc.chunks_exact_mut(t * c).enumerate() {
-                    let start = (task * TASK + j) * (t + d) + d;
-                    for k in 0..3 {
-                        let r0 = start + d - k * d;
-                        assert!((r0 + t) * o <= gp.len());
-                        // SAFETY: rows r0..r0 + t of `gp` (checked); W_kᵀ read through
-                        // transposed strides inside tap k's c × o block; `gb` is t × c.
-                        unsafe {
-                            gemm_acc(
-                                gb,
-                                [t, c, o],
-                                k > 0,
-                                gp.as_ptr().add(r0 * o),
-                                (1, o as isize),
-                                w.as_ptr().add(k * c * o),
-                                (o as isize, 1),
-                            );
-                        }
+                let n = gc.len() / (t * c).max(1);
+                let (r, m) = task_rows(task * TASK, n, t, d);
+                let mut dst = vec![0.0f32; m * c];
+                for k in 0..3 {
+                    let r0 = r + d - k * d;
+                    assert!((r0 + m) * o <= gp.len());
+                    // SAFETY: rows r0..r0 + m of `gp` (checked); W_kᵀ read through
+                    // transposed strides inside tap k's c × o block; `dst` is m × c.
+                    unsafe {
+                        gemm_acc(
+                            &mut dst,
+                            [m, c, o],
+                            k > 0,
+                            gp.as_ptr().add(r0 * o),
+                            (1, o as isize),
+                            w.as_ptr().add(k * c * o),
+                            (o as isize, 1),
+                        );
                     }
                 }
+                unpad(&dst, gc, t, d, c);
             });
         gx
     }
 
-    /// The kernel's (rows `0..3·C`) and the bias's (row `3·C`) gradients, `[3·C + 1, O]`:
-    /// `gW_k = Σ_{b, i} x[b, i + (k − 1)·d]ᵀ g[b, i]`, summed per task of trajectories and the
-    /// tasks' sums added in order, so the result does not depend on the thread count.
+    /// The kernel's (rows `0..3·C`) and the bias's (row `3·C`) gradients, `[3·C + 1, O]`, from the
+    /// [`padded`] input and output gradient: `gW_k = Σ_{b, i} x[b, i + (k − 1)·d]ᵀ g[b, i]`, summed per task of trajectories and the
+    /// tasks' sums added in order, so the result does not depend on the thread count. The
+    /// gradient's gap rows are zeros, so the products may run over them.
     pub fn weight_grad(
-        x: &[f32],
-        g: &[f32],
+        xp: &[f32],
+        gp: &[f32],
         [b, t, c]: [usize; 3],
         o: usize,
         d: usize,
     ) -> Vec<f32> {
-        assert!(x.len() == b * t * c && g.len() == b * t * o);
-        let xp = padded(x, [b, t, c], d);
+        let rows = padded_rows(b, t, d);
+        assert!(xp.len() == rows * c && gp.len() == rows * o);
         let tasks: Vec<usize> = (0..b.div_ceil(TASK)).collect();
         let partial: Vec<Vec<f32>> = tasks
             .par_iter()
             .map(|&task| {
+                let n = TASK.min(b - task * TASK);
+                let (r, m) = task_rows(task * TASK, n, t, d);
                 let mut acc = vec![0.0f32; (3 * c + 1) * o];
-                for bi in task * TASK..((task + 1) * TASK).min(b) {
-                    let gb = &g[bi * t * o..(bi + 1) * t * o];
-                    let start = bi * (t + d) + d;
-                    for k in 0..3 {
-                        let r0 = start + k * d - d;
-                        assert!((r0 + t) * c <= xp.len());
-                        // SAFETY: rows r0..r0 + t of `xp` read transposed (c × t); `gb` is
-                        // t × o; tap k's c × o block of `acc`.
-                        unsafe {
-                            gemm_acc(
-                                &mut acc[k * c * o..(k + 1) * c * o],
-                                [c, o, t],
-                                true,
-                                xp.as_ptr().add(r0 * c),
-                                (c as isize, 1),
-                                gb.as_ptr(),
-                                (1, o as isize),
-                            );
-                        }
+                for k in 0..3 {
+                    let r0 = r + k * d - d;
+                    assert!((r0 + m) * c <= xp.len() && (r + m) * o <= gp.len());
+                    // SAFETY: rows r0..r0 + m of `xp` read transposed (c × m) and rows
+                    // r..r + m of `gp` (m × o), both checked; tap k's c × o block of `acc`.
+                    unsafe {
+                        gemm_acc(
+                            &mut acc[k * c * o..(k + 1) * c * o],
+                            [c, o, m],
+                            false,
+                            xp.as_ptr().add(r0 * c),
+                            (c as isize, 1),
+                            gp.as_ptr().add(r * o),
+                            (1, o as isize),
+                        );
                     }
-                    for row in gb.chunks_exact(o) {
-                        for (a, v) in acc[3 * c * o..].iter_mut().zip(row) {
-                            *a += v;
-                        }
+                }
+                for row in gp[r * o..(r + m) * o].chunks_exact(o) {
+                    for (a, v) in acc[3 * c * o..].iter_mut().zip(row) {
+                        *a += v;
                     }
                 }
                 acc
@@ -255,7 +275,8 @@ mod ext {
     use burn::backend::{backend_extension, Autodiff, Backend, Flex, TensorMetadata};
     use burn_flex::FlexTensor;
 
-    /// The convolution and the two halves of its backward.
+    /// The convolution, its input laid out for the products (kept for the backward), the
+    /// forward from that layout, and the backward.
     #[backend_extension(Flex, Autodiff)]
     pub trait TemporalConvOps: Backend {
         fn conv1d3(
@@ -264,19 +285,24 @@ mod ext {
             bias: FloatTensor<Self>,
             d: usize,
         ) -> FloatTensor<Self>;
-        /// The input's gradient, `[B, T, C]`.
-        fn conv1d3_input_grad(
-            grad: FloatTensor<Self>,
+        /// `[B, T, C]` in the zero-padded layout of [`kernel::padded`], `[B·(T + d) + d, C]`.
+        fn conv1d3_pad(x: FloatTensor<Self>, d: usize) -> FloatTensor<Self>;
+        /// The forward from the padded input of trajectories of `t` points.
+        fn conv1d3_padded(
+            xp: FloatTensor<Self>,
             w: FloatTensor<Self>,
-            x_dims: [usize; 3],
+            bias: FloatTensor<Self>,
             d: usize,
+            t: usize,
         ) -> FloatTensor<Self>;
-        /// The kernel's (rows `0..3·C`) and the bias's (row `3·C`) gradients.
-        fn conv1d3_weight_grad(
-            x: FloatTensor<Self>,
+        /// The input's gradient `[B, T, C]` and the kernel's (rows `0..3·C`) and bias's (row
+        /// `3·C`) gradients from the output's `[B, T, O]`.
+        fn conv1d3_backward(
+            xp: FloatTensor<Self>,
+            w: FloatTensor<Self>,
             grad: FloatTensor<Self>,
             d: usize,
-        ) -> FloatTensor<Self>;
+        ) -> (FloatTensor<Self>, FloatTensor<Self>);
     }
 
     fn dims3(t: &FlexTensor) -> [usize; 3] {
@@ -289,22 +315,49 @@ mod ext {
         [s[0], s[1], s[2]]
     }
 
+    /// `[B, T, C]` of a padded input of trajectories of `t` points.
+    fn padded_dims(xp: &FlexTensor, d: usize, t: usize) -> [usize; 3] {
+        let s = xp.shape();
+        [(s[0] - d) / (t + d), t, s[1]]
+    }
+
     impl TemporalConvOps for Flex {
         fn conv1d3(x: FlexTensor, w: FlexTensor, bias: FlexTensor, d: usize) -> FlexTensor {
+            let t = dims3(&x)[1];
+            Self::conv1d3_padded(Self::conv1d3_pad(x, d), w, bias, d, t)
+        }
+        fn conv1d3_pad(x: FlexTensor, d: usize) -> FlexTensor {
             let [b, t, c] = dims3(&x);
+            let xp = kernel::padded(&f32s(&x), [b, t, c], d);
+            flex(xp, vec![kernel::padded_rows(b, t, d), c])
+        }
+        fn conv1d3_padded(
+            xp: FlexTensor,
+            w: FlexTensor,
+            bias: FlexTensor,
+            d: usize,
+            t: usize,
+        ) -> FlexTensor {
+            let dims = padded_dims(&xp, d, t);
             let o = bias.shape()[0];
-            let y = kernel::forward(&f32s(&x), [b, t, c], &f32s(&w), &f32s(&bias), d);
-            flex(y, vec![b, t, o])
+            let y = kernel::forward(&f32s(&xp), dims, &f32s(&w), &f32s(&bias), d);
+            flex(y, vec![dims[0], t, o])
         }
-        fn conv1d3_input_grad(g: FlexTensor, w: FlexTensor, x: [usize; 3], d: usize) -> FlexTensor {
-            let gx = kernel::input_grad(&f32s(&g), x, &f32s(&w), d);
-            flex(gx, x.to_vec())
-        }
-        fn conv1d3_weight_grad(x: FlexTensor, g: FlexTensor, d: usize) -> FlexTensor {
-            let dims = dims3(&x);
-            let o = g.shape()[2];
-            let gw = kernel::weight_grad(&f32s(&x), &f32s(&g), dims, o, d);
-            flex(gw, vec![3 * dims[2] + 1, o])
+        fn conv1d3_backward(
+            xp: FlexTensor,
+            w: FlexTensor,
+            g: FlexTensor,
+            d: usize,
+        ) -> (FlexTensor, FlexTensor) {
+            let [b, t, o] = dims3(&g);
+            let dims = padded_dims(&xp, d, t);
+            let gp = kernel::padded(&f32s(&g), [b, t, o], d);
+            let (xs, ws) = (f32s(&xp), f32s(&w));
+            let (gx, gw) = rayon::join(
+                || kernel::input_grad(&gp, dims, &ws, d),
+                || kernel::weight_grad(&xs, &gp, dims, o, d),
+            );
+            (flex(gx, dims.to_vec()), flex(gw, vec![3 * dims[2] + 1, o]))
         }
     }
 
@@ -312,28 +365,25 @@ mod ext {
     struct Conv1d3Backward;
 
     impl<B: Backend + TemporalConvOps> Backward<B, 3> for Conv1d3Backward {
-        /// The input, the kernel and the dilation.
+        /// The padded input, the kernel and the dilation.
         type State = (FloatTensor<B>, FloatTensor<B>, usize);
 
         fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
             let [node_x, node_w, node_b] = ops.parents;
             let grad = grads.consume::<B>(&ops.node);
-            let (x, w, d) = ops.state;
-            let s = x.shape();
-            let (c, o) = (s[2], w.shape()[1]);
-            if node_w.is_some() || node_b.is_some() {
-                let gwb = B::conv1d3_weight_grad(x.clone(), grad.clone(), d);
-                if let Some(n) = node_w {
-                    let gw = B::float_slice(gwb.clone(), &[(0..3 * c).into(), (0..o).into()]);
-                    grads.register::<B>(n.id, gw);
-                }
-                if let Some(n) = node_b {
-                    let gb = B::float_slice(gwb, &[(3 * c..3 * c + 1).into(), (0..o).into()]);
-                    grads.register::<B>(n.id, B::float_reshape(gb, [o].into()));
-                }
+            let (xp, w, d) = ops.state;
+            let (c, o) = (xp.shape()[1], w.shape()[1]);
+            let (gx, gwb) = B::conv1d3_backward(xp, w, grad, d);
+            if let Some(n) = node_w {
+                let gw = B::float_slice(gwb.clone(), &[(0..3 * c).into(), (0..o).into()]);
+                grads.register::<B>(n.id, gw);
+            }
+            if let Some(n) = node_b {
+                let gb = B::float_slice(gwb, &[(3 * c..3 * c + 1).into(), (0..o).into()]);
+                grads.register::<B>(n.id, B::float_reshape(gb, [o].into()));
             }
             if let Some(n) = node_x {
-                grads.register::<B>(n.id, B::conv1d3_input_grad(grad, w, [s[0], s[1], c], d));
+                grads.register::<B>(n.id, gx);
             }
         }
     }
@@ -345,6 +395,7 @@ mod ext {
             bias: FloatTensor<Self>,
             d: usize,
         ) -> FloatTensor<Self> {
+            let t = x.shape()[1];
             let nodes = [x.node(), w.node(), bias.node()];
             let (xp, wp, bp) = (
                 x.into_primitive(),
@@ -357,25 +408,31 @@ mod ext {
                 .stateful()
             {
                 OpsKind::Tracked(prep) => {
-                    let y = B::conv1d3(xp.clone(), wp.clone(), bp, d);
-                    prep.finish((xp, wp, d), y)
+                    let padded = B::conv1d3_pad(xp, d);
+                    let y = B::conv1d3_padded(padded.clone(), wp.clone(), bp, d, t);
+                    prep.finish((padded, wp, d), y)
                 }
                 OpsKind::UnTracked(prep) => prep.finish(B::conv1d3(xp, wp, bp, d)),
             }
         }
-        fn conv1d3_input_grad(
-            _: FloatTensor<Self>,
-            _: FloatTensor<Self>,
-            _: [usize; 3],
-            _: usize,
-        ) -> FloatTensor<Self> {
-            unreachable!("the backward calls the inner backend's kernels")
+        fn conv1d3_pad(_: FloatTensor<Self>, _: usize) -> FloatTensor<Self> {
+            unreachable!("the autodiff forward calls the inner backend's kernels")
         }
-        fn conv1d3_weight_grad(
+        fn conv1d3_padded(
+            _: FloatTensor<Self>,
             _: FloatTensor<Self>,
             _: FloatTensor<Self>,
             _: usize,
+            _: usize,
         ) -> FloatTensor<Self> {
+            unreachable!("the autodiff forward calls the inner backend's kernels")
+        }
+        fn conv1d3_backward(
+            _: FloatTensor<Self>,
+            _: FloatTensor<Self>,
+            _: FloatTensor<Self>,
+            _: usize,
+        ) -> (FloatTensor<Self>, FloatTensor<Self>) {
             unreachable!("the backward calls the inner backend's kernels")
         }
     }
