@@ -537,7 +537,22 @@ impl Conv1d3 {
         }
     }
     pub fn forward(&self, x: Tensor<3>, d: usize) -> Tensor<3> {
-        crate::temporal_conv::conv1d3(x, self.weight.val(), self.bias.val(), d)
+        let [b, _, _] = x.dims();
+        let o = self.weight.dims()[1];
+        let zero = Tensor::zeros([b, o], &x.device());
+        self.forward_fused(x, zero, false, d)
+    }
+
+    /// `conv(relu(x)) + shift` (`relu_in`) or `conv(x) + shift`, `shift: [B, O]` added at every
+    /// point of each trajectory, in one operation.
+    pub fn forward_fused(
+        &self,
+        x: Tensor<3>,
+        shift: Tensor<2>,
+        relu_in: bool,
+        d: usize,
+    ) -> Tensor<3> {
+        crate::temporal_conv::conv1d3(x, self.weight.val(), self.bias.val(), shift, relu_in, d)
     }
 }
 
@@ -624,10 +639,13 @@ impl Denoiser {
         }
         let c = self.emb2.weight.dims()[1];
         let mut h = self.input.forward(x.reshape([b * t, 3])).reshape([b, t, c]);
+        let zero = Tensor::<2>::zeros([b, c], &dev);
         for blk in &self.blocks {
-            let eb: Tensor<3> = blk.emb.forward(e.clone()).unsqueeze_dim(1);
-            let y = silu(blk.conv1.forward(silu(h.clone()), blk.dilation) + eb);
-            h = h + blk.conv2.forward(y, blk.dilation);
+            // h + conv2(relu(conv1(relu(h)) + emb(e))), the ReLUs and the embedding inside the
+            // convolutions.
+            let eb = blk.emb.forward(e.clone());
+            let z = blk.conv1.forward_fused(h.clone(), eb, true, blk.dilation);
+            h = h + blk.conv2.forward_fused(z, zero.clone(), true, blk.dilation);
         }
         self.output
             .forward(silu(h).reshape([b * t, c]))
