@@ -48,6 +48,29 @@ enum Command {
     Demo(demo::DemoArgs),
 }
 
+/// Keep freed memory in the process for reuse instead of handing it back to the kernel.
+///
+/// The learning code allocates and frees activation-sized buffers (megabytes) at every operation;
+/// with glibc's defaults each one came back as fresh pages that the kernel zeroes and faults in,
+/// about a fifth of a diffusion-model training step and a quarter of a PPO update
+/// (docs/benchmarks.md). Allocations below 64 MiB now come from the heap, and up to 512 MiB of
+/// free heap stays mapped. Users' own `MALLOC_MMAP_THRESHOLD_` / `MALLOC_TRIM_THRESHOLD_` win.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        let set = |env: &str, param: libc::c_int, value: libc::c_int| {
+            if std::env::var_os(env).is_none() {
+                // SAFETY: mallopt only sets allocator parameters; called before any thread.
+                unsafe {
+                    libc::mallopt(param, value);
+                }
+            }
+        };
+        set("MALLOC_MMAP_THRESHOLD_", libc::M_MMAP_THRESHOLD, 64 << 20);
+        set("MALLOC_TRIM_THRESHOLD_", libc::M_TRIM_THRESHOLD, 512 << 20);
+    }
+}
+
 fn main() -> ExitCode {
     // Die quietly on a closed pipe (`seaway … | head`), as command-line tools do, instead of
     // panicking inside println!.
@@ -56,6 +79,7 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    keep_freed_memory();
     let cli = Cli::parse();
     let res = match cli.command {
         Command::Ais(c) => ais_cmd::run(c),
