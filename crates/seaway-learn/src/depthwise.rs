@@ -355,13 +355,8 @@ mod ext {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::{assert_close, values};
     use burn::tensor::TensorData;
-
-    fn values(n: usize, seed: usize) -> Vec<f32> {
-        (0..n)
-            .map(|i| (((i * 37 + seed * 11) % 101) as f32 / 50.0) - 1.0)
-            .collect()
-    }
 
     /// The kernels' forward and all three gradients agree with burn's autodiff through the
     /// composed tensor operations, on a batch with odd channel count and non-square images.
@@ -381,26 +376,24 @@ mod tests {
             let y = f(x.clone(), w.clone(), b.clone());
             let yv = crate::nets::to_vec(y.clone());
             let grads = (y * rt).sum().backward();
-            let g = |t: Vec<f32>| t;
             (
                 yv,
-                g(crate::nets::to_vec(x.grad(&grads).expect("x grad"))),
-                g(crate::nets::to_vec(w.grad(&grads).expect("w grad"))),
-                g(crate::nets::to_vec(b.grad(&grads).expect("b grad"))),
+                crate::nets::to_vec(x.grad(&grads).expect("x grad")),
+                crate::nets::to_vec(w.grad(&grads).expect("w grad")),
+                crate::nets::to_vec(b.grad(&grads).expect("b grad")),
             )
         };
         let fast = run(depthwise3x3s2);
         let slow = run(composed);
-        for (name, a, b) in [
-            ("output", &fast.0, &slow.0),
-            ("input grad", &fast.1, &slow.1),
-            ("weight grad", &fast.2, &slow.2),
-            ("bias grad", &fast.3, &slow.3),
-        ] {
-            assert_eq!(a.len(), b.len(), "{name}");
-            for (p, q) in a.iter().zip(b) {
-                assert!((p - q).abs() < 1e-4, "{name}: {p} vs {q}");
-            }
-        }
+        assert_close(
+            "depthwise",
+            &[
+                ("output", &fast.0, &slow.0),
+                ("input grad", &fast.1, &slow.1),
+                ("weight grad", &fast.2, &slow.2),
+                ("bias grad", &fast.3, &slow.3),
+            ],
+            1e-4,
+        );
     }
 }

@@ -80,26 +80,14 @@ fn conv3(dst: &mut [f32], lhs: &[f32], w: &[f32], rows: usize, c: usize, p: usiz
         // .. + m of `lhs` and rows p..p + m of `dst`, each `c` wide with row stride `c`; `w`
         // rows k·c..(k + 1)·c of its 3c; `dst` does not alias `lhs` or `w`.
         unsafe {
-            gemm::gemm(
-                m,
-                c,
-                c,
-                dst.as_mut_ptr().add(p * c),
-                1,
-                c as isize,
+            crate::temporal_conv::kernel::gemm_acc(
+                &mut dst[p * c..],
+                [m, c, c],
                 k > 0,
                 lhs.as_ptr().add((p + k * d - d) * c),
-                1,
-                c as isize,
+                (1, c as isize),
                 w.as_ptr().add(k * c * c),
-                1,
-                c as isize,
-                1.0f32,
-                1.0f32,
-                false,
-                false,
-                false,
-                gemm::Parallelism::None,
+                (1, c as isize),
             );
         }
     }

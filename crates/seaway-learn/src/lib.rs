@@ -20,6 +20,27 @@ pub mod temporal_conv;
 pub mod traffic;
 pub mod train;
 
+/// Helpers of the kernels' tests against burn's autodiff.
+#[cfg(test)]
+pub(crate) mod testing {
+    /// `n` deterministic values in [−1, 1).
+    pub fn values(n: usize, seed: usize) -> Vec<f32> {
+        (0..n)
+            .map(|i| (((i * 37 + seed * 11) % 101) as f32 / 50.0) - 1.0)
+            .collect()
+    }
+
+    /// Each named pair of value lists has equal lengths and agrees to `tol`.
+    pub fn assert_close(what: &str, pairs: &[(&str, &Vec<f32>, &Vec<f32>)], tol: f32) {
+        for (name, p, q) in pairs {
+            assert_eq!(p.len(), q.len(), "{name} ({what})");
+            for (u, v) in p.iter().zip(q.iter()) {
+                assert!((u - v).abs() < tol, "{name} ({what}): {u} vs {v}");
+            }
+        }
+    }
+}
+
 /// The device learning code runs on: CUDA device 0 with the `cuda` feature, else burn's flex
 /// CPU backend.
 pub fn device() -> burn::tensor::Device {

@@ -111,8 +111,9 @@ pub mod kernel {
     ///
     /// # Safety
     /// Every view must lie inside its buffer and `dst` must not alias the operands.
+    /// (`dm_infer`'s sampler runs its convolutions through this too.)
     #[allow(clippy::too_many_arguments)]
-    unsafe fn gemm_acc(
+    pub(crate) unsafe fn gemm_acc(
         dst: &mut [f32],
         [m, n, k]: [usize; 3],
         accumulate: bool,
@@ -544,13 +545,8 @@ mod ext {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::{assert_close, values};
     use burn::tensor::TensorData;
-
-    fn values(n: usize, seed: usize) -> Vec<f32> {
-        (0..n)
-            .map(|i| (((i * 37 + seed * 11) % 101) as f32 / 50.0) - 1.0)
-            .collect()
-    }
 
     /// The kernels' forward and all four gradients agree with burn's autodiff through the
     /// composed tensor operations, with and without the input ReLU, for dilations inside and
@@ -583,31 +579,26 @@ mod tests {
                 );
                 let yv = crate::nets::to_vec(y.clone());
                 let grads = (y * rt).sum().backward();
-                let g = |t: Option<Tensor<3>>| crate::nets::to_vec(t.expect("grad"));
                 (
                     yv,
-                    g(x.grad(&grads)),
+                    crate::nets::to_vec(x.grad(&grads).expect("x grad")),
                     crate::nets::to_vec(w.grad(&grads).expect("w grad")),
                     crate::nets::to_vec(bias.grad(&grads).expect("bias grad")),
                     crate::nets::to_vec(shift.grad(&grads).expect("shift grad")),
                 )
             };
             let (fast, slow) = (run(conv1d3), run(composed));
-            for (name, p, q) in [
-                ("output", &fast.0, &slow.0),
-                ("input grad", &fast.1, &slow.1),
-                ("weight grad", &fast.2, &slow.2),
-                ("bias grad", &fast.3, &slow.3),
-                ("shift grad", &fast.4, &slow.4),
-            ] {
-                assert_eq!(p.len(), q.len(), "{name}, d = {d}");
-                for (u, v) in p.iter().zip(q) {
-                    assert!(
-                        (u - v).abs() < 1e-3,
-                        "{name}, d = {d}, relu {relu_in}: {u} vs {v}"
-                    );
-                }
-            }
+            assert_close(
+                &format!("d = {d}, relu {relu_in}"),
+                &[
+                    ("output", &fast.0, &slow.0),
+                    ("input grad", &fast.1, &slow.1),
+                    ("weight grad", &fast.2, &slow.2),
+                    ("bias grad", &fast.3, &slow.3),
+                    ("shift grad", &fast.4, &slow.4),
+                ],
+                1e-3,
+            );
         }
     }
 }
