@@ -3,7 +3,7 @@
 //!
 //! Why: built from burn tensor operations (nine shifted views of the input's stride-2 phases,
 //! each scaled per channel and summed) the layer allocated a full activation per tap in the
-//! forward and again in the backward, and the two depthwise layers took about 60 % of a
+//! forward and again in the backward, and the two depthwise layers took about half of a
 //! critic's forward+backward (`examples/update_parts.rs`). Here the forward, the input gradient
 //! and the weight gradient are each one pass over the data, parallel over the batch.
 //!
