@@ -745,6 +745,22 @@ fn eval_seeds(cfg: &ExperimentConfig) -> Vec<u64> {
 }
 
 /// The trained GBDT the environment calls, when the plan asks for it.
+/// The machine this invocation runs on, for the report's set-up: the CPU's model name (from
+/// `/proc/cpuinfo` on Linux), its logical cores, the OS and architecture.
+fn machine() -> Value {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "an unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    json!({"cpu": cpu, "cores": cores, "os": std::env::consts::OS, "arch": std::env::consts::ARCH})
+}
+
 fn env_fuel_model(cfg: &ExperimentConfig, out: &Path) -> Option<PathBuf> {
     cfg.agents
         .fuel_model
@@ -1225,6 +1241,7 @@ fn metrics_json(
             "wall_s": wall_s,
             "stage_wall_s": stage_s,
             "threads": rayon::current_num_threads(),
+            "machine": machine(),
             "seaway_version": env!("CARGO_PKG_VERSION"),
             "fuel_split": fuel["split"],
             "env_fuel_model_test": fuel["env_model"]["test"],
@@ -1342,7 +1359,7 @@ fn build_report(
     sections.push(Section {
         title: "Set-up".into(),
         blocks: vec![Block::Text(format!(
-            "Agents: {} on {}, {} training episodes each, training seeds {:?}, each greedy policy evaluated on {} traffic realisations that training never met (seeds from 1000000, at ω_f); mean ± sd over all evaluation episodes of all training seeds. Environment fuel model: {}. Traffic: {}. This invocation took {:.0} s on {} threads; the stages' own times, over every invocation that did their work: fuel models {:.0} s, diffusion model {:.0} s, training runs {:.0} s in all ({} at a time). Every number here is in `metrics.json`; the resolved plan is `config.json`.",
+            "Agents: {} on {}, {} training episodes each, training seeds {:?}, each greedy policy evaluated on {} traffic realisations that training never met (seeds from 1000000, at ω_f); mean ± sd over all evaluation episodes of all training seeds. Environment fuel model: {}. Traffic: {}. This invocation took {:.0} s on {} threads of {} ({} cores); the stages' own times, over every invocation that did their work: fuel models {:.0} s, diffusion model {:.0} s, training runs {:.0} s in all ({} at a time). Every number here is in `metrics.json`; the resolved plan is `config.json`.",
             a.methods.join(", "),
             a.cases.join(", "),
             a.episodes,
@@ -1356,6 +1373,8 @@ fn build_report(
             },
             metrics["meta"]["wall_s"].as_f64().unwrap_or(0.0),
             metrics["meta"]["threads"],
+            metrics["meta"]["machine"]["cpu"].as_str().unwrap_or("an unknown CPU"),
+            metrics["meta"]["machine"]["cores"],
             stage["fuel"].as_f64().unwrap_or(0.0),
             stage["traffic"].as_f64().unwrap_or(0.0),
             stage["training_runs"].as_f64().unwrap_or(0.0),

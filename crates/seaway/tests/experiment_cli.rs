@@ -117,6 +117,16 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     for k in ["fuel", "traffic", "training_runs"] {
         assert!(stage[k].as_f64().is_some_and(|s| s > 0.0), "{k}: {stage}");
     }
+    // The machine it ran on is named, in metrics.json and in the report's set-up.
+    let cpu = m["meta"]["machine"]["cpu"]
+        .as_str()
+        .expect("meta.machine.cpu");
+    assert!(!cpu.is_empty() && m["meta"]["machine"]["cores"].as_u64() >= Some(1));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains(&format!("threads of {cpu}")),
+        "set-up names {cpu}"
+    );
     // The planner arrives in case 1 (the environment issue's reference result).
     assert_eq!(m["case1"]["planner"]["arrival_rate"]["mean"], 1.0);
 
