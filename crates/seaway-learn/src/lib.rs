@@ -15,6 +15,7 @@ pub mod dm_infer;
 pub mod envs;
 pub mod nets;
 pub mod offpolicy;
+pub mod pointwise;
 pub mod ppo;
 pub mod temporal_conv;
 pub mod traffic;

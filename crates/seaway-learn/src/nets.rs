@@ -71,6 +71,18 @@ impl Pointwise {
         let y = x.reshape([b * h * w, c]).matmul(self.weight.val());
         (y + self.bias.val().unsqueeze_dim(0)).reshape([b, h, w, o])
     }
+
+    /// `relu(forward(x))` as one operation with its own backward ([`crate::pointwise`]).
+    pub fn forward_relu(&self, x: Tensor<4>) -> Tensor<4> {
+        let [b, h, w, c] = x.dims();
+        let o = self.weight.dims()[1];
+        let y = crate::pointwise::pointwise_relu(
+            x.reshape([b * h * w, c]),
+            self.weight.val(),
+            self.bias.val(),
+        );
+        y.reshape([b, h, w, o])
+    }
 }
 
 /// A depthwise 3×3 convolution with stride 2 and padding 1 on channels-last `[B, H, W, C]`
@@ -113,7 +125,7 @@ impl SeparableConv {
         }
     }
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        burn::tensor::activation::relu(self.pointwise.forward(self.depthwise.forward(x)))
+        self.pointwise.forward_relu(self.depthwise.forward(x))
     }
 }
 
