@@ -215,6 +215,25 @@ pub(crate) fn f32s(t: &burn_flex::FlexTensor) -> std::borrow::Cow<'_, [f32]> {
     }
 }
 
+/// Registers rows `rows` of a backward's packed `[R, cols]` gradient block (the weights' and
+/// the bias's gradients computed in one pass), reshaped to `shape`, as the gradient of `node`,
+/// if that input is tracked.
+#[cfg(not(feature = "cuda"))]
+pub(crate) fn register_rows<B: burn::backend::Backend>(
+    grads: &mut burn::backend::autodiff::grads::Gradients,
+    node: Option<burn::backend::autodiff::NodeId>,
+    block: &burn::backend::tensor::FloatTensor<B>,
+    rows: std::ops::Range<usize>,
+    shape: &[usize],
+) {
+    use burn::backend::TensorMetadata;
+    if let Some(id) = node {
+        let cols = block.shape()[1];
+        let g = B::float_slice(block.clone(), &[rows.into(), (0..cols).into()]);
+        grads.register::<B>(id, B::float_reshape(g, shape.to_vec().into()));
+    }
+}
+
 /// A flex tensor of `shape` holding `v`.
 #[cfg(not(feature = "cuda"))]
 pub(crate) fn flex(v: Vec<f32>, shape: Vec<usize>) -> burn_flex::FlexTensor {
@@ -223,7 +242,7 @@ pub(crate) fn flex(v: Vec<f32>, shape: Vec<usize>) -> burn_flex::FlexTensor {
 
 #[cfg(not(feature = "cuda"))]
 mod ext {
-    use super::{f32s, flex, kernel};
+    use super::{f32s, flex, kernel, register_rows};
     use burn::backend::autodiff::checkpoint::base::Checkpointer;
     use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
     use burn::backend::autodiff::grads::Gradients;
@@ -292,16 +311,8 @@ mod ext {
             let c = s[3];
             if node_w.is_some() || node_b.is_some() {
                 let gwb = B::depthwise3x3s2_weight_grad(x.clone(), grad.clone());
-                if let Some(n) = node_w {
-                    grads.register::<B>(
-                        n.id,
-                        B::float_slice(gwb.clone(), &[(0..9).into(), (0..c).into()]),
-                    );
-                }
-                if let Some(n) = node_b {
-                    let gb = B::float_slice(gwb, &[(9..10).into(), (0..c).into()]);
-                    grads.register::<B>(n.id, B::float_reshape(gb, [c].into()));
-                }
+                register_rows::<B>(grads, node_w.map(|n| n.id), &gwb, 0..9, &[9, c]);
+                register_rows::<B>(grads, node_b.map(|n| n.id), &gwb, 9..10, &[c]);
             }
             if let Some(n) = node_x {
                 grads.register::<B>(

@@ -1,12 +1,12 @@
 //! The image branch's pointwise (1×1) convolution with its bias and ReLU as one burn operation
 //! with its own backward, on burn's backend-extension API (as [`crate::depthwise`]).
 //!
-//! Why: as a burn matrix product, a bias add and a ReLU the first pointwise layer (3 → 16
-//! channels on 32×32 maps, the branch's largest activation) wrote and re-read that activation
-//! five times forward and backward, and a product over 3 input channels is too thin for a GEMM
-//! to pay. Here the forward is one pass over the rows (bias, products and ReLU in registers)
-//! and the backward one more (the ReLU's mask, the input's, the weights' and the bias's
-//! gradients together), in fixed chunks of rows whose partial sums are added in order.
+//! Why: as a burn matrix product, a bias add and a ReLU, each of the three operations wrote
+//! and re-read the first pointwise layer's output (3 → 16 channels on 32×32 maps, the branch's
+//! largest activation), forward and backward. Here the forward is one pass over the rows (bias,
+//! products and ReLU in registers) and the backward one more (the ReLU's mask, the input's, the
+//! weights' and the bias's gradients together), in fixed chunks of rows whose partial sums are
+//! added in order.
 //!
 //! With the `cuda` feature [`pointwise_relu`] is the composition of tensor operations.
 
@@ -126,7 +126,7 @@ pub mod kernel {
 #[cfg(not(feature = "cuda"))]
 mod ext {
     use super::kernel;
-    use crate::depthwise::{f32s, flex};
+    use crate::depthwise::{f32s, flex, register_rows};
     use burn::backend::autodiff::checkpoint::base::Checkpointer;
     use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
     use burn::backend::autodiff::grads::Gradients;
@@ -184,14 +184,8 @@ mod ext {
             let (x, w, y) = ops.state;
             let (c, o) = (x.shape()[1], w.shape()[1]);
             let (gx, gwb) = B::pointwise_relu_backward(x, w, y, grad);
-            if let Some(n) = node_w {
-                let gw = B::float_slice(gwb.clone(), &[(0..c).into(), (0..o).into()]);
-                grads.register::<B>(n.id, gw);
-            }
-            if let Some(n) = node_b {
-                let gb = B::float_slice(gwb, &[(c..c + 1).into(), (0..o).into()]);
-                grads.register::<B>(n.id, B::float_reshape(gb, [o].into()));
-            }
+            register_rows::<B>(grads, node_w.map(|n| n.id), &gwb, 0..c, &[c, o]);
+            register_rows::<B>(grads, node_b.map(|n| n.id), &gwb, c..c + 1, &[o]);
             if let Some(n) = node_x {
                 grads.register::<B>(n.id, gx);
             }

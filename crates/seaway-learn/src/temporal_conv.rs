@@ -344,7 +344,7 @@ pub mod kernel {
 #[cfg(not(feature = "cuda"))]
 mod ext {
     use super::kernel;
-    use crate::depthwise::{f32s, flex};
+    use crate::depthwise::{f32s, flex, register_rows};
     use burn::backend::autodiff::checkpoint::base::Checkpointer;
     use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
     use burn::backend::autodiff::grads::Gradients;
@@ -469,18 +469,10 @@ mod ext {
             let (xp, w, relu_in, d) = ops.state;
             let (c, o, b) = (xp.shape()[1], w.shape()[1], grad.shape()[0]);
             let (gx, gwb) = B::conv1d3_backward(xp, w, grad, relu_in, d);
-            let rows = |r: std::ops::Range<usize>| [r.into(), (0..o).into()];
-            if let Some(n) = node_w {
-                grads.register::<B>(n.id, B::float_slice(gwb.clone(), &rows(0..3 * c)));
-            }
-            if let Some(n) = node_b {
-                let gb = B::float_slice(gwb.clone(), &rows(3 * c..3 * c + 1));
-                grads.register::<B>(n.id, B::float_reshape(gb, [o].into()));
-            }
-            if let Some(n) = node_s {
-                let at = 3 * c + 1;
-                grads.register::<B>(n.id, B::float_slice(gwb, &rows(at..at + b)));
-            }
+            register_rows::<B>(grads, node_w.map(|n| n.id), &gwb, 0..3 * c, &[3 * c, o]);
+            register_rows::<B>(grads, node_b.map(|n| n.id), &gwb, 3 * c..3 * c + 1, &[o]);
+            let at = 3 * c + 1;
+            register_rows::<B>(grads, node_s.map(|n| n.id), &gwb, at..at + b, &[b, o]);
             if let Some(n) = node_x {
                 grads.register::<B>(n.id, gx);
             }
