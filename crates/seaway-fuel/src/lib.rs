@@ -9,6 +9,7 @@
 
 pub mod eval;
 pub mod features;
+pub mod flat_forest;
 pub mod models;
 pub mod physics;
 pub mod records;

@@ -15,6 +15,8 @@
 use crate::features::{FeatureEncoder, FuelInput};
 use hessboost::config::{ExtraTrees, GrowPolicy};
 use hessboost::prelude::*;
+
+use crate::flat_forest::FlatForest;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -536,9 +538,39 @@ impl Adam {
 
 /// What a trained model holds.
 pub enum Payload {
-    Boost(Box<BoostedModel>),
+    Boost(Box<Boosted>),
     Svr(SvrModel),
     Mlp(MlpModel),
+}
+
+/// A tree ensemble: hessboost's model (training, saving, the general walk) and, where its trees
+/// fit it, the flat one-row layout that predicts the same values faster ([`FlatForest`]).
+pub struct Boosted {
+    pub model: BoostedModel,
+    flat: Option<FlatForest>,
+}
+
+impl Boosted {
+    pub fn new(model: BoostedModel) -> Boosted {
+        let flat = FlatForest::new(&model);
+        Boosted { model, flat }
+    }
+
+    /// Whether one-row predictions take the flat layout.
+    pub fn is_flat(&self) -> bool {
+        self.flat.is_some()
+    }
+
+    fn predict_row(&self, row: &[f32]) -> f32 {
+        self.flat
+            .as_ref()
+            .and_then(|f| f.predict_row(row))
+            .unwrap_or_else(|| {
+                self.model
+                    .predict_row(row, Iterations::Best)
+                    .unwrap_or(f32::NAN)
+            })
+    }
 }
 
 /// A trained model with its encoder: predicts from records or from the environment's inputs.
@@ -561,6 +593,16 @@ impl FuelModel for TrainedModel {
 }
 
 impl TrainedModel {
+    /// How one row is predicted: `flat` (the [`FlatForest`] layout), `trees` (hessboost's walk
+    /// of a model the flat layout does not hold), or `dense` (SVR, MLP).
+    pub fn row_layout(&self) -> &'static str {
+        match &self.payload {
+            Payload::Boost(b) if b.is_flat() => "flat",
+            Payload::Boost(_) => "trees",
+            _ => "dense",
+        }
+    }
+
     /// Predictions for a row-major matrix of this model's encoded features (in parallel).
     pub fn predict_matrix(&self, x: &[f32]) -> Vec<f64> {
         let d = self.encoder.dim();
@@ -570,9 +612,7 @@ impl TrainedModel {
     /// One encoded row. Tree models never return a negative rate.
     pub fn predict_row(&self, row: &[f32]) -> f64 {
         let v = match &self.payload {
-            Payload::Boost(b) => {
-                f64::from(b.predict_row(row, Iterations::Best).unwrap_or(f32::NAN))
-            }
+            Payload::Boost(b) => f64::from(b.predict_row(row)),
             Payload::Svr(s) => s.predict_row(row),
             Payload::Mlp(m) => m.predict_row(row),
         };
@@ -611,10 +651,10 @@ impl TrainedModel {
                     Payload::Mlp(MlpModel::fit(&xs, &ys, d, p))
                 }
             }
-            _ => Payload::Boost(Box::new(fit_boost(kind, p, x, y, d, valid)?)),
+            _ => Payload::Boost(Box::new(Boosted::new(fit_boost(kind, p, x, y, d, valid)?))),
         };
         let rounds = match &payload {
-            Payload::Boost(b) => Some(b.num_boost_rounds()),
+            Payload::Boost(b) => Some(b.model.num_boost_rounds()),
             _ => None,
         };
         Ok(TrainedModel {
@@ -630,7 +670,7 @@ impl TrainedModel {
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
         let payload = match &self.payload {
             Payload::Boost(b) => {
-                let bytes = b.encode(ModelFormat::Json)?;
+                let bytes = b.model.encode(ModelFormat::Json)?;
                 serde_json::json!({ "hessboost_json": String::from_utf8_lossy(&bytes) })
             }
             Payload::Svr(s) => serde_json::json!({ "svr": s }),
@@ -692,10 +732,10 @@ impl TrainedModel {
             .map(|r| r as usize);
         let pl = field("payload")?;
         let payload = if let Some(s) = pl.get("hessboost_json").and_then(|s| s.as_str()) {
-            Payload::Boost(Box::new(
+            Payload::Boost(Box::new(Boosted::new(
                 BoostedModel::decode(s.as_bytes(), ModelFormat::Json)
                     .map_err(|e| fmt(e.to_string()))?,
-            ))
+            )))
         } else if let Some(s) = pl.get("svr") {
             Payload::Svr(serde_json::from_value(s.clone()).map_err(|e| fmt(e.to_string()))?)
         } else if let Some(m) = pl.get("mlp") {
@@ -742,7 +782,7 @@ impl TrainedModel {
             kind: ModelKind::Gbdt,
             encoder,
             params: ModelParams::default(),
-            payload: Payload::Boost(Box::new(b)),
+            payload: Payload::Boost(Box::new(Boosted::new(b))),
             rounds,
         })
     }

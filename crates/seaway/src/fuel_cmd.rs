@@ -693,6 +693,7 @@ fn bench(a: ModelDataArgs) -> Result<()> {
         "model": m.kind.name(),
         "predict_one_us": one_us,
         "predict_one_calls": n,
+        "row_layout": m.row_layout(),
         "batch_rows": recs.len(),
         "batch_rows_per_s": recs.len() as f64 / batch_s,
         "threads": rayon::current_num_threads(),
@@ -700,7 +701,7 @@ fn bench(a: ModelDataArgs) -> Result<()> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
-        println!("{}: one row {:.2} µs (encode + predict, one thread, {} calls); batch {:.0} rows/s on {} threads", m.kind.name(), one_us, n, r["batch_rows_per_s"].as_f64().unwrap_or(0.0), r["threads"]);
+        println!("{}: one row {:.2} µs (encode + predict, one thread, {} calls, {} layout); batch {:.0} rows/s on {} threads", m.kind.name(), one_us, n, m.row_layout(), r["batch_rows_per_s"].as_f64().unwrap_or(0.0), r["threads"]);
     }
     Ok(())
 }
