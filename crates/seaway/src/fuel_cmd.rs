@@ -26,7 +26,8 @@ pub enum FuelCommand {
     Predict(PredictArgs),
     /// The paper's Table 1: every model on a split that keeps each vessel-day on one side (`--split`).
     Compare(CompareArgs),
-    /// Benchmark: single-row and batch prediction speed of a saved model.
+    /// Benchmark: single-row and batch prediction speed of a saved model (--json keys:
+    /// predict_one_us, predict_one_calls, row_layout, batch_rows, batch_rows_per_s, threads).
     Bench(ModelDataArgs),
 }
 
