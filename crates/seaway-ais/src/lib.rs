@@ -17,6 +17,7 @@ pub mod import;
 pub mod message;
 pub mod nmea;
 pub mod quality;
+pub mod support;
 pub mod synth;
 pub mod tracks;
 

@@ -819,15 +819,17 @@ impl Ddpm {
     }
 
     /// `n` trajectories with their places: places drawn from `centroids`, trajectories sampled
-    /// (at their places, for a model conditioned on place), and every one that `is_land` says
-    /// touches land made again — a new place, and a new trajectory where the trajectory depends
-    /// on the place — for up to 50 rounds (20 where it samples again); what still touches land
-    /// then stays, and `traffic eval` counts it.
+    /// (at their places, for a model conditioned on place), and every one with a point that
+    /// `off_limits` refuses (land; water outside the lanes) made again for up to 50 rounds (20
+    /// where it samples again). A model conditioned on place first samples new trajectories at
+    /// the same places, for the first half of the rounds, so that the places keep the training
+    /// distribution; then (and for other models always) the place is drawn again too. What
+    /// still touches land then stays, and `traffic eval` counts it.
     pub fn generate(
         &self,
         n: usize,
         centroids: &Centroids,
-        is_land: Option<&dyn Fn(f64, f64) -> bool>,
+        off_limits: Option<&dyn Fn(f64, f64) -> bool>,
         ddim_steps: Option<usize>,
         seed: u64,
     ) -> (Vec<f32>, Vec<[f64; 2]>) {
@@ -843,12 +845,13 @@ impl Ddpm {
             })
             .collect();
         let mut x = self.sample(n, &places, ddim_steps, seed);
-        let Some(land) = is_land else {
+        let Some(land) = off_limits else {
             return (x, places);
         };
         let w = self.cfg.len * 3;
         let again = self.cfg.conditioned() || !placed;
-        for round in 1..=if again { 20u64 } else { 50 } {
+        let rounds = if again { 20u64 } else { 50 };
+        for round in 1..=rounds {
             let bad: Vec<usize> = (0..n)
                 .filter(|&i| {
                     self.norm
@@ -860,8 +863,9 @@ impl Ddpm {
             if bad.is_empty() {
                 break;
             }
+            let keep_place = self.cfg.conditioned() && round <= rounds / 2;
             for &i in &bad {
-                if placed {
+                if placed && !keep_place {
                     places[i] = centroids.draw(&mut rng);
                 }
             }

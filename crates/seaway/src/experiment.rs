@@ -6,7 +6,7 @@
 
 use crate::env_cmd::policy_named;
 use crate::fuel_cmd::{compare_value, matrix, mean_std, targets, CompareArgs, ParamArgs};
-use crate::traffic_cmd::{generate, quality_tables};
+use crate::traffic_cmd::{generate, quality_tables, Lanes};
 use crate::train_cmd::{agent_config, TrainArgs};
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -120,6 +120,11 @@ pub struct TrafficPlan {
     pub sampler_steps: usize,
     /// The denoiser sees where each window lies (`seaway traffic train --place`).
     pub place: bool,
+    /// Samples kept near the training lanes (`seaway traffic sample --lane-margin-nm`): `auto`,
+    /// a distance in nm, or absent / `off` for none. Absent from the settings when absent, so
+    /// plans written before it keep their finished stages.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lanes: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -179,6 +184,16 @@ impl Default for FuelPlan {
     }
 }
 
+impl TrafficPlan {
+    /// The `lanes` setting as the sampler takes it.
+    pub fn lanes(&self) -> Result<Lanes> {
+        match &self.lanes {
+            None => Ok(Lanes::Off),
+            Some(l) => Lanes::parse(l).map_err(|e| anyhow::anyhow!("traffic.lanes: {e}")),
+        }
+    }
+}
+
 impl Default for TrafficPlan {
     fn default() -> Self {
         Self {
@@ -191,6 +206,7 @@ impl Default for TrafficPlan {
             samples: 300,
             sampler_steps: 50,
             place: true,
+            lanes: None,
         }
     }
 }
@@ -275,6 +291,7 @@ impl ExperimentConfig {
         if !(t.hours > 0.0 && t.interval_min > 0.0) || t.vessels == 0 {
             bail!("traffic: hours, interval_min and vessels must be positive");
         }
+        t.lanes()?;
         Ok(())
     }
 }
@@ -629,13 +646,23 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
     if stage_ready(dir, &settings)? {
         return read_result(dir);
     }
-    // Only the model folder resumes (its checkpoints); the rest is quick to redo.
+    // Only the model folder resumes (its checkpoints); the rest is quick to redo. The model
+    // stays when only the sampling settings changed.
     let dm_dir = dir.join("dm");
+    let training = |v: &Value| {
+        let mut v = v.clone();
+        if let Some(t) = v.get_mut("traffic").and_then(|t| t.as_object_mut()) {
+            for k in ["samples", "sampler_steps", "lanes"] {
+                t.remove(k);
+            }
+        }
+        v
+    };
     let stale = std::fs::read_to_string(dir.join("plan.json"))
         .ok()
         .and_then(|s| serde_json::from_str::<Value>(&s).ok())
-        .as_ref()
-        != Some(&settings);
+        .map(|v| training(&v))
+        != Some(training(&settings));
     if stale && dir.exists() {
         std::fs::remove_dir_all(dir).with_context(|| format!("clearing {}", dir.display()))?;
     }
@@ -693,6 +720,7 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
         None,
         None,
         false,
+        t.lanes()?,
     )?;
     let (gen, dcfg) = (g.tracks, g.cfg);
     write_tracks(
@@ -807,6 +835,34 @@ fn run_wall_s(dir: &Path) -> f64 {
         .map_or(0.0, |s| s.wall_s)
 }
 
+/// The file in a run folder that records which generated traffic the run trained with.
+const TRAFFIC_STAMP: &str = "traffic.crc32";
+
+/// The CRC-32 and length of the generated traffic file a scenario draws vessels from: the
+/// traffic stage rewrites it when its settings change (say, `traffic.lanes`), and a run trained
+/// on other traffic must not be reused.
+fn generated_checksum(scenario: &Scenario) -> Result<Option<String>> {
+    let Some(path) = &scenario.traffic.generated_path else {
+        return Ok(None);
+    };
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {path}"))?;
+    Ok(Some(format!(
+        "{:08x} {}",
+        crc32fast::hash(&bytes),
+        bytes.len()
+    )))
+}
+
+/// Whether the run folder trained with this generated traffic. A folder without the stamp
+/// (written before seaway kept one) counts as the same.
+fn same_traffic(dir: &Path, want: Option<&str>) -> bool {
+    match (std::fs::read_to_string(dir.join(TRAFFIC_STAMP)), want) {
+        (Ok(have), Some(w)) => have.trim() == w,
+        (Ok(_), None) => false,
+        (Err(_), _) => true,
+    }
+}
+
 /// Trains (or resumes, or reuses) one run in `dir`.
 #[allow(clippy::too_many_arguments)]
 fn train_agent(
@@ -847,6 +903,7 @@ fn train_agent(
         want.fuel_model = Some("fuel_model.json".into());
     }
     // Reuse the folder when it holds this run (its budget may have grown); otherwise start over.
+    let traffic = generated_checksum(scenario)?;
     let have: Option<RunConfig> = std::fs::read_to_string(dir.join("config.json"))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
@@ -857,7 +914,7 @@ fn train_agent(
                 None => true,
             };
             h.episodes = want.episodes;
-            if h == want && same_fuel {
+            if h == want && same_fuel && same_traffic(dir, traffic.as_deref()) {
                 true
             } else {
                 std::fs::remove_dir_all(dir)
@@ -879,6 +936,9 @@ fn train_agent(
         }
     }
     write_atomic(dir.join("config.json"), &serde_json::to_vec_pretty(&want)?)?;
+    if let Some(sum) = &traffic {
+        write_atomic(dir.join(TRAFFIC_STAMP), sum.as_bytes())?;
+    }
     let finished = load_run(dir)
         .map(|r| r.state.episodes_finished >= want.episodes)
         .unwrap_or(false);

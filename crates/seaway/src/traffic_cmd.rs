@@ -97,6 +97,13 @@ pub struct SampleArgs {
     /// --ema-decay).
     #[arg(long)]
     pub raw_weights: bool,
+    /// Keep generated tracks within this distance (nm) of the water the training tracks sail (a
+    /// 1 nm raster of their points and legs, widened by it): a track that leaves it is sampled
+    /// again, first at the same place, as one touching land is. `auto`: how far each training
+    /// vessel's windows lie from the other vessels' (the leave-one-vessel-out nearest-neighbour
+    /// distance, from the training set alone); `off`: no lanes.
+    #[arg(long, default_value = "auto", value_parser = Lanes::parse)]
+    pub lane_margin_nm: Lanes,
     #[arg(long)]
     pub out: PathBuf,
     #[arg(long)]
@@ -261,6 +268,36 @@ pub struct Generated {
     pub start_ms: i64,
     /// Time of the sampler alone, s.
     pub sample_s: f64,
+    /// The lanes' margin the tracks were kept in (`None`: no lanes).
+    pub lane_margin_nm: Option<f64>,
+}
+
+/// Cell size of the lanes raster generated trajectories are kept in.
+const LANE_CELL_NM: f64 = 1.0;
+
+/// Whether and how far from the training traffic generated tracks may run
+/// (`traffic sample --lane-margin-nm`, the experiment's `traffic.lanes`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Lanes {
+    Off,
+    /// The training set's leave-one-vessel-out nearest-neighbour distance.
+    Auto,
+    Nm(f64),
+}
+
+impl Lanes {
+    pub fn parse(s: &str) -> std::result::Result<Lanes, String> {
+        match s {
+            "off" => Ok(Lanes::Off),
+            "auto" => Ok(Lanes::Auto),
+            _ => match s.parse::<f64>() {
+                Ok(v) if v.is_finite() && v >= 0.0 => Ok(Lanes::Nm(v)),
+                _ => Err(format!(
+                    "`{s}`: a distance in nm (0 or more), `auto` or `off`"
+                )),
+            },
+        }
+    }
 }
 
 /// `n` tracks from the model folder `model` (DDIM with `ddim` steps, or ancestral DDPM), with
@@ -274,6 +311,7 @@ pub fn generate(
     start: Option<i64>,
     land: Option<&Path>,
     raw_weights: bool,
+    lanes: Lanes,
 ) -> Result<Generated> {
     let (cfg, mut dm, st) = seaway_learn::traffic::load(model)?;
     dm.sample_raw_weights = raw_weights;
@@ -304,14 +342,40 @@ pub fn generate(
         bbox.lon_max_deg + 2.0,
     );
     let mask = land_mask(land, bbox)?;
-    let is_land = mask
-        .as_ref()
-        .map(|m| move |lat: f64, lon: f64| m.is_land(seaway_core::geo::LatLon::new(lat, lon)));
+    let lane_margin_nm = match lanes {
+        Lanes::Off => None,
+        Lanes::Nm(m) => Some(m),
+        Lanes::Auto => {
+            let len = cfg.model.len;
+            let train_w = cut_windows(&train, len, (len / 8).max(1));
+            let lovo = leave_one_vessel_out_nn_nm(&cut_windows(&train, len, len), &train_w);
+            Some(lovo.with_context(|| {
+                format!(
+                    "{}: --lane-margin-nm auto needs windows of {len} points from two vessels \
+                     or more (give a distance, or off)",
+                    model.display()
+                )
+            })?)
+        }
+    };
+    let lanes = match lane_margin_nm {
+        Some(m) => Some(
+            seaway_ais::support::LaneSupport::from_tracks(&train, LANE_CELL_NM, m).with_context(
+                || format!("{}: no training points for the lanes", model.display()),
+            )?,
+        ),
+        None => None,
+    };
+    let off_limits = |lat: f64, lon: f64| {
+        mask.as_ref()
+            .is_some_and(|m| m.is_land(seaway_core::geo::LatLon::new(lat, lon)))
+            || lanes.as_ref().is_some_and(|l| !l.contains(lat, lon))
+    };
     let t = std::time::Instant::now();
     let (x, places) = dm.generate(
         n,
         &cfg.centroids,
-        is_land.as_ref().map(|f| f as &dyn Fn(f64, f64) -> bool),
+        (mask.is_some() || lanes.is_some()).then_some(&off_limits as &dyn Fn(f64, f64) -> bool),
         ddim,
         seed,
     );
@@ -322,6 +386,7 @@ pub fn generate(
         cfg,
         start_ms: t0,
         sample_s,
+        lane_margin_nm,
     })
 }
 
@@ -343,6 +408,7 @@ fn sample(a: SampleArgs) -> Result<()> {
         cfg,
         start_ms: t0,
         sample_s: secs,
+        lane_margin_nm,
     } = generate(
         &a.model,
         a.n,
@@ -351,11 +417,12 @@ fn sample(a: SampleArgs) -> Result<()> {
         start,
         a.land.as_deref(),
         a.raw_weights,
+        a.lane_margin_nm,
     )?;
     let mut extra = std::collections::BTreeMap::new();
     extra.insert(
         "seaway.config".into(),
-        serde_json::json!({"model": a.model.display().to_string(), "n": a.n, "sampler": a.sampler, "steps": a.steps, "seed": a.seed, "start_ms": t0}).to_string(),
+        serde_json::json!({"model": a.model.display().to_string(), "n": a.n, "sampler": a.sampler, "steps": a.steps, "seed": a.seed, "start_ms": t0, "lane_margin_nm": lane_margin_nm}).to_string(),
     );
     write_tracks(
         &a.out,
@@ -366,12 +433,16 @@ fn sample(a: SampleArgs) -> Result<()> {
             extra,
         },
     )?;
-    let r = serde_json::json!({"out": a.out.display().to_string(), "tracks": tracks.len(), "len": cfg.model.len, "sampler": a.sampler, "steps": if ddim.is_some() { a.steps } else { cfg.model.diffusion_steps }, "seconds": secs});
+    let r = serde_json::json!({"out": a.out.display().to_string(), "tracks": tracks.len(), "len": cfg.model.len, "sampler": a.sampler, "steps": if ddim.is_some() { a.steps } else { cfg.model.diffusion_steps }, "seconds": secs, "lane_margin_nm": lane_margin_nm});
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
+        let lanes = match lane_margin_nm {
+            Some(m) => format!(", kept within {m:.2} nm of the training lanes"),
+            None => String::new(),
+        };
         println!(
-            "wrote {}: {} tracks of {} points ({} sampler) in {secs:.2} s",
+            "wrote {}: {} tracks of {} points ({} sampler{lanes}) in {secs:.2} s",
             a.out.display(),
             tracks.len(),
             cfg.model.len,

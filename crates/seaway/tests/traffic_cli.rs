@@ -157,6 +157,60 @@ fn train_sample_eval_and_resume() {
         );
     }
 
+    // Lanes: `auto` (the default) keeps samples within the training set's leave-one-vessel-out
+    // distance of the training traffic, `off` does not; more of the lanes' samples lie in it.
+    assert!(s["lane_margin_nm"].as_f64().unwrap() > 0.0, "{s}");
+    let lanes_sample = |margin: &str, out: &str| {
+        ok_json(&seaway(&[
+            "traffic",
+            "sample",
+            "--model",
+            &p("dm"),
+            "--n",
+            "40",
+            "--steps",
+            "5",
+            "--seed",
+            "5",
+            "--lane-margin-nm",
+            margin,
+            "--out",
+            &p(out),
+            "--json",
+        ]))
+    };
+    let off = lanes_sample("off", "off.parquet");
+    assert!(off["lane_margin_nm"].is_null());
+    let on = lanes_sample("2", "on.parquet");
+    assert_eq!(on["lane_margin_nm"], 2.0);
+    let (train, _) = seaway_ais::tracks::read_tracks(&d.join("dm/train.parquet")).unwrap();
+    let lanes = seaway_ais::support::LaneSupport::from_tracks(&train, 1.0, 2.0).unwrap();
+    let inside = |f: &str| {
+        let (t, _) = seaway_ais::tracks::read_tracks(&d.join(f)).unwrap();
+        let pts: Vec<_> = t.iter().flat_map(|t| &t.points).collect();
+        pts.iter()
+            .filter(|p| lanes.contains(p.lat_deg, p.lon_deg))
+            .count() as f64
+            / pts.len() as f64
+    };
+    let (f_off, f_on) = (inside("off.parquet"), inside("on.parquet"));
+    assert!(
+        f_on > f_off || f_on == 1.0,
+        "in the lanes: {f_on} with, {f_off} without"
+    );
+    let bad = seaway(&[
+        "traffic",
+        "sample",
+        "--model",
+        &p("dm"),
+        "--lane-margin-nm",
+        "wide",
+        "--out",
+        &p("x.parquet"),
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("`wide`: a distance in nm"));
+
     let o = seaway(&[
         "traffic",
         "sample",
