@@ -820,10 +820,10 @@ impl Ddpm {
 
     /// `n` trajectories with their places: places drawn from `centroids`, trajectories sampled
     /// (at their places, for a model conditioned on place), and every one with a point that
-    /// `off_limits` refuses (land; water outside the lanes) made again for up to 50 rounds (20
-    /// where it samples again). A model conditioned on place first samples new trajectories at
-    /// the same places, for the first half of the rounds, so that the places keep the training
-    /// distribution; then (and for other models always) the place is drawn again too. What
+    /// `off_limits` refuses (land; water outside the lanes) made again: for the first 10 rounds
+    /// a new trajectory at the same place, so that the places keep the training distribution;
+    /// then a new place too, for 10 more rounds where the trajectory depends on the place (and
+    /// is sampled again), or 40 where it does not (the same trajectory placed elsewhere). What
     /// still touches land then stays, and `traffic eval` counts it.
     pub fn generate(
         &self,
@@ -850,7 +850,8 @@ impl Ddpm {
         };
         let w = self.cfg.len * 3;
         let again = self.cfg.conditioned() || !placed;
-        let rounds = if again { 20u64 } else { 50 };
+        let same_place_rounds = 10u64;
+        let rounds = same_place_rounds + if again { 10 } else { 40 };
         for round in 1..=rounds {
             let bad: Vec<usize> = (0..n)
                 .filter(|&i| {
@@ -863,13 +864,13 @@ impl Ddpm {
             if bad.is_empty() {
                 break;
             }
-            let keep_place = self.cfg.conditioned() && round <= rounds / 2;
+            let keep_place = round <= same_place_rounds;
             for &i in &bad {
                 if placed && !keep_place {
                     places[i] = centroids.draw(&mut rng);
                 }
             }
-            if again {
+            if again || keep_place {
                 let at: Vec<[f64; 2]> = bad.iter().map(|&i| places[i]).collect();
                 let y = self.sample(
                     bad.len(),

@@ -25,6 +25,7 @@ len = 16
 steps = 10
 samples = 12
 sampler_steps = 4
+lanes = "auto"
 [agents]
 methods = ["crl", "cl_abddqn", "cl_a2c", "ddpg", "crl_wo_cl"]
 cases = ["case1"]
@@ -282,6 +283,27 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
         }
     }
 
+    // Sampling the traffic otherwise (here without lanes) keeps the diffusion model and trains
+    // the runs again: they trained on the traffic sampled before.
+    let dm_ck = std::fs::read_to_string(out.join("traffic/dm/checkpoint")).unwrap();
+    let stamp = out.join("runs/case1/ddpg-s0/traffic.crc32");
+    let stamp_before = std::fs::read_to_string(&stamp).unwrap();
+    std::fs::write(&plan, TINY.replace("lanes = \"auto\"", "lanes = \"off\"")).unwrap();
+    let o = seaway(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(out.join("traffic/dm/checkpoint")).unwrap(),
+        dm_ck,
+        "the diffusion model is kept"
+    );
+    assert_ne!(
+        std::fs::read_to_string(&stamp).unwrap(),
+        stamp_before,
+        "the run trained on the new traffic"
+    );
+    let m4 = read_json(&out.join("metrics.json"));
+    assert_eq!(m4["fuel"]["gbdt"]["r2"], m["fuel"]["gbdt"]["r2"]);
+
     browser_check(&out);
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -377,6 +399,11 @@ fn a_bad_plan_is_refused_with_the_file_and_the_field() {
     };
     let e = refused("[agents]\nmethods = [\"crl\", \"sac\"]\n");
     assert!(e.contains("bad.toml") && e.contains("sac"), "{e}");
+    let e = refused("[traffic]\nlanes = \"wide\"\n");
+    assert!(
+        e.contains("bad.toml") && e.contains("traffic.lanes") && e.contains("`wide`"),
+        "{e}"
+    );
     let e = refused("[fuel]\nvesels = 3\n");
     assert!(
         e.contains("bad.toml") && e.contains("vesels") && e.contains("line 2"),
