@@ -80,26 +80,35 @@ fn train_sample_eval_and_resume() {
         "{losses}"
     );
 
-    // 12 tracks by DDIM-5 with a sampling seed.
-    let sample = |seed: &str, out: &str| {
-        ok_json(&seaway(&[
-            "traffic",
-            "sample",
-            "--model",
-            &p("dm"),
-            "--n",
-            "12",
-            "--sampler",
-            "ddim",
-            "--steps",
-            "5",
-            "--seed",
-            seed,
-            "--out",
-            &p(out),
-            "--json",
-        ]))
+    // n tracks by DDIM-5 with a sampling seed and lanes (`""`: the default).
+    let sample_n = |n: &str, seed: &str, lanes: &str, out: &str| {
+        let lanes = if lanes.is_empty() {
+            vec![]
+        } else {
+            vec!["--lane-margin-nm", lanes]
+        };
+        ok_json(&seaway(
+            &[
+                "traffic",
+                "sample",
+                "--model",
+                &p("dm"),
+                "--n",
+                n,
+                "--sampler",
+                "ddim",
+                "--steps",
+                "5",
+                "--seed",
+                seed,
+            ]
+            .into_iter()
+            .chain(lanes)
+            .chain(["--out", &p(out), "--json"])
+            .collect::<Vec<_>>(),
+        ))
     };
+    let sample = |seed: &str, out: &str| sample_n("12", seed, "", out);
     let s = sample("3", "g.parquet");
     assert_eq!(s["tracks"], 12);
     // The generated file is a tracks file like any other.
@@ -160,25 +169,7 @@ fn train_sample_eval_and_resume() {
     // Lanes: `auto` (the default) keeps samples within the training set's leave-one-vessel-out
     // distance of the training traffic, `off` does not; more of the lanes' samples lie in it.
     assert!(s["lane_margin_nm"].as_f64().unwrap() > 0.0, "{s}");
-    let lanes_sample = |margin: &str, out: &str| {
-        ok_json(&seaway(&[
-            "traffic",
-            "sample",
-            "--model",
-            &p("dm"),
-            "--n",
-            "40",
-            "--steps",
-            "5",
-            "--seed",
-            "5",
-            "--lane-margin-nm",
-            margin,
-            "--out",
-            &p(out),
-            "--json",
-        ]))
-    };
+    let lanes_sample = |margin: &str, out: &str| sample_n("40", "5", margin, out);
     let off = lanes_sample("off", "off.parquet");
     assert!(off["lane_margin_nm"].is_null());
     let on = lanes_sample("2", "on.parquet");
@@ -198,29 +189,21 @@ fn train_sample_eval_and_resume() {
         f_on > f_off || f_on == 1.0,
         "in the lanes: {f_on} with, {f_off} without"
     );
-    let bad = seaway(&[
-        "traffic",
-        "sample",
-        "--model",
-        &p("dm"),
-        "--lane-margin-nm",
-        "wide",
-        "--out",
-        &p("x.parquet"),
-    ]);
-    assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("`wide`: a distance in nm"));
-
-    let o = seaway(&[
-        "traffic",
-        "sample",
-        "--model",
-        &p("dm"),
-        "--sampler",
-        "gan",
-        "--out",
-        &p("x.parquet"),
-    ]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("ddpm or ddim"));
+    // A bad option value is refused with what was wrong.
+    let refused = |flag: &str, value: &str| {
+        let o = seaway(&[
+            "traffic",
+            "sample",
+            "--model",
+            &p("dm"),
+            flag,
+            value,
+            "--out",
+            &p("x.parquet"),
+        ]);
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    assert!(refused("--lane-margin-nm", "wide").contains("`wide`: a distance in nm"));
+    assert!(refused("--sampler", "gan").contains("ddpm or ddim"));
 }
