@@ -34,6 +34,13 @@ impl LaneSupport {
             .to_radians()
             .cos()
             .max(0.05);
+        // Coarser cells where the tracks span an ocean: at most ~50 million cells.
+        let area_nm2 = (b.lat_max_deg - b.lat_min_deg + 1.0)
+            * 60.0
+            * (b.lon_max_deg - b.lon_min_deg + 1.0)
+            * 60.0
+            * mid;
+        let cell_nm = cell_nm.max((area_nm2 / 5e7).sqrt());
         let cell_lat_deg = cell_nm / 60.0;
         let cell_lon_deg = cell_lat_deg / mid;
         let pad = margin_nm / 60.0 + cell_lat_deg;

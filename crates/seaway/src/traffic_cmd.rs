@@ -348,7 +348,11 @@ pub fn generate(
         Lanes::Auto => {
             let len = cfg.model.len;
             let train_w = cut_windows(&train, len, (len / 8).max(1));
-            let lovo = leave_one_vessel_out_nn_nm(&cut_windows(&train, len, len), &train_w);
+            // At most 1,000 query windows (evenly spread): the cost is queries × windows.
+            let queries = cut_windows(&train, len, len);
+            let every = queries.len().div_ceil(1000).max(1);
+            let queries: Vec<Track> = queries.into_iter().step_by(every).collect();
+            let lovo = leave_one_vessel_out_nn_nm(&queries, &train_w);
             Some(lovo.with_context(|| {
                 format!(
                     "{}: --lane-margin-nm auto needs windows of {len} points from two vessels \
