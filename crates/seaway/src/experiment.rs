@@ -722,7 +722,7 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
         false,
         t.lanes()?,
     )?;
-    let (gen, dcfg) = (g.tracks, g.cfg);
+    let (gen, dcfg) = (&g.tracks, &g.cfg);
     write_tracks(
         &dir.join("generated.parquet"),
         &gen,
@@ -737,7 +737,7 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
     let land = Land::embedded().mask(seaway_core::land::DEFAULT_REGION, 0.01);
     let q = quality_tables(
         &held,
-        &[(&gen, dcfg.interval_ms)],
+        &[(gen, dcfg.interval_ms)],
         Some(&train_t),
         Some(&land),
         cfg.seed,
@@ -748,6 +748,7 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
         "train_tracks": dcfg.train_tracks,
         "heldout_tracks": dcfg.heldout_tracks,
         "train_windows": dcfg.train_windows,
+        "lane_margin_nm": g.lane_margin_nm,
         // Training (over every resume) plus sampling and judging.
         "wall_s": dm_state.wall_s + judged.elapsed().as_secs_f64(),
     });
@@ -1293,6 +1294,7 @@ fn metrics_json(
         }
     }
     tm.insert("heldout_nn_dist_nm".into(), q["heldout_nn_dist_nm"].clone());
+    tm.insert("lane_margin_nm".into(), traffic["lane_margin_nm"].clone());
     m.insert("traffic".into(), Value::Object(tm));
     m.insert(
         "meta".into(),
@@ -1570,9 +1572,13 @@ fn build_report(
         ("land_fraction", "on land", 3),
         ("nn_dist_nm", "NN distance to training (nm)", 2),
     ];
+    let lanes = match tm["lane_margin_nm"].as_f64() {
+        Some(m) => format!(" Samples kept within {m:.2} nm of the training lanes."),
+        None => String::new(),
+    };
     let mut tb = vec![
         Block::Text(format!(
-            "DDPM over trajectories of {} points, trained {} steps on {} vessels of embedded synthetic traffic; {} held out by vessel. Lower JSD is better; generated tracks should not sit closer to the training set than held-out real tracks do (held-out NN distance {} nm).",
+            "DDPM over trajectories of {} points, trained {} steps on {} vessels of embedded synthetic traffic; {} held out by vessel.{lanes} Lower JSD is better; generated tracks should not sit closer to the training set than held-out real tracks do (held-out NN distance {} nm).",
             cfg.traffic.len, cfg.traffic.steps, traffic["train_tracks"], traffic["heldout_tracks"], fmt_num(&tm["heldout_nn_dist_nm"], 2)
         )),
         Block::Table(value_table(

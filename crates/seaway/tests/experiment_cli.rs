@@ -113,6 +113,10 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     }
     assert!(m["ablation"]["case1"]["crl"].is_object());
     assert!(m["traffic"]["generated"]["jsd_sog"].is_number());
+    assert!(
+        m["traffic"]["lane_margin_nm"].as_f64() > Some(0.0),
+        "lanes = \"auto\""
+    );
     assert!(m["fuel"]["gbdt"]["r2"].is_number());
     let stage = &m["meta"]["stage_wall_s"];
     for k in ["fuel", "traffic", "training_runs"] {
