@@ -27,7 +27,9 @@ impl LaneSupport {
         for p in tracks.iter().flat_map(|t| &t.points) {
             b.extend(LatLon::new(p.lat_deg, p.lon_deg));
         }
-        if b.is_empty() || !(cell_nm > 0.0) || !(margin_nm >= 0.0) {
+        let sizes_ok =
+            cell_nm.is_finite() && cell_nm > 0.0 && margin_nm.is_finite() && margin_nm >= 0.0;
+        if b.is_empty() || !sizes_ok {
             return None;
         }
         let mid = (0.5 * (b.lat_min_deg + b.lat_max_deg))
@@ -103,43 +105,12 @@ impl LaneSupport {
             return;
         }
         let (rows, cols) = (self.rows, self.cols);
-        let pass = |src: &[bool],
-                    out: &mut [bool],
-                    n: usize,
-                    at: &dyn Fn(usize, usize) -> usize,
-                    m: usize| {
-            for line in 0..m {
-                // Distance to the last set cell seen, sweeping forward then backward.
-                let mut last: Option<usize> = None;
-                for k in 0..n {
-                    if src[at(line, k)] {
-                        last = Some(k);
-                    }
-                    if last.is_some_and(|l| k - l <= r) {
-                        out[at(line, k)] = true;
-                    }
-                }
-                last = None;
-                for k in (0..n).rev() {
-                    if src[at(line, k)] {
-                        last = Some(k);
-                    }
-                    if last.is_some_and(|l| l - k <= r) {
-                        out[at(line, k)] = true;
-                    }
-                }
-            }
-        };
         let mut across = vec![false; rows * cols];
-        pass(
-            &self.cells,
-            &mut across,
-            cols,
-            &|row, k| row * cols + k,
-            rows,
-        );
+        dilate_lines(&self.cells, &mut across, rows, cols, r, |row, k| {
+            row * cols + k
+        });
         let mut out = vec![false; rows * cols];
-        pass(&across, &mut out, rows, &|col, k| k * cols + col, cols);
+        dilate_lines(&across, &mut out, cols, rows, r, |col, k| k * cols + col);
         self.cells = out;
     }
 
@@ -151,6 +122,39 @@ impl LaneSupport {
     /// The fraction of the raster's cells in the support (how much of the area traffic uses).
     pub fn coverage(&self) -> f64 {
         self.cells.iter().filter(|&&c| c).count() as f64 / self.cells.len() as f64
+    }
+}
+
+/// Along each of `lines` lines of `n` cells (cell `k` of line `l` at `at(l, k)`), marks in `out`
+/// every cell within `r` of a cell set in `src`: the distance to the last set cell, sweeping
+/// forward and then backward.
+fn dilate_lines(
+    src: &[bool],
+    out: &mut [bool],
+    lines: usize,
+    n: usize,
+    r: usize,
+    at: impl Fn(usize, usize) -> usize,
+) {
+    for line in 0..lines {
+        let mut last: Option<usize> = None;
+        for k in 0..n {
+            if src[at(line, k)] {
+                last = Some(k);
+            }
+            if last.is_some_and(|l| k - l <= r) {
+                out[at(line, k)] = true;
+            }
+        }
+        last = None;
+        for k in (0..n).rev() {
+            if src[at(line, k)] {
+                last = Some(k);
+            }
+            if last.is_some_and(|l| l - k <= r) {
+                out[at(line, k)] = true;
+            }
+        }
     }
 }
 

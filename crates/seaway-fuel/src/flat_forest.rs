@@ -250,7 +250,7 @@ mod tests {
             let n_fit = y.len() * 4 / 5;
             let m = TrainedModel::fit(
                 kind,
-                enc.clone(),
+                enc,
                 &p,
                 &x[..n_fit * d],
                 &y[..n_fit],

@@ -6,7 +6,7 @@
 
 use crate::env_cmd::policy_named;
 use crate::fuel_cmd::{compare_value, matrix, mean_std, targets, CompareArgs, ParamArgs};
-use crate::traffic_cmd::{generate, quality_tables, Lanes};
+use crate::traffic_cmd::{generate, quality_tables, Lanes, Sampling};
 use crate::train_cmd::{agent_config, TrainArgs};
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -714,18 +714,20 @@ fn traffic_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Resul
     let judged = Instant::now();
     let g = generate(
         &dm_dir,
-        t.samples,
-        Some(t.sampler_steps.max(1)),
-        cfg.seed,
-        None,
-        None,
-        false,
-        t.lanes()?,
+        &Sampling {
+            n: t.samples,
+            ddim: Some(t.sampler_steps.max(1)),
+            seed: cfg.seed,
+            start: None,
+            land: None,
+            raw_weights: false,
+            lanes: t.lanes()?,
+        },
     )?;
     let (gen, dcfg) = (&g.tracks, &g.cfg);
     write_tracks(
         &dir.join("generated.parquet"),
-        &gen,
+        gen,
         &TracksMeta {
             interval_s: Some(dcfg.interval_ms as f64 / 1000.0),
             source: Some("seaway experiment (diffusion model, DDIM)".into()),

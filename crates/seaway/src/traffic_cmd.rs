@@ -300,19 +300,33 @@ impl Lanes {
     }
 }
 
-/// `n` tracks from the model folder `model` (DDIM with `ddim` steps, or ancestral DDPM), with
-/// static data drawn from the training tracks, starting at `start` (default: the training
-/// data's first time), placed off the land of `land` (a file; default the embedded land).
-pub fn generate(
-    model: &Path,
-    n: usize,
-    ddim: Option<usize>,
-    seed: u64,
-    start: Option<i64>,
-    land: Option<&Path>,
-    raw_weights: bool,
-    lanes: Lanes,
-) -> Result<Generated> {
+/// How `traffic sample` (and the experiment's traffic stage) draws tracks.
+#[derive(Clone, Copy)]
+pub struct Sampling<'a> {
+    pub n: usize,
+    /// DDIM steps, or `None` for the ancestral DDPM sampler.
+    pub ddim: Option<usize>,
+    pub seed: u64,
+    /// First time (default: the training data's first time).
+    pub start: Option<i64>,
+    /// Land polygons (default: the embedded land).
+    pub land: Option<&'a Path>,
+    pub raw_weights: bool,
+    pub lanes: Lanes,
+}
+
+/// Tracks from the model folder `model` as `how` says, with static data drawn from the
+/// training tracks, off the land and (with lanes) near the training traffic.
+pub fn generate(model: &Path, how: &Sampling) -> Result<Generated> {
+    let Sampling {
+        n,
+        ddim,
+        seed,
+        start,
+        land,
+        raw_weights,
+        lanes,
+    } = *how;
     let (cfg, mut dm, st) = seaway_learn::traffic::load(model)?;
     dm.sample_raw_weights = raw_weights;
     if st.steps == 0 {
@@ -415,13 +429,15 @@ fn sample(a: SampleArgs) -> Result<()> {
         lane_margin_nm,
     } = generate(
         &a.model,
-        a.n,
-        ddim,
-        a.seed,
-        start,
-        a.land.as_deref(),
-        a.raw_weights,
-        a.lane_margin_nm,
+        &Sampling {
+            n: a.n,
+            ddim,
+            seed: a.seed,
+            start,
+            land: a.land.as_deref(),
+            raw_weights: a.raw_weights,
+            lanes: a.lane_margin_nm,
+        },
     )?;
     let mut extra = std::collections::BTreeMap::new();
     extra.insert(
