@@ -857,7 +857,7 @@ fn generated_checksum(scenario: &Scenario) -> Result<Option<String>> {
 }
 
 /// Whether the run folder trained with this generated traffic. A folder without the stamp
-/// (written before seaway kept one) counts as the same.
+/// (written before seaway kept one) counts as the same, and is then held to the same path.
 fn same_traffic(dir: &Path, want: Option<&str>) -> bool {
     match (std::fs::read_to_string(dir.join(TRAFFIC_STAMP)), want) {
         (Ok(have), Some(w)) => have.trim() == w,
@@ -917,6 +917,11 @@ fn train_agent(
                 None => true,
             };
             h.episodes = want.episodes;
+            // A stamped run names its traffic by content, so a results folder that moved (and
+            // with it the generated file's absolute path) keeps its runs.
+            if dir.join(TRAFFIC_STAMP).exists() {
+                h.scenario.traffic.generated_path = want.scenario.traffic.generated_path.clone();
+            }
             if h == want && same_fuel && same_traffic(dir, traffic.as_deref()) {
                 true
             } else {

@@ -308,6 +308,29 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     let m4 = read_json(&out.join("metrics.json"));
     assert_eq!(m4["fuel"]["gbdt"]["r2"], m["fuel"]["gbdt"]["r2"]);
 
+    // A results folder that moved keeps its runs: they name their traffic by content.
+    let moved = d.join("moved");
+    copy_dir(&out, &moved);
+    let o = seaway(&[
+        "experiment",
+        "--config",
+        plan.to_str().unwrap(),
+        "--out",
+        moved.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "runs/case1/ddpg-s0/episodes.csv",
+        "runs/case1/crl-s0/checkpoint",
+    ] {
+        assert_eq!(
+            std::fs::read(moved.join(f)).unwrap(),
+            std::fs::read(out.join(f)).unwrap(),
+            "{f} kept"
+        );
+    }
+    assert_eq!(read_json(&moved.join("metrics.json"))["case1"], m4["case1"]);
+
     browser_check(&out);
     let _ = std::fs::remove_dir_all(&d);
 }
