@@ -272,6 +272,12 @@ pub struct Generated {
     pub lane_margin_nm: Option<f64>,
 }
 
+/// The training tracks cut into windows of `len` points at an eighth of `len` apart: what
+/// generated tracks' nearest-neighbour distances are measured against.
+fn training_windows(train: &[Track], len: usize) -> Vec<Track> {
+    cut_windows(train, len, (len / 8).max(1))
+}
+
 /// Cell size of the lanes raster generated trajectories are kept in.
 const LANE_CELL_NM: f64 = 1.0;
 
@@ -361,7 +367,7 @@ pub fn generate(model: &Path, how: &Sampling) -> Result<Generated> {
         Lanes::Nm(m) => Some(m),
         Lanes::Auto => {
             let len = cfg.model.len;
-            let train_w = cut_windows(&train, len, (len / 8).max(1));
+            let train_w = training_windows(&train, len);
             // At most 1,000 query windows (evenly spread): the cost is queries × windows.
             let queries = cut_windows(&train, len, len);
             let every = queries.len().div_ceil(1000).max(1);
@@ -637,9 +643,7 @@ pub fn quality_tables(
             } else {
                 real_w
             };
-            let train_w = train
-                .map(|t| cut_windows(t, len, (len / 8).max(1)))
-                .unwrap_or_default();
+            let train_w = train.map(|t| training_windows(t, len)).unwrap_or_default();
             let heldout = nn_distance_nm(&real_ref, &train_w).into();
             // The same novelty measured inside the training set (each training vessel's
             // windows against the other vessels'): a reference that does not hang on one split.
