@@ -51,6 +51,12 @@ pub struct TrainArgs {
     pub schedule: String,
     #[arg(long, default_value_t = 128)]
     pub batch_size: usize,
+    /// Adam's learning rate.
+    #[arg(long, default_value_t = 2e-4)]
+    pub learning_rate: f64,
+    /// Channels of the denoiser's residual blocks.
+    #[arg(long, default_value_t = 64)]
+    pub channels: usize,
     /// Training windows start every this many points.
     #[arg(long)]
     pub stride: Option<usize>,
@@ -179,8 +185,11 @@ fn train(a: TrainArgs) -> Result<()> {
                         tp.display()
                     )
                 })?;
-            if a.batch_size == 0 || a.diffusion_steps == 0 {
-                bail!("--batch-size and --diffusion-steps must be at least 1");
+            if a.batch_size == 0 || a.diffusion_steps == 0 || a.channels == 0 {
+                bail!("--batch-size, --diffusion-steps and --channels must be at least 1");
+            }
+            if !(a.learning_rate > 0.0 && a.learning_rate < 1.0) {
+                bail!("--learning-rate {}: above 0 and below 1", a.learning_rate);
             }
             if !(0.0..1.0).contains(&a.ema_decay) {
                 bail!("--ema-decay {}: from 0 (none) to below 1", a.ema_decay);
@@ -193,6 +202,8 @@ fn train(a: TrainArgs) -> Result<()> {
                 diffusion_steps: a.diffusion_steps,
                 schedule: a.schedule.clone(),
                 batch_size: a.batch_size,
+                learning_rate: a.learning_rate,
+                channels: a.channels,
                 stride: a.stride.unwrap_or((a.len / 8).max(1)),
                 frame: a.frame.clone(),
                 condition_on_place: a.place,

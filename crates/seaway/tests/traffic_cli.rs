@@ -41,9 +41,15 @@ fn train_sample_eval_and_resume() {
         "0.25",
         "--seed",
         "2",
+        "--learning-rate",
+        "0.0005",
         "--json",
     ]));
     assert_eq!(t["steps"], 30);
+    let cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("dm/config.json")).unwrap()).unwrap();
+    assert_eq!(cfg["model"]["learning_rate"], 0.0005);
+    assert_eq!(cfg["model"]["channels"], 64);
     assert!(t["heldout_tracks"].as_u64().unwrap() > 0);
     for f in [
         "config.json",
@@ -206,4 +212,21 @@ fn train_sample_eval_and_resume() {
     };
     assert!(refused("--lane-margin-nm", "wide").contains("`wide`: a distance in nm"));
     assert!(refused("--sampler", "gan").contains("ddpm or ddim"));
+    let refused_train = |flag: &str, value: &str| {
+        let o = seaway(&[
+            "traffic",
+            "train",
+            "--tracks",
+            &p("t.parquet"),
+            "--out",
+            &p("dm-bad"),
+            flag,
+            value,
+        ]);
+        assert!(!o.status.success());
+        assert!(!d.join("dm-bad").join("checkpoint").exists());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    assert!(refused_train("--learning-rate", "0").contains("--learning-rate 0: above 0"));
+    assert!(refused_train("--channels", "0").contains("--channels must be at least 1"));
 }
