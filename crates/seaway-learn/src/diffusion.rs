@@ -748,6 +748,17 @@ impl Ddpm {
         }
     }
 
+    /// How far a predicted clean value may lie from 0 in the normalised units: positions and
+    /// SOG are scaled onto ±1, displacements so that 99 % of the training ones are (fast ships
+    /// reach about twice that).
+    fn x0_bound(&self) -> f64 {
+        if self.norm.step_scale_nm.is_some() {
+            3.0
+        } else {
+            1.5
+        }
+    }
+
     /// `n` normalised trajectories `[n][len][3]`: the ancestral sampler (every step, σ_t² = β_t)
     /// when `ddim_steps` is `None`, else DDIM (η = 0) over that many evenly spaced steps.
     /// A model conditioned on place makes trajectory `i` at `places[i]` (lat, lon; `n` of them);
@@ -775,17 +786,21 @@ impl Ddpm {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let big_n = self.schedule.len();
         let mut x: Vec<f32> = (0..n * w).map(|_| rng.sample(StandardNormal)).collect();
+        let bound = self.x0_bound();
         match ddim_steps {
             None => {
                 for t in (0..big_n).rev() {
                     let e = net.forward(&x, n, t, &pemb);
                     let beta = self.schedule.betas[t];
                     let ab = self.schedule.alpha_bar[t];
-                    let c1 = 1.0 / (1.0 - beta).sqrt();
-                    let c2 = beta / (1.0 - ab).sqrt();
+                    let ab_prev = if t > 0 {
+                        self.schedule.alpha_bar[t - 1]
+                    } else {
+                        1.0
+                    };
                     let sigma = beta.sqrt();
                     for (xi, ei) in x.iter_mut().zip(&e) {
-                        let mean = c1 * (*xi as f64 - c2 * *ei as f64);
+                        let mean = ddpm_mean(*xi as f64, *ei as f64, beta, ab, ab_prev, bound);
                         let z: f64 = if t > 0 {
                             rng.sample(StandardNormal)
                         } else {
@@ -808,9 +823,7 @@ impl Ddpm {
                         1.0
                     };
                     for (xi, ei) in x.iter_mut().zip(&e) {
-                        let x0 = (*xi as f64 - (1.0 - ab).sqrt() * *ei as f64) / ab.sqrt();
-                        let x0 = x0.clamp(-1.5, 1.5);
-                        *xi = (ab_prev.sqrt() * x0 + (1.0 - ab_prev).sqrt() * *ei as f64) as f32;
+                        *xi = ddim_step(*xi as f64, *ei as f64, ab, ab_prev, bound) as f32;
                     }
                 }
             }
@@ -845,21 +858,20 @@ impl Ddpm {
             })
             .collect();
         let mut x = self.sample(n, &places, ddim_steps, seed);
-        let Some(land) = off_limits else {
-            return (x, places);
-        };
         let w = self.cfg.len * 3;
+        // A trajectory that is not finite everywhere (the bounded sampler steps should never
+        // make one) is refused like one on land, so no NaN position reaches a track.
+        let refused = |x: &[f32], c: [f64; 2]| {
+            x.iter().any(|v| !v.is_finite())
+                || off_limits
+                    .is_some_and(|f| self.norm.decode_window(x, c).iter().any(|p| f(p.0, p.1)))
+        };
         let again = self.cfg.conditioned() || !placed;
         let same_place_rounds = 10u64;
         let rounds = same_place_rounds + if again { 10 } else { 40 };
         for round in 1..=rounds {
             let bad: Vec<usize> = (0..n)
-                .filter(|&i| {
-                    self.norm
-                        .decode_window(&x[i * w..(i + 1) * w], places[i])
-                        .iter()
-                        .any(|p| land(p.0, p.1))
-                })
+                .filter(|&i| refused(&x[i * w..(i + 1) * w], places[i]))
                 .collect();
             if bad.is_empty() {
                 break;
@@ -943,9 +955,57 @@ impl Ddpm {
     }
 }
 
+/// One DDIM (η = 0) step from `x` at ᾱ = `ab` to ᾱ = `ab_prev` given the predicted noise
+/// `e`: the clean value it implies, held within ±`bound`, and the noise made consistent with
+/// that clean value, so a wild prediction cannot carry `x` away over the steps (the
+/// coefficient on `x` is below 1).
+fn ddim_step(x: f64, e: f64, ab: f64, ab_prev: f64, bound: f64) -> f64 {
+    let x0 = ((x - (1.0 - ab).sqrt() * e) / ab.sqrt()).clamp(-bound, bound);
+    let e = (x - ab.sqrt() * x0) / (1.0 - ab).sqrt();
+    ab_prev.sqrt() * x0 + (1.0 - ab_prev).sqrt() * e
+}
+
+/// The mean of the ancestral step's posterior q(x_{t−1} | x_t, x̂_0) (Ho et al. eq. 7), with the
+/// clean value x̂_0 the predicted noise `e` implies held within ±`bound`. Unclipped it equals
+/// (x − β/√(1 − ᾱ)·e)/√(1 − β).
+fn ddpm_mean(x: f64, e: f64, beta: f64, ab: f64, ab_prev: f64, bound: f64) -> f64 {
+    let x0 = ((x - (1.0 - ab).sqrt() * e) / ab.sqrt()).clamp(-bound, bound);
+    let c0 = ab_prev.sqrt() * beta / (1.0 - ab);
+    let ct = (1.0 - beta).sqrt() * (1.0 - ab_prev) / (1.0 - ab);
+    c0 * x0 + ct * x
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sampler_steps_are_the_textbook_ones_and_stay_bounded() {
+        let s = Schedule::new(&DmConfig::default());
+        for t in [0usize, 1, 50, 250, 499] {
+            let (beta, ab) = (s.betas[t], s.alpha_bar[t]);
+            let ab_prev = if t > 0 { s.alpha_bar[t - 1] } else { 1.0 };
+            for (x, e) in [(0.3, -0.2), (-0.8, 0.9), (0.05, 0.01)] {
+                // Where the clean value lies inside the bound, the steps are the usual ones.
+                let x0 = (x - (1.0 - ab).sqrt() * e) / ab.sqrt();
+                if x0.abs() < 1.5 {
+                    let want = (x - beta / (1.0 - ab).sqrt() * e) / (1.0 - beta).sqrt();
+                    assert!((ddpm_mean(x, e, beta, ab, ab_prev, 1.5) - want).abs() < 1e-9);
+                    let want = ab_prev.sqrt() * x0 + (1.0 - ab_prev).sqrt() * e;
+                    assert!((ddim_step(x, e, ab, ab_prev, 1.5) - want).abs() < 1e-9);
+                }
+            }
+        }
+        // A denoiser that answers wildly cannot carry a trajectory off to infinity.
+        let (mut a, mut b) = (0.5f64, 0.5f64);
+        for t in (1..500).rev() {
+            let e = if t % 2 == 0 { 1e6 } else { -1e6 };
+            a = ddim_step(a, e, s.alpha_bar[t], s.alpha_bar[t - 1], 1.5);
+            b = ddpm_mean(b, e, s.betas[t], s.alpha_bar[t], s.alpha_bar[t - 1], 1.5);
+            assert!(a.is_finite() && a.abs() <= 1.5 + 1.0, "ddim {t}: {a}");
+            assert!(b.is_finite() && b.abs() <= 1.5 + 1.0, "ddpm {t}: {b}");
+        }
+    }
 
     #[test]
     fn forward_noising_matches_the_closed_form() {
