@@ -959,15 +959,18 @@ impl Ddpm {
 /// `e`: the clean value it implies, held within ±`bound`, and the noise made consistent with
 /// that clean value, so a wild prediction cannot carry `x` away over the steps (the
 /// coefficient on `x` is below 1).
+#[inline]
 fn ddim_step(x: f64, e: f64, ab: f64, ab_prev: f64, bound: f64) -> f64 {
-    let x0 = ((x - (1.0 - ab).sqrt() * e) / ab.sqrt()).clamp(-bound, bound);
-    let e = (x - ab.sqrt() * x0) / (1.0 - ab).sqrt();
+    let (sa, sn) = (ab.sqrt(), (1.0 - ab).sqrt());
+    let x0 = ((x - sn * e) / sa).clamp(-bound, bound);
+    let e = (x - sa * x0) / sn;
     ab_prev.sqrt() * x0 + (1.0 - ab_prev).sqrt() * e
 }
 
 /// The mean of the ancestral step's posterior q(x_{t−1} | x_t, x̂_0) (Ho et al. eq. 7), with the
 /// clean value x̂_0 the predicted noise `e` implies held within ±`bound`. Unclipped it equals
 /// (x − β/√(1 − ᾱ)·e)/√(1 − β).
+#[inline]
 fn ddpm_mean(x: f64, e: f64, beta: f64, ab: f64, ab_prev: f64, bound: f64) -> f64 {
     let x0 = ((x - (1.0 - ab).sqrt() * e) / ab.sqrt()).clamp(-bound, bound);
     let c0 = ab_prev.sqrt() * beta / (1.0 - ab);
