@@ -837,7 +837,8 @@ impl Ddpm {
     /// a new trajectory at the same place, so that the places keep the training distribution;
     /// then a new place too, for 10 more rounds where the trajectory depends on the place (and
     /// is sampled again), or 40 where it does not (the same trajectory placed elsewhere). What
-    /// still touches land then stays, and `traffic eval` counts it.
+    /// still touches land then stays, and `traffic eval` counts it. A trajectory that is not
+    /// finite everywhere is refused too and always sampled again.
     pub fn generate(
         &self,
         n: usize,
@@ -882,15 +883,22 @@ impl Ddpm {
                     places[i] = centroids.draw(&mut rng);
                 }
             }
-            if again || keep_place {
-                let at: Vec<[f64; 2]> = bad.iter().map(|&i| places[i]).collect();
+            let redo: Vec<usize> = bad
+                .iter()
+                .copied()
+                .filter(|&i| {
+                    again || keep_place || x[i * w..(i + 1) * w].iter().any(|v| !v.is_finite())
+                })
+                .collect();
+            if !redo.is_empty() {
+                let at: Vec<[f64; 2]> = redo.iter().map(|&i| places[i]).collect();
                 let y = self.sample(
-                    bad.len(),
+                    redo.len(),
                     &at,
                     ddim_steps,
                     seed ^ round.wrapping_mul(0x9E37_79B9_7F4A_7C15),
                 );
-                for (k, &i) in bad.iter().enumerate() {
+                for (k, &i) in redo.iter().enumerate() {
                     x[i * w..(i + 1) * w].copy_from_slice(&y[k * w..(k + 1) * w]);
                 }
             }
