@@ -195,38 +195,22 @@ fn train_sample_eval_and_resume() {
         f_on > f_off || f_on == 1.0,
         "in the lanes: {f_on} with, {f_off} without"
     );
-    // A bad option value is refused with what was wrong.
-    let refused = |flag: &str, value: &str| {
-        let o = seaway(&[
-            "traffic",
-            "sample",
-            "--model",
-            &p("dm"),
-            flag,
-            value,
-            "--out",
-            &p("x.parquet"),
-        ]);
+    // A bad option value is refused with what was wrong, and nothing is written.
+    let (sample, train) = (
+        ["sample", "--model", &p("dm"), "--out", &p("x.parquet")],
+        ["train", "--tracks", &p("t.parquet"), "--out", &p("dm-bad")],
+    );
+    let refused = |cmd: &[&str; 5], flag: &str, value: &str| {
+        let mut args = vec!["traffic"];
+        args.extend_from_slice(cmd);
+        args.extend_from_slice(&[flag, value]);
+        let o = seaway(&args);
         assert!(!o.status.success());
+        assert!(!d.join("x.parquet").exists() && !d.join("dm-bad").join("checkpoint").exists());
         String::from_utf8_lossy(&o.stderr).into_owned()
     };
-    assert!(refused("--lane-margin-nm", "wide").contains("`wide`: a distance in nm"));
-    assert!(refused("--sampler", "gan").contains("ddpm or ddim"));
-    let refused_train = |flag: &str, value: &str| {
-        let o = seaway(&[
-            "traffic",
-            "train",
-            "--tracks",
-            &p("t.parquet"),
-            "--out",
-            &p("dm-bad"),
-            flag,
-            value,
-        ]);
-        assert!(!o.status.success());
-        assert!(!d.join("dm-bad").join("checkpoint").exists());
-        String::from_utf8_lossy(&o.stderr).into_owned()
-    };
-    assert!(refused_train("--learning-rate", "0").contains("--learning-rate 0: above 0"));
-    assert!(refused_train("--channels", "0").contains("--channels must be at least 1"));
+    assert!(refused(&sample, "--lane-margin-nm", "wide").contains("`wide`: a distance in nm"));
+    assert!(refused(&sample, "--sampler", "gan").contains("ddpm or ddim"));
+    assert!(refused(&train, "--learning-rate", "0").contains("--learning-rate 0: above 0"));
+    assert!(refused(&train, "--channels", "0").contains("--channels must be at least 1"));
 }
