@@ -862,8 +862,9 @@ impl Ddpm {
         let w = self.cfg.len * 3;
         // A trajectory that is not finite everywhere (the bounded sampler steps should never
         // make one) is refused like one on land, so no NaN position reaches a track.
+        let non_finite = |x: &[f32]| x.iter().any(|v| !v.is_finite());
         let refused = |x: &[f32], c: [f64; 2]| {
-            x.iter().any(|v| !v.is_finite())
+            non_finite(x)
                 || off_limits
                     .is_some_and(|f| self.norm.decode_window(x, c).iter().any(|p| f(p.0, p.1)))
         };
@@ -886,9 +887,7 @@ impl Ddpm {
             let redo: Vec<usize> = bad
                 .iter()
                 .copied()
-                .filter(|&i| {
-                    again || keep_place || x[i * w..(i + 1) * w].iter().any(|v| !v.is_finite())
-                })
+                .filter(|&i| again || keep_place || non_finite(&x[i * w..(i + 1) * w]))
                 .collect();
             if !redo.is_empty() {
                 let at: Vec<[f64; 2]> = redo.iter().map(|&i| places[i]).collect();
@@ -969,10 +968,15 @@ impl Ddpm {
 /// coefficient on `x` is below 1).
 #[inline]
 fn ddim_step(x: f64, e: f64, ab: f64, ab_prev: f64, bound: f64) -> f64 {
-    let (sa, sn) = (ab.sqrt(), (1.0 - ab).sqrt());
-    let x0 = ((x - sn * e) / sa).clamp(-bound, bound);
-    let e = (x - sa * x0) / sn;
+    let x0 = clean_value(x, e, ab, bound);
+    let e = (x - ab.sqrt() * x0) / (1.0 - ab).sqrt();
     ab_prev.sqrt() * x0 + (1.0 - ab_prev).sqrt() * e
+}
+
+/// The clean value x̂_0 = (x − √(1 − ᾱ)·e)/√ᾱ that noise `e` implies at ᾱ = `ab`, within ±`bound`.
+#[inline]
+fn clean_value(x: f64, e: f64, ab: f64, bound: f64) -> f64 {
+    ((x - (1.0 - ab).sqrt() * e) / ab.sqrt()).clamp(-bound, bound)
 }
 
 /// The mean of the ancestral step's posterior q(x_{t−1} | x_t, x̂_0) (Ho et al. eq. 7), with the
@@ -980,7 +984,7 @@ fn ddim_step(x: f64, e: f64, ab: f64, ab_prev: f64, bound: f64) -> f64 {
 /// (x − β/√(1 − ᾱ)·e)/√(1 − β).
 #[inline]
 fn ddpm_mean(x: f64, e: f64, beta: f64, ab: f64, ab_prev: f64, bound: f64) -> f64 {
-    let x0 = ((x - (1.0 - ab).sqrt() * e) / ab.sqrt()).clamp(-bound, bound);
+    let x0 = clean_value(x, e, ab, bound);
     let c0 = ab_prev.sqrt() * beta / (1.0 - ab);
     let ct = (1.0 - beta).sqrt() * (1.0 - ab_prev) / (1.0 - ab);
     c0 * x0 + ct * x
