@@ -151,6 +151,12 @@ pub enum ModelError {
 pub trait FuelModel: Send + Sync {
     /// One prediction: the environment's case, one step of one ship.
     fn predict_one(&self, x: &FuelInput) -> f64;
+    /// The interval of the records the model learned from, hours: [`FuelInput::distance_nm`]
+    /// is the distance sailed over that long (at sea ≈ SOG × interval), so a caller whose own
+    /// interval is another (the environment's 10-minute step) scales its distance to it.
+    fn record_interval_h(&self) -> f64 {
+        1.0
+    }
     /// Many inputs.
     fn predict_many(&self, xs: &[FuelInput]) -> Vec<f64> {
         xs.iter().map(|x| self.predict_one(x)).collect()
@@ -581,6 +587,9 @@ pub struct TrainedModel {
     pub payload: Payload,
     /// Boosting rounds kept (after early stopping), for tree models.
     pub rounds: Option<usize>,
+    /// The training records' interval, hours ([`FuelModel::record_interval_h`]); 1 unless set
+    /// with [`TrainedModel::with_record_interval_h`].
+    pub record_interval_h: f64,
 }
 
 impl FuelModel for TrainedModel {
@@ -589,6 +598,10 @@ impl FuelModel for TrainedModel {
         let row = &mut row[..self.encoder.dim()];
         self.encoder.encode_into(x, row);
         self.predict_row(row)
+    }
+
+    fn record_interval_h(&self) -> f64 {
+        self.record_interval_h
     }
 }
 
@@ -663,7 +676,15 @@ impl TrainedModel {
             params: p.clone(),
             payload,
             rounds,
+            record_interval_h: 1.0,
         })
+    }
+
+    /// The same model, stating the interval of the records it learned from (hours; see
+    /// [`crate::records::record_interval_h`]).
+    pub fn with_record_interval_h(mut self, hours: f64) -> Self {
+        self.record_interval_h = hours;
+        self
     }
 
     /// Saves as a versioned JSON file, atomically.
@@ -684,6 +705,7 @@ impl TrainedModel {
             "feature_names": self.encoder.names(),
             "params": self.params,
             "rounds": self.rounds,
+            "record_interval_h": self.record_interval_h,
             "payload": payload,
         });
         let text = serde_json::to_vec(&doc).map_err(|e| ModelError::Invalid(e.to_string()))?;
@@ -730,6 +752,19 @@ impl TrainedModel {
             .get("rounds")
             .and_then(|r| r.as_u64())
             .map(|r| r as usize);
+        // Absent from files written before the field: those models learned from seaway's
+        // hourly records.
+        let record_interval_h = match doc.get("record_interval_h") {
+            None => 1.0,
+            Some(v) => match v.as_f64() {
+                Some(h) if h.is_finite() && h > 0.0 => h,
+                _ => {
+                    return Err(fmt(format!(
+                        "`record_interval_h` must be a positive number of hours, not {v}"
+                    )))
+                }
+            },
+        };
         let pl = field("payload")?;
         let payload = if let Some(s) = pl.get("hessboost_json").and_then(|s| s.as_str()) {
             Payload::Boost(Box::new(Boosted::new(
@@ -749,6 +784,7 @@ impl TrainedModel {
             params,
             payload,
             rounds,
+            record_interval_h,
         })
     }
 
@@ -784,6 +820,8 @@ impl TrainedModel {
             params: ModelParams::default(),
             payload: Payload::Boost(Box::new(Boosted::new(b))),
             rounds,
+            // XGBoost's file does not say; seaway's records (and so `--export-split`) are hourly.
+            record_interval_h: 1.0,
         })
     }
 }

@@ -379,6 +379,26 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
     Ok(out)
 }
 
+/// The records' interval, hours: the median time between consecutive records of one vessel
+/// (`None` when no vessel has two records at different times). A model learns
+/// `distance_nm` as the distance over this interval ([`crate::models::FuelModel::record_interval_h`]).
+pub fn record_interval_h(records: &[Record]) -> Option<f64> {
+    let mut by_vessel: Vec<(u32, UnixMs)> =
+        records.iter().map(|r| (r.vessel_id, r.time_ms)).collect();
+    by_vessel.sort_unstable();
+    let mut gaps: Vec<UnixMs> = by_vessel
+        .windows(2)
+        .filter(|w| w[0].0 == w[1].0 && w[1].1 > w[0].1)
+        .map(|w| w[1].1 - w[0].1)
+        .collect();
+    if gaps.is_empty() {
+        return None;
+    }
+    let mid = gaps.len() / 2;
+    let (_, median, _) = gaps.select_nth_unstable(mid);
+    Some(*median as f64 / 3_600_000.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -389,6 +409,27 @@ mod tests {
 
     const HEAD: &str =
         "vessel_id,timestamp,lat,lon,distance_nm,sog_kn,loa_m,beam_m,gt,ship_type,fcr_mt_per_h\n";
+
+    #[test]
+    fn record_interval_is_the_median_gap_within_a_vessel() {
+        // Noon reports of two vessels, interleaved, one of them with a 25-hour day (a clock
+        // change); the gap between the two vessels' rows must not count.
+        let row = |v: u32, t: &str| {
+            format!("{v},{t},5.5,80.0,288.0,12.0,190,32,32000,bulk_carrier,1.1\n")
+        };
+        let text = [
+            HEAD.to_string(),
+            row(1, "2024-02-08T12:00:00Z"),
+            row(2, "2024-02-08T13:00:00Z"),
+            row(1, "2024-02-09T12:00:00Z"),
+            row(2, "2024-02-09T13:00:00Z"),
+            row(1, "2024-02-10T13:00:00Z"),
+        ]
+        .concat();
+        assert_eq!(record_interval_h(&read(&text).unwrap()), Some(24.0));
+        let one = format!("{HEAD}{}", row(1, "2024-02-08T12:00:00Z"));
+        assert_eq!(record_interval_h(&read(&one).unwrap()), None);
+    }
 
     #[test]
     fn bad_cells_name_file_line_and_column() {

@@ -92,11 +92,30 @@ fn foreign_truncated_and_future_files_are_refused() {
         &y,
         None,
     )
-    .unwrap();
+    .unwrap()
+    .with_record_interval_h(24.0);
     let dir = tmp("refuse");
     let path = dir.join("m.json");
     m.save(&path).unwrap();
+    // The records' interval travels with the model (the environment scales its step to it).
+    assert_eq!(TrainedModel::load(&path).unwrap().record_interval_h(), 24.0);
     let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(
+        dir.join("interval.json"),
+        text.replacen(
+            "\"record_interval_h\":24.0",
+            "\"record_interval_h\":-1.0",
+            1,
+        ),
+    )
+    .unwrap();
+    let e = TrainedModel::load(&dir.join("interval.json"))
+        .err()
+        .unwrap();
+    assert!(
+        e.to_string().contains("interval.json") && e.to_string().contains("record_interval_h"),
+        "{e}"
+    );
     std::fs::write(dir.join("cut.json"), &text[..text.len() / 2]).unwrap();
     let e = TrainedModel::load(&dir.join("cut.json")).err().unwrap();
     assert!(

@@ -516,9 +516,11 @@ impl NavEnv {
         // Fuel.
         let h = self.state.heading_deg.to_radians();
         let along = (cur.u_ms * h.sin() + cur.v_ms * h.cos()) / MS_PER_KN;
+        // The model learned `distance_nm` over its records' interval (an hour for seaway's
+        // records, a day for noon reports), not over this step: scale the step's distance to it.
         let fin = FuelInput {
             time_ms: self.time_ms,
-            distance_nm: dist,
+            distance_nm: dist * w.fuel.record_interval_h() * 3600.0 / dt_s,
             lat_deg: self.state.pos.lat_deg,
             lon_deg: self.state.pos.lon_deg,
             sog_kn: self.state.sog_kn,

@@ -1,7 +1,8 @@
 //! The environment's contract: the checker passes on every scenario and wrapper, the same
 //! scenario, seed and actions give bit-identical observations and rewards (also across thread
 //! counts of the vectorised environment), and the traffic image of a known scene has its
-//! occupancy, SOG and COG in the right pixels.
+//! occupancy, SOG and COG in the right pixels; the fuel model sees the distance over its own
+//! records' interval, so that a trained model's fuel rises with speed.
 
 use seaway_core::geo::LatLon;
 use seaway_core::track::{Track, TrackPoint, VesselStatic};
@@ -356,4 +357,102 @@ fn generated_tracks_are_placed_in_time_with_the_asked_density() {
     let e = s.validate("t.toml").unwrap_err().to_string();
     assert!(e.contains("traffic.generated_path"), "{e}");
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A fuel "model" that answers the distance it is given as its rate: the environment's fuel over
+/// a voyage is then Σ distance fed × step hours.
+struct DistanceEcho(f64);
+
+impl seaway_fuel::models::FuelModel for DistanceEcho {
+    fn predict_one(&self, x: &seaway_fuel::features::FuelInput) -> f64 {
+        x.distance_nm
+    }
+    fn record_interval_h(&self) -> f64 {
+        self.0
+    }
+}
+
+/// Fuel (t) and distance (nm) of 30 steps at a steady speed through water, no turning.
+fn steady(fuel: Box<dyn seaway_fuel::models::FuelModel>, stw_kn: f64) -> (f64, f64) {
+    let mut s = Scenario::named("case1").unwrap();
+    s.traffic.vessels = 1;
+    s.traffic.seed_pool = 1;
+    let mut env = NavEnv::new(World::with_fuel(s, fuel).unwrap()).unwrap();
+    env.reset(0, 0).unwrap();
+    for _ in 0..30 {
+        env.step(Action {
+            dpsi_deg: 0.0,
+            stw_kn,
+        });
+    }
+    (env.metrics.afc, env.metrics.distance_nm)
+}
+
+#[test]
+fn the_fuel_model_sees_the_distance_over_its_records_interval() {
+    // Hourly records: the distance fed is the hour's at the step's pace, so the echoed fuel
+    // equals the distance sailed; noon reports (24 h) see 24 times that.
+    for interval_h in [1.0, 24.0] {
+        let (afc, dist) = steady(Box::new(DistanceEcho(interval_h)), 12.0);
+        assert!(dist > 50.0, "{dist}");
+        assert!(
+            (afc - interval_h * dist).abs() < 1e-9 * afc,
+            "interval {interval_h} h: fuel {afc} against distance {dist}"
+        );
+    }
+}
+
+#[test]
+fn a_trained_gbdt_burns_more_per_hour_at_higher_speed() {
+    let recs = seaway_fuel::synth::generate_fleet(&seaway_fuel::synth::FleetConfig {
+        vessels: 120,
+        days: 30.0,
+        seed: 0,
+        ..Default::default()
+    });
+    let enc = seaway_fuel::FeatureEncoder::new(seaway_fuel::FeatureMode::Paper);
+    let (x, y) = (
+        enc.encode_records(&recs),
+        recs.iter().map(|r| r.fcr_mt_per_h).collect::<Vec<_>>(),
+    );
+    let p = seaway_fuel::models::ModelParams {
+        trees: 300,
+        depth: 6,
+        ..Default::default()
+    };
+    let m = seaway_fuel::models::TrainedModel::fit(
+        seaway_fuel::models::ModelKind::Gbdt,
+        enc,
+        &p,
+        &x,
+        &y,
+        None,
+    )
+    .unwrap()
+    .with_record_interval_h(seaway_fuel::records::record_interval_h(&recs).unwrap());
+    let m = std::sync::Arc::new(m);
+    // Per hour sailed, 14 kn must cost clearly more than 10 kn: this model gives 1.42×. Fed the
+    // 10-minute step's own distance, as the environment once did, it answered 1.13× (the rows
+    // looked like a ship barely moving, whatever its SOG), and the agents learned that speed
+    // was nearly free.
+    let rate = |v: f64| {
+        let (afc, _) = steady(Box::new(SharedModel(m.clone())), v);
+        afc / (30.0 / 6.0)
+    };
+    let (slow, fast) = (rate(10.0), rate(14.0));
+    assert!(
+        fast > 1.3 * slow,
+        "{slow} t/h at 10 kn, {fast} t/h at 14 kn"
+    );
+}
+
+struct SharedModel(std::sync::Arc<seaway_fuel::models::TrainedModel>);
+
+impl seaway_fuel::models::FuelModel for SharedModel {
+    fn predict_one(&self, x: &seaway_fuel::features::FuelInput) -> f64 {
+        self.0.predict_one(x)
+    }
+    fn record_interval_h(&self) -> f64 {
+        self.0.record_interval_h()
+    }
 }

@@ -18,7 +18,7 @@ use seaway_core::land::Land;
 use seaway_core::track::Track;
 use seaway_fuel::eval::{metrics, split, SplitKind};
 use seaway_fuel::models::{ModelKind, TrainedModel};
-use seaway_fuel::records::write_records;
+use seaway_fuel::records::{record_interval_h, write_records};
 use seaway_fuel::synth::{generate_fleet, FleetConfig};
 use seaway_fuel::{FeatureEncoder, FeatureMode};
 use seaway_learn::envs::Finished;
@@ -616,7 +616,8 @@ fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<V
     let rows = |idx: &[usize]| (matrix(&enc, &recs, idx), targets(&recs, idx));
     let ((x, y), (vx, vy), (tx, ty)) = (rows(&split.train), rows(&split.valid), rows(&split.test));
     let kind = ModelKind::parse("gbdt").expect("gbdt is a model");
-    let m = TrainedModel::fit(kind, enc, &p.params(), &x, &y, Some((&vx, &vy)))?;
+    let m = TrainedModel::fit(kind, enc, &p.params(), &x, &y, Some((&vx, &vy)))?
+        .with_record_interval_h(record_interval_h(&recs).unwrap_or(1.0));
     m.save(&dir.join("gbdt.json"))?;
     let pred = m.predict_matrix(&tx);
     let every = (ty.len() / f.scatter_points.max(1)).max(1);

@@ -6,7 +6,7 @@ use seaway_core::time::parse_utc_ms;
 use seaway_fuel::eval::{metrics, split, Metrics, Split, SplitKind};
 use seaway_fuel::features::{FeatureEncoder, FeatureMode, FuelInput};
 use seaway_fuel::models::{tuning_grid, FuelModel, ModelKind, ModelParams, TrainedModel};
-use seaway_fuel::records::{read_records, write_records, Mode, Record};
+use seaway_fuel::records::{read_records, record_interval_h, write_records, Mode, Record};
 use seaway_fuel::synth::{generate_fleet, FleetConfig};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -344,6 +344,8 @@ struct TrainReport {
     rows_train: usize,
     rows_valid: usize,
     rounds: Option<usize>,
+    /// The records' interval, hours: the environment scales its step's distance to it.
+    record_interval_h: f64,
     fit_s: f64,
     valid: Option<Metrics>,
     out: String,
@@ -367,8 +369,10 @@ fn train(a: TrainArgs) -> Result<()> {
     };
     let (x, y) = (matrix(&enc, &recs, &tr), targets(&recs, &tr));
     let (vx, vy) = (matrix(&enc, &recs, &va), targets(&recs, &va));
+    let interval_h = record_interval_h(&recs).unwrap_or(1.0);
     let t = Instant::now();
-    let m = TrainedModel::fit(k, enc, &a.p.params(), &x, &y, Some((&vx, &vy)))?;
+    let m = TrainedModel::fit(k, enc, &a.p.params(), &x, &y, Some((&vx, &vy)))?
+        .with_record_interval_h(interval_h);
     let fit_s = t.elapsed().as_secs_f64();
     m.save(&a.out)?;
     let valid = (!vy.is_empty()).then(|| metrics(&m.predict_matrix(&vx), &vy));
@@ -378,6 +382,7 @@ fn train(a: TrainArgs) -> Result<()> {
         rows_train: y.len(),
         rows_valid: vy.len(),
         rounds: m.rounds,
+        record_interval_h: interval_h,
         fit_s,
         valid,
         out: a.out.display().to_string(),
@@ -398,6 +403,7 @@ fn train(a: TrainArgs) -> Result<()> {
         if let Some(n) = r.rounds {
             println!("rounds            {n}");
         }
+        println!("record interval   {} h", r.record_interval_h);
         println!("fit               {:.2} s", r.fit_s);
         if let Some(v) = r.valid {
             println!(
