@@ -75,6 +75,13 @@ pub struct RunConfig {
     /// formula when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fuel_model: Option<String>,
+    /// [`seaway_sim::ENV_VERSION`] when the run was set up (1 for runs written before the field).
+    #[serde(default = "env_version_before_the_field")]
+    pub env_version: u32,
+}
+
+fn env_version_before_the_field() -> u32 {
+    1
 }
 
 /// The settings of one of the four algorithms.
@@ -387,6 +394,7 @@ pub fn new_run_config(
         net: NetConfig::new(9, Some([3, p, p])),
         scenario,
         fuel_model: None,
+        env_version: seaway_sim::ENV_VERSION,
     })
 }
 
@@ -437,6 +445,17 @@ pub fn train(
         let t = std::fs::read_to_string(&cfg_path).map_err(|e| file_err(&cfg_path, e))?;
         serde_json::from_str(&t).map_err(|e| file_err(&cfg_path, e))?
     };
+    if resume && cfg.env_version != seaway_sim::ENV_VERSION {
+        return Err(file_err(
+            &cfg_path,
+            format!(
+                "the run was trained in environment version {}, this seaway steps version {}; \
+                 train it afresh (its episodes would not continue the same dynamics)",
+                cfg.env_version,
+                seaway_sim::ENV_VERSION
+            ),
+        ));
+    }
     let world = run_world(&cfg, dir)?;
     let mut agent = Agent::new(&cfg.agent, cfg.net, cfg.seed);
     let mut state = RunState::default();

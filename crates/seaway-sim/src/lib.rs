@@ -5,6 +5,10 @@
 //! paper's safety term, COLREGs encounter types), [`reward`] (the reward cases and the
 //! shrinking-threshold curriculum) and [`motion`] (the own ship's update).
 
+/// The environment's dynamics version: a run trained under another cannot resume or be reused.
+/// 1 → 2: the fuel model is fed the distance over its records' interval, not the step's own.
+pub const ENV_VERSION: u32 = 2;
+
 pub mod currents;
 pub mod env;
 pub mod gym;

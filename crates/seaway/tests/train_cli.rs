@@ -123,4 +123,22 @@ fn a_run_killed_mid_way_resumes_without_losing_or_repeating_episodes() {
     }
     let o = seaway(&["train", "--algo", "sac", "--out", &format!("{d}-x")]);
     assert!(!o.status.success());
+
+    // A run set up under older environment dynamics (before `env_version`) does not resume.
+    assert_eq!(cfg["env_version"], 2);
+    let mut old = cfg.clone();
+    old.as_object_mut().unwrap().remove("env_version");
+    std::fs::write(dir.join("config.json"), old.to_string()).unwrap();
+    let o = seaway(&[
+        "train",
+        "--resume",
+        &d,
+        "--episodes",
+        &(more + 2).to_string(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("config.json") && err.contains("environment version 1"),
+        "{err}"
+    );
 }
