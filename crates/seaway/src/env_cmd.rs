@@ -454,6 +454,16 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         .as_ref()
         .map(|d| seaway_learn::train::load_run(d).map(|r| (d, r)))
         .transpose()?;
+    if let Some((dir, r)) = &run {
+        if r.config.env_version != seaway_sim::ENV_VERSION {
+            eprintln!(
+                "note: {} was trained in environment version {}; it is judged in version {}",
+                dir.display(),
+                r.config.env_version,
+                seaway_sim::ENV_VERSION
+            );
+        }
+    }
     // A run that trained with a fuel model is judged with it unless --fuel-model says otherwise.
     let scn = Scenario::load(&a.scenario)?.held_out_traffic();
     let world = match (&run, &a.fuel_model) {
