@@ -27,7 +27,7 @@ use seaway_learn::train::{
 };
 use seaway_report::figure::{Color, Figure, Item, GREY, LAND, PALETTE, SEA};
 use seaway_report::{Block, Report, Section, Table};
-use seaway_sim::env::{EpisodeMetrics, NavEnv, World};
+use seaway_sim::env::{Action, EpisodeMetrics, NavEnv, World};
 use seaway_sim::policy::run_episode;
 use seaway_sim::scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -419,6 +419,10 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
         "training_runs": runs_s,
         "jobs": jobs,
     });
+    let speed_curve = match cfg.agents.cases.first() {
+        Some(case) => env_speed_curve(&case_scenario(cfg, out, case)?, fuel_model.as_deref())?,
+        None => Value::Null,
+    };
     let metrics = metrics_json(
         cfg,
         &fuel,
@@ -426,6 +430,7 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
         &cases,
         t0.elapsed().as_secs_f64(),
         stage_s,
+        speed_curve,
     );
     write_atomic(
         out.join("metrics.json"),
@@ -797,6 +802,52 @@ fn env_fuel_model(cfg: &ExperimentConfig, out: &Path) -> Option<PathBuf> {
     cfg.agents
         .fuel_model
         .then(|| out.join("fuel").join("gbdt.json"))
+}
+
+/// The fuel rate the environment charges the own ship for sailing steadily at each speed through
+/// water (5 h from the case's start, no turning; the mean over the steps sailed), with the
+/// environment's fuel model and with the physics formula: the fuel signal the agents learn from,
+/// shown so that a model that does not rise with speed is seen before its runs are read.
+fn env_speed_curve(scenario: &Scenario, fuel_model: Option<&Path>) -> Result<Value> {
+    let mut s = scenario.clone().held_out_traffic();
+    // The rate does not depend on traffic: one vessel, one realisation, to keep this cheap.
+    s.traffic.vessels = 1;
+    s.traffic.seed_pool = 1;
+    let model = match fuel_model {
+        Some(p) => Some(World::with_fuel(
+            s.clone(),
+            Box::new(TrainedModel::load(p)?),
+        )?),
+        None => None,
+    };
+    let physics = World::new(s)?;
+    let rate = |w: &Arc<World>, stw_kn: f64| -> Result<f64> {
+        let mut env = NavEnv::new(w.clone())?;
+        env.reset(1_000_000, w.scenario.curriculum.episodes)?;
+        for _ in 0..30 {
+            let st = env.step(Action {
+                dpsi_deg: 0.0,
+                stw_kn,
+            });
+            if st.terminated || st.truncated {
+                break;
+            }
+        }
+        let hours = env.metrics.steps as f64 * w.scenario.time.step_min / 60.0;
+        Ok(env.metrics.afc / hours.max(1e-9))
+    };
+    let o = &physics.scenario.own_ship;
+    let mut rows = Vec::new();
+    for k in 0..6 {
+        let stw = o.stw_min_kn + (o.stw_max_kn - o.stw_min_kn) * k as f64 / 5.0;
+        let model_rate = match &model {
+            Some(w) => Some(rate(w, stw)?),
+            None => None,
+        };
+        rows.push(json!({"stw_kn": stw, "model_mt_per_h": model_rate,
+                         "physics_mt_per_h": rate(&physics, stw)?}));
+    }
+    Ok(json!({"scenario": scenario.name, "rows": rows}))
 }
 
 /// `runs/<scenario>/<method>-s<seed>`: where one training run lives.
@@ -1257,6 +1308,7 @@ fn metrics_json(
     cases: &[CaseResult],
     wall_s: f64,
     stage_s: Value,
+    speed_curve: Value,
 ) -> Value {
     let mut m = serde_json::Map::new();
     let mut fm = serde_json::Map::new();
@@ -1315,6 +1367,7 @@ fn metrics_json(
             "seaway_version": env!("CARGO_PKG_VERSION"),
             "fuel_split": fuel["split"],
             "env_fuel_model_test": fuel["env_model"]["test"],
+            "env_fuel_speed_curve": speed_curve,
             "traffic_tracks": {"train": traffic["train_tracks"], "heldout": traffic["heldout_tracks"]},
         }),
     );
@@ -1515,6 +1568,26 @@ fn build_report(
     sc.width = 560;
     sc.height = 480;
     fb.push(Block::Figure(sc, "fuel_scatter".into()));
+    let curve = &metrics["meta"]["env_fuel_speed_curve"];
+    if let Some(rows) = curve["rows"].as_array() {
+        let cols = [
+            ("model_mt_per_h", "environment's model (t/h)", 3),
+            ("physics_mt_per_h", "physics formula (t/h)", 3),
+        ];
+        let mut t = value_table(
+            "env_fuel",
+            &format!(
+                "The fuel rate the environment charges the own ship sailing steadily from the start of {} (5 h, no turning)",
+                curve["scenario"].as_str().unwrap_or("the first case")
+            ),
+            &cols,
+            rows.iter()
+                .map(|r| (format!("{:.1}", r["stw_kn"].as_f64().unwrap_or(f64::NAN)), r)),
+            num_cell,
+        );
+        t.row_heading = "STW (kn)".into();
+        fb.push(Block::Table(t));
+    }
     sections.push(Section {
         title: "Fuel consumption model".into(),
         blocks: fb,

@@ -177,6 +177,26 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
             checked += 1;
         }
     }
+    // The environment's fuel rate by speed: each cell is metrics.json's, and the physics rises.
+    let curve = m["meta"]["env_fuel_speed_curve"]["rows"]
+        .as_array()
+        .expect("env_fuel_speed_curve");
+    assert_eq!(curve.len(), 6);
+    for r in curve {
+        let key = format!("{:.1}", r["stw_kn"].as_f64().unwrap());
+        for (col, text) in html_row(&html, "env_fuel", &key).unwrap_or_else(|| panic!("{key}")) {
+            match r[&col].as_f64() {
+                Some(want) => assert!(close(cell_numbers(&text)[0], want), "env_fuel {key} {col}"),
+                None => assert_eq!(text, "–", "env_fuel {key} {col}"),
+            }
+            checked += 1;
+        }
+    }
+    let physics: Vec<f64> = curve
+        .iter()
+        .map(|r| r["physics_mt_per_h"].as_f64().unwrap())
+        .collect();
+    assert!(physics.windows(2).all(|w| w[1] > w[0]), "{physics:?}");
     // The paper's findings: each row says what metrics.json's `paper` key says.
     let findings = m["paper"]["findings"].as_array().expect("paper findings");
     assert!(findings.len() >= 23);
@@ -385,7 +405,7 @@ fn browser_check(out: &Path) {
         o
     };
     let dom = String::from_utf8(run(&["--dump-dom".into()]).stdout).unwrap();
-    for id in ["fuel", "case1", "ablation", "traffic"] {
+    for id in ["fuel", "env_fuel", "case1", "ablation", "traffic"] {
         assert!(
             dom.contains(&format!("<table id=\"{id}\">")),
             "rendered DOM has table {id}"
