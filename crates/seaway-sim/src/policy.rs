@@ -252,3 +252,26 @@ pub fn run_episode(
         }
     }
 }
+
+/// Sails from the scenario's start at a constant speed through water without turning, for
+/// `steps` steps or until the episode ends, and returns the metrics so far: the environment's
+/// fuel per hour at that speed is their `afc` over `steps × step_min`.
+pub fn sail_steady(
+    env: &mut NavEnv,
+    stw_kn: f64,
+    seed: u64,
+    episode: u64,
+    steps: usize,
+) -> Result<EpisodeMetrics, crate::env::EnvError> {
+    env.reset(seed, episode)?;
+    for _ in 0..steps {
+        let st = env.step(Action {
+            dpsi_deg: 0.0,
+            stw_kn,
+        });
+        if st.terminated || st.truncated {
+            break;
+        }
+    }
+    Ok(env.metrics.clone())
+}

@@ -378,14 +378,9 @@ fn steady(fuel: Box<dyn seaway_fuel::models::FuelModel>, stw_kn: f64) -> (f64, f
     s.traffic.vessels = 1;
     s.traffic.seed_pool = 1;
     let mut env = NavEnv::new(World::with_fuel(s, fuel).unwrap()).unwrap();
-    env.reset(0, 0).unwrap();
-    for _ in 0..30 {
-        env.step(Action {
-            dpsi_deg: 0.0,
-            stw_kn,
-        });
-    }
-    (env.metrics.afc, env.metrics.distance_nm)
+    let m = seaway_sim::policy::sail_steady(&mut env, stw_kn, 0, 0, 30).unwrap();
+    assert_eq!(m.steps, 30, "the 30 steps end no episode");
+    (m.afc, m.distance_nm)
 }
 
 #[test]
@@ -432,7 +427,7 @@ fn a_trained_gbdt_burns_more_per_hour_at_higher_speed() {
     .with_record_interval_h(seaway_fuel::records::record_interval_h(&recs).unwrap());
     let m = std::sync::Arc::new(m);
     // Per hour sailed, 14 kn must cost clearly more than 10 kn: this model gives 1.42×. Fed the
-    // 10-minute step's own distance, as the environment once did, it answered 1.13× (the rows
+    // 10-minute step's own distance, as the environment once did, it answered 1.15× (the rows
     // looked like a ship barely moving, whatever its SOG), and the agents learned that speed
     // was nearly free.
     let rate = |v: f64| {

@@ -27,8 +27,8 @@ use seaway_learn::train::{
 };
 use seaway_report::figure::{Color, Figure, Item, GREY, LAND, PALETTE, SEA};
 use seaway_report::{Block, Report, Section, Table};
-use seaway_sim::env::{Action, EpisodeMetrics, NavEnv, World};
-use seaway_sim::policy::run_episode;
+use seaway_sim::env::{EpisodeMetrics, NavEnv, World};
+use seaway_sim::policy::{run_episode, sail_steady};
 use seaway_sim::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
@@ -823,18 +823,15 @@ fn env_speed_curve(scenario: &Scenario, fuel_model: Option<&Path>) -> Result<Val
     let physics = World::new(s)?;
     let rate = |w: &Arc<World>, stw_kn: f64| -> Result<f64> {
         let mut env = NavEnv::new(w.clone())?;
-        env.reset(1_000_000, w.scenario.curriculum.episodes)?;
-        for _ in 0..30 {
-            let st = env.step(Action {
-                dpsi_deg: 0.0,
-                stw_kn,
-            });
-            if st.terminated || st.truncated {
-                break;
-            }
-        }
-        let hours = env.metrics.steps as f64 * w.scenario.time.step_min / 60.0;
-        Ok(env.metrics.afc / hours.max(1e-9))
+        let m = sail_steady(
+            &mut env,
+            stw_kn,
+            1_000_000,
+            w.scenario.curriculum.episodes,
+            30,
+        )?;
+        let hours = m.steps as f64 * w.scenario.time.step_min / 60.0;
+        Ok(m.afc / hours.max(1e-9))
     };
     let o = &physics.scenario.own_ship;
     let mut rows = Vec::new();
