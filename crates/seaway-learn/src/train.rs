@@ -539,6 +539,18 @@ fn read_state(ck: &Path) -> Result<RunState, TrainError> {
         .map_err(|e| file_err(&sp, e))
 }
 
+/// Whether the run folder's latest checkpoint holds network weights (`*.bpk`): a packed
+/// record (`seaway experiment --pack`) keeps only each checkpoint's `state.json`.
+pub fn has_weights(dir: &Path) -> bool {
+    let Ok(Some(ck)) = latest_checkpoint(dir) else {
+        return false;
+    };
+    std::fs::read_dir(ck).is_ok_and(|rd| {
+        rd.flatten()
+            .any(|e| e.path().extension().is_some_and(|x| x == "bpk"))
+    })
+}
+
 /// The state of a run folder's latest checkpoint (`None` before the first).
 pub fn latest_state(dir: &Path) -> Result<Option<RunState>, TrainError> {
     latest_checkpoint(dir)?

@@ -52,6 +52,14 @@ pub struct ExperimentArgs {
     /// depend on it.
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
+    /// Instead of running: write the weight-free record of what `--out` has finished into
+    /// this folder and stop. The record keeps every table's inputs (stage results, each
+    /// finished run's config, episodes and evaluation) and leaves out what the plan
+    /// regenerates or what only training needs (records.csv, the fuel models, network
+    /// weights): megabytes instead of gigabytes. Copied into a results folder, it lets the same
+    /// command reuse those runs, on another machine too.
+    #[arg(long, value_name = "DIR")]
+    pub pack: Option<PathBuf>,
     /// Internal: train the one run `case/method-sN` of the plan and stop (how `--jobs` works).
     #[arg(long, hide = true)]
     pub worker: Option<String>,
@@ -311,6 +319,18 @@ pub fn run(a: ExperimentArgs) -> Result<()> {
     };
     if let Some(key) = &a.worker {
         return run_worker(&cfg, &a.out, key);
+    }
+    if let Some(into) = &a.pack {
+        let p = pack(&cfg, &a.out, into)?;
+        println!(
+            "packed {}: {}/{} runs finished, {} files, {:.1} MB",
+            into.display(),
+            p.runs,
+            p.planned,
+            p.files,
+            p.bytes as f64 / 1e6
+        );
+        return Ok(());
     }
     let report = run_plan(&cfg, &a.out, resolve_jobs(a.jobs))?;
     println!("report: {}", report.display());
@@ -866,6 +886,13 @@ fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
             return Ok(eps);
         }
     }
+    if !seaway_learn::train::has_weights(dir) {
+        bail!(
+            "{}: a packed run (no weights) has no evaluation on seeds {seeds:?}; train it again \
+             (remove the folder) to judge it on other seeds",
+            dir.display()
+        );
+    }
     let r = load_run(dir)?;
     let mut eval_cfg = r.config.clone();
     eval_cfg.scenario = eval_cfg.scenario.held_out_traffic();
@@ -898,11 +925,159 @@ fn generated_checksum(scenario: &Scenario) -> Result<Option<String>> {
         return Ok(None);
     };
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {path}"))?;
-    Ok(Some(format!(
-        "{:08x} {}",
-        crc32fast::hash(&bytes),
-        bytes.len()
-    )))
+    Ok(Some(checksum(&bytes)))
+}
+
+/// The file in a packed run folder that records which fuel model the run trained with (the
+/// pack leaves out the copy, `fuel_model.json`).
+const FUEL_STAMP: &str = "fuel_model.crc32";
+
+/// CRC-32 and length of a file's bytes, as the stamps write them.
+fn checksum(bytes: &[u8]) -> String {
+    format!("{:08x} {}", crc32fast::hash(bytes), bytes.len())
+}
+
+/// Whether the run folder trained with the fuel model at `model`: its copy of it, or (in a
+/// packed run) its stamp of it.
+fn same_fuel_model(dir: &Path, model: &Path) -> bool {
+    let Ok(want) = std::fs::read(model) else {
+        return false;
+    };
+    match std::fs::read(dir.join("fuel_model.json")) {
+        Ok(have) => have == want,
+        Err(_) => std::fs::read_to_string(dir.join(FUEL_STAMP))
+            .is_ok_and(|s| s.trim() == checksum(&want)),
+    }
+}
+
+/// A run folder of a packed record: a checkpoint without weights.
+fn is_packed(dir: &Path) -> bool {
+    dir.join("checkpoint").exists() && !seaway_learn::train::has_weights(dir)
+}
+
+/// What [`pack`] wrote.
+struct Packed {
+    runs: usize,
+    planned: usize,
+    files: usize,
+    bytes: u64,
+}
+
+/// `--pack`: the weight-free record of what `out` has finished, written into `into`. Left
+/// out: what the plan regenerates from its seed (the fuel stage's records and environment
+/// GBDT, which the stage fits again in minutes from the kept comparisons), the runs' copies
+/// of the fuel model (a stamp of it stays), network weights and optimiser states, runs still
+/// training, and the report itself (the next run of the plan writes it again).
+fn pack(cfg: &ExperimentConfig, out: &Path, into: &Path) -> Result<Packed> {
+    if !out.join("config.json").is_file() {
+        bail!("{}: not a results folder (no config.json)", out.display());
+    }
+    std::fs::create_dir_all(into).with_context(|| format!("creating {}", into.display()))?;
+    let (o, i) = (std::fs::canonicalize(out)?, std::fs::canonicalize(into)?);
+    if i.starts_with(&o) || o.starts_with(&i) {
+        bail!(
+            "--pack {}: the record must lie outside the results folder {} (and not around it)",
+            into.display(),
+            out.display()
+        );
+    }
+    let mut p = Packed {
+        runs: 0,
+        planned: 0,
+        files: 0,
+        bytes: 0,
+    };
+    let mut put = |rel: &Path, bytes: &[u8]| -> Result<()> {
+        let dst = into.join(rel);
+        if let Some(d) = dst.parent() {
+            std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+        }
+        write_atomic(&dst, bytes).with_context(|| format!("writing {}", dst.display()))?;
+        p.files += 1;
+        p.bytes += bytes.len() as u64;
+        Ok(())
+    };
+    let copy = |rel: &Path, put: &mut dyn FnMut(&Path, &[u8]) -> Result<()>| -> Result<()> {
+        let src = out.join(rel);
+        if src.is_file() {
+            let b = std::fs::read(&src).with_context(|| format!("reading {}", src.display()))?;
+            put(rel, &b)?;
+        }
+        Ok(())
+    };
+    copy(Path::new("config.json"), &mut put)?;
+    // The fuel stage: each model's comparison (kept as it finishes) and the stage's result.
+    let fuel = Path::new("fuel");
+    let mut names: Vec<String> = std::fs::read_dir(out.join(fuel))
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with("model-") && n.ends_with(".json"))
+                .collect()
+        })
+        .unwrap_or_default();
+    names.extend(["stage.json".into(), "result.json".into()]);
+    for n in &names {
+        copy(&fuel.join(n), &mut put)?;
+    }
+    // The traffic stage: once finished, its result and what the agents and the report read;
+    // before that, the diffusion model's folder (its checkpoints resume the training).
+    let traffic = Path::new("traffic");
+    if out.join(traffic).join("result.json").is_file() {
+        for n in ["plan.json", "stage.json", "result.json", "generated.parquet"] {
+            copy(&traffic.join(n), &mut put)?;
+        }
+        copy(&traffic.join("dm").join("heldout.parquet"), &mut put)?;
+    } else if out.join(traffic).join("dm").join("config.json").is_file() {
+        copy(&traffic.join("plan.json"), &mut put)?;
+        for e in walk(&out.join(traffic).join("dm"))? {
+            copy(e.strip_prefix(out)?, &mut put)?;
+        }
+    }
+    // The runs trained to the plan's budget and evaluated.
+    let runs = planned_runs(cfg, out)?;
+    p.planned = runs.len();
+    let mut finished = 0;
+    for r in &runs {
+        let state = seaway_learn::train::latest_state(&r.dir).ok().flatten();
+        if !state.is_some_and(|s| s.episodes_finished >= cfg.agents.episodes)
+            || !r.dir.join("evaluation.json").is_file()
+        {
+            continue;
+        }
+        let rel = r.dir.strip_prefix(out)?;
+        let ck = std::fs::read_to_string(r.dir.join("checkpoint"))?;
+        for n in ["config.json", "episodes.csv", "evaluation.json", "checkpoint", TRAFFIC_STAMP, FUEL_STAMP] {
+            copy(&rel.join(n), &mut put)?;
+        }
+        copy(&rel.join(ck.trim()).join("state.json"), &mut put)?;
+        copy(&rel.with_extension("log"), &mut put)?;
+        if let Ok(b) = std::fs::read(r.dir.join("fuel_model.json")) {
+            put(&rel.join(FUEL_STAMP), checksum(&b).as_bytes())?;
+        }
+        finished += 1;
+    }
+    p.runs = finished;
+    Ok(p)
+}
+
+/// Every file under `dir`, depth first, in name order.
+fn walk(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut v = Vec::new();
+    let mut rd: Vec<_> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    rd.sort();
+    for p in rd {
+        if p.is_dir() {
+            v.extend(walk(&p)?);
+        } else if p.is_file() {
+            v.push(p);
+        }
+    }
+    Ok(v)
 }
 
 /// Whether the run folder trained with this generated traffic. A folder without the stamp
@@ -962,7 +1137,7 @@ fn train_agent(
     let resume = match have {
         Some(mut h) => {
             let same_fuel = match fuel_model {
-                Some(p) => std::fs::read(p).ok() == std::fs::read(dir.join("fuel_model.json")).ok(),
+                Some(p) => same_fuel_model(dir, p),
                 None => true,
             };
             h.episodes = want.episodes;
@@ -974,6 +1149,12 @@ fn train_agent(
             if h == want && same_fuel && same_traffic(dir, traffic.as_deref()) {
                 true
             } else {
+                if is_packed(dir) {
+                    eprintln!(
+                        "{}: a packed run of other settings, fuel model or traffic; training it again",
+                        dir.display()
+                    );
+                }
                 std::fs::remove_dir_all(dir)
                     .with_context(|| format!("clearing {}", dir.display()))?;
                 false
@@ -996,9 +1177,28 @@ fn train_agent(
     if let Some(sum) = &traffic {
         write_atomic(dir.join(TRAFFIC_STAMP), sum.as_bytes())?;
     }
-    let finished = load_run(dir)
-        .map(|r| r.state.episodes_finished >= want.episodes)
-        .unwrap_or(false);
+    // From the checkpoint's state alone: a packed run has no weights, and needs none once
+    // trained and evaluated.
+    let finished = seaway_learn::train::latest_state(dir)
+        .ok()
+        .flatten()
+        .is_some_and(|s| s.episodes_finished >= want.episodes);
+    if !finished && resume && is_packed(dir) {
+        // A packed run whose budget grew: nothing to resume from.
+        eprintln!(
+            "{}: a packed run (no weights) with a larger budget now; training it from the start",
+            dir.display()
+        );
+        std::fs::remove_dir_all(dir).with_context(|| format!("clearing {}", dir.display()))?;
+        std::fs::create_dir_all(dir)?;
+        if let Some(p) = fuel_model {
+            attach_fuel_model(dir, p)?;
+        }
+        write_atomic(dir.join("config.json"), &serde_json::to_vec_pretty(&want)?)?;
+        if let Some(sum) = &traffic {
+            write_atomic(dir.join(TRAFFIC_STAMP), sum.as_bytes())?;
+        }
+    }
     if !finished {
         struct P<'a> {
             show: &'a mut dyn FnMut(f64, &str),

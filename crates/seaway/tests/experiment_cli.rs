@@ -351,6 +351,74 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     }
     assert_eq!(read_json(&moved.join("metrics.json"))["case1"], m4["case1"]);
 
+    // A packed record (no weights, no records, no fuel models) carried into an empty folder
+    // gives the same tables without training anything: the fuel stage fits its GBDT again
+    // (the runs' stamps hold it to the same bytes) and every finished run is reused.
+    let packed = d.join("packed");
+    let o = seaway(&[
+        "experiment",
+        "--config",
+        plan.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--pack",
+        packed.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("5/5 runs finished"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    for left_out in [
+        "fuel/records.csv",
+        "fuel/gbdt.json",
+        "runs/case1/crl-s0/fuel_model.json",
+    ] {
+        assert!(!packed.join(left_out).exists(), "{left_out} is not packed");
+    }
+    let ck = std::fs::read_to_string(packed.join("runs/case1/crl-s0/checkpoint")).unwrap();
+    assert!(
+        packed.join("runs/case1/crl-s0").join(ck.trim()).join("state.json").exists()
+            && !packed.join("runs/case1/crl-s0").join(ck.trim()).join("model.bpk").exists(),
+        "a checkpoint's state without its weights"
+    );
+    let again = d.join("again");
+    copy_dir(&packed, &again);
+    let o = seaway(&[
+        "experiment",
+        "--config",
+        plan.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        !String::from_utf8_lossy(&o.stderr).contains("training it"),
+        "no run trains again: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(again.join("report.html").exists());
+    let m5 = read_json(&again.join("metrics.json"));
+    for k in ["fuel", "traffic", "case1", "ablation"] {
+        assert_eq!(m5[k], m4[k], "{k} from the packed record");
+    }
+    // Judging a packed run on other seeds needs its weights: a clear refusal, not a retrain.
+    let more = TINY
+        .replace("lanes = \"auto\"", "lanes = \"off\"")
+        .replace("eval_seeds = 1", "eval_seeds = 2");
+    std::fs::write(&plan, more).unwrap();
+    let o = seaway(&[
+        "experiment",
+        "--config",
+        plan.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("packed run") && err.contains("no weights"), "{err}");
+
     browser_check(&out);
     let _ = std::fs::remove_dir_all(&d);
 }
