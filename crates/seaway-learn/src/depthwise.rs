@@ -80,14 +80,139 @@ pub fn composed(x: Tensor<4>, wv: Tensor<2>, bias: Tensor<1>) -> Tensor<4> {
 }
 
 /// The kernels on plain slices, channels-last. `x: [b, h, w, c]`, `g` and `y`: `[b, h/2, w/2, c]`.
+///
+/// Each batch element's input is first split into its four stride-2 phases
+/// (`phase(py, px)[i, j] = x[2i + py, 2j + px]`, each `[h/2, w/2, c]`): tap `(dy, dx)` of output
+/// row `i` then reads one whole row of one phase, shifted by at most one pixel, so every tap
+/// is one contiguous multiply-add over `w/2 · c` values (with the weights repeated along the
+/// row) instead of nine short loops over `c` per output pixel — which, with the first layer's
+/// three channels, left the vector units idle.
 pub mod kernel {
+    use crate::simd::{mul_add, wide};
     use rayon::prelude::*;
 
-    /// The input rows and columns tap `(dy, dx)` of output `(i, j)` reads: `2i + dy − 1`, or
-    /// `None` in the zero padding.
-    #[inline]
-    fn src(i: usize, d: usize, n: usize) -> Option<usize> {
-        (2 * i + d).checked_sub(1).filter(|&r| r < n)
+    /// Where tap `d` (0, 1, 2) of output row (or column) `i` reads, in phase coordinates: the
+    /// phase (0 even, 1 odd) and the offset from `i` (−1 only for `d = 0`: input `2i − 1`).
+    const TAP: [(usize, bool); 3] = [(1, true), (0, false), (1, false)];
+
+    /// The row of phase `(py, px)` that tap `dy` of output row `i` reads, if inside the image.
+    #[inline(always)]
+    fn phase_row(i: usize, dy: usize) -> Option<usize> {
+        let (_, back) = TAP[dy];
+        if back {
+            i.checked_sub(1)
+        } else {
+            Some(i)
+        }
+    }
+
+    /// The four phases of one batch element `xb: [h, w, c]` into `ph` (`4 · h/2 · w/2 · c`).
+    /// Pixel by pixel in plain loops: `copy_from_slice` of `c` values became a call to
+    /// `memcpy` per pixel, which took more time than the convolution with three channels.
+    fn split(xb: &[f32], [h, w, c]: [usize; 3], ph: &mut [f32]) {
+        let (l, plane) = ((w / 2) * c, (h / 2) * (w / 2) * c);
+        for (r, row) in xb.chunks_exact(w * c).enumerate() {
+            let at = 2 * (r % 2) * plane + (r / 2) * l;
+            let (even, odd) = ph.split_at_mut(at + plane);
+            let (even, odd) = (&mut even[at..at + l], &mut odd[..l]);
+            for ((pair, e), o) in row
+                .chunks_exact(2 * c)
+                .zip(even.chunks_exact_mut(c))
+                .zip(odd.chunks_exact_mut(c))
+            {
+                for k in 0..c {
+                    e[k] = pair[k];
+                    o[k] = pair[c + k];
+                }
+            }
+        }
+    }
+
+    /// The inverse of [`split`]: the input's layout from its phases.
+    fn merge(ph: &[f32], [h, w, c]: [usize; 3], xb: &mut [f32]) {
+        let (l, plane) = ((w / 2) * c, (h / 2) * (w / 2) * c);
+        for (r, row) in xb.chunks_exact_mut(w * c).enumerate() {
+            let at = 2 * (r % 2) * plane + (r / 2) * l;
+            let (even, odd) = (&ph[at..at + l], &ph[at + plane..at + plane + l]);
+            for ((pair, e), o) in row
+                .chunks_exact_mut(2 * c)
+                .zip(even.chunks_exact(c))
+                .zip(odd.chunks_exact(c))
+            {
+                for k in 0..c {
+                    pair[k] = e[k];
+                    pair[c + k] = o[k];
+                }
+            }
+        }
+    }
+
+    /// Per-channel values repeated along an output row: `[k][j · c + ch] = v[k · c + ch]`.
+    fn along_row(v: &[f32], c: usize, w2: usize) -> Vec<f32> {
+        v.chunks_exact(c)
+            .flat_map(|k| std::iter::repeat_n(k, w2).flatten().copied())
+            .collect()
+    }
+
+    /// For every tap `k = 3 dy + dx` that output row `i` has inside the image: `k`, the start
+    /// of the phase row it reads in a batch element's phases, and the shift `off` (`c` when the
+    /// tap reads one pixel to the left: output `j` takes input `j − 1`, so the row's first
+    /// `c` values are padding).
+    #[inline(always)]
+    fn taps(i: usize, [h, w, c]: [usize; 3]) -> impl Iterator<Item = (usize, usize, usize)> {
+        let (w2, plane) = (w / 2, (h / 2) * (w / 2) * c);
+        (0..9).filter_map(move |k| {
+            let (dy, dx) = (k / 3, k % 3);
+            let r = phase_row(i, dy)?;
+            let (py, (px, left)) = (TAP[dy].0, TAP[dx]);
+            let start = (2 * py + px) * plane + r * w2 * c;
+            Some((k, start, if left { c } else { 0 }))
+        })
+    }
+
+    wide! {
+        /// One batch element's output `yb` from its phases.
+        fn forward_one(ph: &[f32], hwc: [usize; 3], wrow: &[f32], brow: &[f32], yb: &mut [f32]) {
+            let l = (hwc[1] / 2) * hwc[2];
+            for (i, out) in yb.chunks_exact_mut(l).enumerate() {
+                out.copy_from_slice(brow);
+                for (k, start, off) in taps(i, hwc) {
+                    let (inp, wr) = (&ph[start..start + l], &wrow[k * l..(k + 1) * l]);
+                    mul_add(&mut out[off..], &wr[off..], &inp[..l - off]);
+                }
+            }
+        }
+    }
+
+    wide! {
+        /// One batch element's input gradient, in phase layout, from its output gradient.
+        fn input_grad_one(gb: &[f32], hwc: [usize; 3], wrow: &[f32], gph: &mut [f32]) {
+            let l = (hwc[1] / 2) * hwc[2];
+            gph.fill(0.0);
+            for (i, go) in gb.chunks_exact(l).enumerate() {
+                for (k, start, off) in taps(i, hwc) {
+                    let wr = &wrow[k * l..(k + 1) * l];
+                    mul_add(&mut gph[start..start + l - off], &go[off..], &wr[off..]);
+                }
+            }
+        }
+    }
+
+    wide! {
+        /// One batch element's weight and bias gradients, still spread along the row:
+        /// `acc[k][j · c + ch]` for taps `k` 0–8 and the bias (`k` = 9).
+        fn weight_grad_one(ph: &[f32], gb: &[f32], hwc: [usize; 3], acc: &mut [f32]) {
+            let l = (hwc[1] / 2) * hwc[2];
+            for (i, go) in gb.chunks_exact(l).enumerate() {
+                for (k, start, off) in taps(i, hwc) {
+                    let inp = &ph[start..start + l];
+                    mul_add(&mut acc[k * l + off..(k + 1) * l], &go[off..], &inp[..l - off]);
+                }
+                for (a, &g) in acc[9 * l..].iter_mut().zip(go) {
+                    *a += g;
+                }
+            }
+        }
     }
 
     pub fn forward(x: &[f32], [b, h, w, c]: [usize; 4], wt: &[f32], bias: &[f32]) -> Vec<f32> {
@@ -96,27 +221,16 @@ pub mod kernel {
         if y.is_empty() {
             return y;
         }
+        let (wrow, brow) = (along_row(wt, c, w2), along_row(bias, c, w2));
         y.par_chunks_mut(h2 * w2 * c)
             .zip(x.par_chunks(h * w * c))
-            .for_each(|(yb, xb)| {
-                for i in 0..h2 {
-                    for j in 0..w2 {
-                        let out = &mut yb[(i * w2 + j) * c..][..c];
-                        out.copy_from_slice(bias);
-                        for dy in 0..3 {
-                            let Some(r) = src(i, dy, h) else { continue };
-                            for dx in 0..3 {
-                                let Some(s) = src(j, dx, w) else { continue };
-                                let xin = &xb[(r * w + s) * c..][..c];
-                                let wk = &wt[(3 * dy + dx) * c..][..c];
-                                for ((o, &xv), &wv) in out.iter_mut().zip(xin).zip(wk) {
-                                    *o += xv * wv;
-                                }
-                            }
-                        }
-                    }
-                }
-            });
+            .for_each_init(
+                || vec![0.0f32; h * w * c],
+                |ph, (yb, xb)| {
+                    split(xb, [h, w, c], ph);
+                    forward_one(ph, [h, w, c], &wrow, &brow, yb);
+                },
+            );
         y
     }
 
@@ -128,26 +242,16 @@ pub mod kernel {
         if gx.is_empty() {
             return gx;
         }
+        let wrow = along_row(wt, c, w2);
         gx.par_chunks_mut(h * w * c)
             .zip(g.par_chunks(h2 * w2 * c))
-            .for_each(|(gxb, gb)| {
-                for i in 0..h2 {
-                    for j in 0..w2 {
-                        let go = &gb[(i * w2 + j) * c..][..c];
-                        for dy in 0..3 {
-                            let Some(r) = src(i, dy, h) else { continue };
-                            for dx in 0..3 {
-                                let Some(s) = src(j, dx, w) else { continue };
-                                let gin = &mut gxb[(r * w + s) * c..][..c];
-                                let wk = &wt[(3 * dy + dx) * c..][..c];
-                                for ((a, &gv), &wv) in gin.iter_mut().zip(go).zip(wk) {
-                                    *a += gv * wv;
-                                }
-                            }
-                        }
-                    }
-                }
-            });
+            .for_each_init(
+                || vec![0.0f32; h * w * c],
+                |gph, (gxb, gb)| {
+                    input_grad_one(gb, [h, w, c], &wrow, gph);
+                    merge(gph, [h, w, c], gxb);
+                },
+            );
         gx
     }
 
@@ -159,32 +263,28 @@ pub mod kernel {
         if b == 0 || h2 * w2 * c == 0 {
             return vec![0.0; 10 * c];
         }
+        let l = w2 * c;
         let partial: Vec<Vec<f32>> = x
             .par_chunks(h * w * c)
             .zip(g.par_chunks(h2 * w2 * c))
-            .map(|(xb, gb)| {
-                let mut acc = vec![0.0f32; 10 * c];
-                for i in 0..h2 {
-                    for j in 0..w2 {
-                        let go = &gb[(i * w2 + j) * c..][..c];
-                        for (a, &gv) in acc[9 * c..].iter_mut().zip(go) {
-                            *a += gv;
-                        }
-                        for dy in 0..3 {
-                            let Some(r) = src(i, dy, h) else { continue };
-                            for dx in 0..3 {
-                                let Some(s) = src(j, dx, w) else { continue };
-                                let xin = &xb[(r * w + s) * c..][..c];
-                                let ak = &mut acc[(3 * dy + dx) * c..][..c];
-                                for ((a, &gv), &xv) in ak.iter_mut().zip(go).zip(xin) {
-                                    *a += gv * xv;
-                                }
+            .map_init(
+                || vec![0.0f32; h * w * c],
+                |ph, (xb, gb)| {
+                    split(xb, [h, w, c], ph);
+                    let mut acc = vec![0.0f32; 10 * l];
+                    weight_grad_one(ph, gb, [h, w, c], &mut acc);
+                    // Along the row, in order: `[10, c]`.
+                    let mut out = vec![0.0f32; 10 * c];
+                    for (o, a) in out.chunks_exact_mut(c).zip(acc.chunks_exact(l)) {
+                        for px in a.chunks_exact(c) {
+                            for (v, &p) in o.iter_mut().zip(px) {
+                                *v += p;
                             }
                         }
                     }
-                }
-                acc
-            })
+                    out
+                },
+            )
             .collect();
         let mut out = vec![0.0f32; 10 * c];
         for p in &partial {

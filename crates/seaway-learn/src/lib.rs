@@ -17,6 +17,7 @@ pub mod nets;
 pub mod offpolicy;
 pub mod pointwise;
 pub mod ppo;
+mod simd;
 pub mod temporal_conv;
 pub mod traffic;
 pub mod train;

@@ -37,10 +37,35 @@ pub fn composed(x: Tensor<2>, w: Tensor<2>, bias: Tensor<1>) -> Tensor<2> {
 
 /// The kernels on row-major slices.
 pub mod kernel {
+    use crate::temporal_conv::kernel::gemm_acc;
     use rayon::prelude::*;
 
     /// Rows per task: a fixed split, so the gradients' sums do not depend on the thread count.
     const ROWS: usize = 1024;
+
+    /// One task's rows of the forward: the product by one matrix multiplication, then the
+    /// bias and the ReLU in one pass.
+    fn forward_rows(xc: &[f32], c: usize, w: &[f32], bias: &[f32], yc: &mut [f32]) {
+        let o = bias.len();
+        let r = xc.len() / c;
+        // SAFETY: x is [r, c] and w is [c, o], both row-major, and yc ([r, o]) is neither.
+        unsafe {
+            gemm_acc(
+                yc,
+                [r, o, c],
+                false,
+                xc.as_ptr(),
+                (1, c as isize),
+                w.as_ptr(),
+                (1, o as isize),
+            );
+        }
+        for yr in yc.chunks_exact_mut(o) {
+            for (a, &b) in yr.iter_mut().zip(bias) {
+                *a = (*a + b).max(0.0);
+            }
+        }
+    }
 
     /// `y = relu(x · w + bias)`, `x: [n, c]`, `w: [c, o]`.
     pub fn forward(x: &[f32], c: usize, w: &[f32], bias: &[f32]) -> Vec<f32> {
@@ -52,20 +77,56 @@ pub mod kernel {
         }
         y.par_chunks_mut(ROWS * o)
             .zip(x.par_chunks(ROWS * c))
-            .for_each(|(yc, xc)| {
-                for (yr, xr) in yc.chunks_exact_mut(o).zip(xc.chunks_exact(c)) {
-                    yr.copy_from_slice(bias);
-                    for (&xv, wr) in xr.iter().zip(w.chunks_exact(o)) {
-                        for (a, &wv) in yr.iter_mut().zip(wr) {
-                            *a += xv * wv;
-                        }
-                    }
-                    for a in yr.iter_mut() {
-                        *a = a.max(0.0);
-                    }
-                }
-            });
+            .for_each(|(yc, xc)| forward_rows(xc, c, w, bias, yc));
         y
+    }
+
+    /// One task's rows of the backward: their input gradient into `gxc` and their weight and
+    /// bias gradients added into `acc` (`[c + 1, o]`). The ReLU's mask is applied once, into
+    /// `gz`; the two products are then matrix multiplications (`gz · wᵀ` and `xᵀ · gz`).
+    fn backward_rows(
+        xc: &[f32],
+        c: usize,
+        w: &[f32],
+        yc: &[f32],
+        gc: &[f32],
+        gxc: &mut [f32],
+        acc: &mut [f32],
+    ) {
+        let o = w.len() / c;
+        let r = xc.len() / c;
+        let gz: Vec<f32> = yc
+            .iter()
+            .zip(gc)
+            .map(|(&yv, &gv)| if yv > 0.0 { gv } else { 0.0 })
+            .collect();
+        // SAFETY: gz is [r, o], w is [c, o] (read as wᵀ, [o, c]), x is [r, c], all row-major;
+        // the destinations gxc ([r, c]) and acc ([c, o] then the bias row) alias none of them.
+        unsafe {
+            gemm_acc(
+                gxc,
+                [r, c, o],
+                false,
+                gz.as_ptr(),
+                (1, o as isize),
+                w.as_ptr(),
+                (o as isize, 1),
+            );
+            gemm_acc(
+                &mut acc[..c * o],
+                [c, o, r],
+                true,
+                xc.as_ptr(),
+                (c as isize, 1),
+                gz.as_ptr(),
+                (1, o as isize),
+            );
+        }
+        for zr in gz.chunks_exact(o) {
+            for (a, &z) in acc[c * o..].iter_mut().zip(zr) {
+                *a += z;
+            }
+        }
     }
 
     /// From the input `x`, the output `y` (its positive entries are the ReLU's mask) and the
@@ -84,32 +145,7 @@ pub mod kernel {
             .zip(y.par_chunks(ROWS * o).zip(g.par_chunks(ROWS * o)))
             .map(|((gxc, xc), (yc, gc))| {
                 let mut acc = vec![0.0f32; (c + 1) * o];
-                let mut gz = vec![0.0f32; o];
-                for (((gxr, xr), yr), gr) in gxc
-                    .chunks_exact_mut(c)
-                    .zip(xc.chunks_exact(c))
-                    .zip(yc.chunks_exact(o))
-                    .zip(gc.chunks_exact(o))
-                {
-                    for ((z, &yv), &gv) in gz.iter_mut().zip(yr).zip(gr) {
-                        *z = if yv > 0.0 { gv } else { 0.0 };
-                    }
-                    for ((gxv, &xv), (wr, ar)) in gxr
-                        .iter_mut()
-                        .zip(xr)
-                        .zip(w.chunks_exact(o).zip(acc.chunks_exact_mut(o)))
-                    {
-                        let mut s = 0.0f32;
-                        for ((&z, &wv), a) in gz.iter().zip(wr).zip(ar.iter_mut()) {
-                            s += z * wv;
-                            *a += xv * z;
-                        }
-                        *gxv = s;
-                    }
-                    for (a, &z) in acc[c * o..].iter_mut().zip(&gz) {
-                        *a += z;
-                    }
-                }
+                backward_rows(xc, c, w, yc, gc, gxc, &mut acc);
                 acc
             })
             .collect();

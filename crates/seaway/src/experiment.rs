@@ -945,8 +945,9 @@ fn same_fuel_model(dir: &Path, model: &Path) -> bool {
     };
     match std::fs::read(dir.join("fuel_model.json")) {
         Ok(have) => have == want,
-        Err(_) => std::fs::read_to_string(dir.join(FUEL_STAMP))
-            .is_ok_and(|s| s.trim() == checksum(&want)),
+        Err(_) => {
+            std::fs::read_to_string(dir.join(FUEL_STAMP)).is_ok_and(|s| s.trim() == checksum(&want))
+        }
     }
 }
 
@@ -1024,7 +1025,12 @@ fn pack(cfg: &ExperimentConfig, out: &Path, into: &Path) -> Result<Packed> {
     // before that, the diffusion model's folder (its checkpoints resume the training).
     let traffic = Path::new("traffic");
     if out.join(traffic).join("result.json").is_file() {
-        for n in ["plan.json", "stage.json", "result.json", "generated.parquet"] {
+        for n in [
+            "plan.json",
+            "stage.json",
+            "result.json",
+            "generated.parquet",
+        ] {
             copy(&traffic.join(n), &mut put)?;
         }
         copy(&traffic.join("dm").join("heldout.parquet"), &mut put)?;
@@ -1047,7 +1053,14 @@ fn pack(cfg: &ExperimentConfig, out: &Path, into: &Path) -> Result<Packed> {
         }
         let rel = r.dir.strip_prefix(out)?;
         let ck = std::fs::read_to_string(r.dir.join("checkpoint"))?;
-        for n in ["config.json", "episodes.csv", "evaluation.json", "checkpoint", TRAFFIC_STAMP, FUEL_STAMP] {
+        for n in [
+            "config.json",
+            "episodes.csv",
+            "evaluation.json",
+            "checkpoint",
+            TRAFFIC_STAMP,
+            FUEL_STAMP,
+        ] {
             copy(&rel.join(n), &mut put)?;
         }
         copy(&rel.join(ck.trim()).join("state.json"), &mut put)?;

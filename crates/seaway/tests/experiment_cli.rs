@@ -379,8 +379,16 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     }
     let ck = std::fs::read_to_string(packed.join("runs/case1/crl-s0/checkpoint")).unwrap();
     assert!(
-        packed.join("runs/case1/crl-s0").join(ck.trim()).join("state.json").exists()
-            && !packed.join("runs/case1/crl-s0").join(ck.trim()).join("model.bpk").exists(),
+        packed
+            .join("runs/case1/crl-s0")
+            .join(ck.trim())
+            .join("state.json")
+            .exists()
+            && !packed
+                .join("runs/case1/crl-s0")
+                .join(ck.trim())
+                .join("model.bpk")
+                .exists(),
         "a checkpoint's state without its weights"
     );
     let again = d.join("again");
@@ -417,7 +425,10 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     ]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("packed run") && err.contains("no weights"), "{err}");
+    assert!(
+        err.contains("packed run") && err.contains("no weights"),
+        "{err}"
+    );
 
     browser_check(&out);
     let _ = std::fs::remove_dir_all(&d);
