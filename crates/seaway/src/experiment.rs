@@ -1180,6 +1180,24 @@ fn train_agent(
             false
         }
     };
+    // Finished is read from the checkpoint's state alone: a packed run has no weights, and
+    // needs none once trained and evaluated. One whose budget grew has nothing to resume from.
+    let finished = |dir: &Path| {
+        seaway_learn::train::latest_state(dir)
+            .ok()
+            .flatten()
+            .is_some_and(|s| s.episodes_finished >= want.episodes)
+    };
+    let resume = if resume && is_packed(dir) && !finished(dir) {
+        eprintln!(
+            "{}: a packed run (no weights) with a larger budget now; training it from the start",
+            dir.display()
+        );
+        std::fs::remove_dir_all(dir).with_context(|| format!("clearing {}", dir.display()))?;
+        false
+    } else {
+        resume
+    };
     if !resume {
         std::fs::create_dir_all(dir)?;
         if let Some(p) = fuel_model {
@@ -1190,28 +1208,7 @@ fn train_agent(
     if let Some(sum) = &traffic {
         write_atomic(dir.join(TRAFFIC_STAMP), sum.as_bytes())?;
     }
-    // From the checkpoint's state alone: a packed run has no weights, and needs none once
-    // trained and evaluated.
-    let finished = seaway_learn::train::latest_state(dir)
-        .ok()
-        .flatten()
-        .is_some_and(|s| s.episodes_finished >= want.episodes);
-    if !finished && resume && is_packed(dir) {
-        // A packed run whose budget grew: nothing to resume from.
-        eprintln!(
-            "{}: a packed run (no weights) with a larger budget now; training it from the start",
-            dir.display()
-        );
-        std::fs::remove_dir_all(dir).with_context(|| format!("clearing {}", dir.display()))?;
-        std::fs::create_dir_all(dir)?;
-        if let Some(p) = fuel_model {
-            attach_fuel_model(dir, p)?;
-        }
-        write_atomic(dir.join("config.json"), &serde_json::to_vec_pretty(&want)?)?;
-        if let Some(sum) = &traffic {
-            write_atomic(dir.join(TRAFFIC_STAMP), sum.as_bytes())?;
-        }
-    }
+    let finished = finished(dir);
     if !finished {
         struct P<'a> {
             show: &'a mut dyn FnMut(f64, &str),

@@ -65,6 +65,18 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
+/// `seaway experiment --config PLAN --out OUT EXTRA…`.
+fn experiment(plan: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let args = [
+        "experiment",
+        "--config",
+        plan.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    seaway(&[&args[..], extra].concat())
+}
+
 fn read_json(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
@@ -274,15 +286,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     for stage in ["fuel", "traffic"] {
         copy_dir(&out.join(stage), &one.join(stage));
     }
-    let o = seaway(&[
-        "experiment",
-        "--config",
-        plan.to_str().unwrap(),
-        "--out",
-        one.to_str().unwrap(),
-        "--jobs",
-        "1",
-    ]);
+    let o = experiment(&plan, &one, &["--jobs", "1"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
         read_json(&one.join("metrics.json"))["case1"],
@@ -331,13 +335,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     // A results folder that moved keeps its runs: they name their traffic by content.
     let moved = d.join("moved");
     copy_dir(&out, &moved);
-    let o = seaway(&[
-        "experiment",
-        "--config",
-        plan.to_str().unwrap(),
-        "--out",
-        moved.to_str().unwrap(),
-    ]);
+    let o = experiment(&plan, &moved, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for f in [
         "runs/case1/ddpg-s0/episodes.csv",
@@ -355,15 +353,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     // gives the same tables without training anything: the fuel stage fits its GBDT again
     // (the runs' stamps hold it to the same bytes) and every finished run is reused.
     let packed = d.join("packed");
-    let o = seaway(&[
-        "experiment",
-        "--config",
-        plan.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--pack",
-        packed.to_str().unwrap(),
-    ]);
+    let o = experiment(&plan, &out, &["--pack", packed.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
         String::from_utf8_lossy(&o.stdout).contains("5/5 runs finished"),
@@ -393,13 +383,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     );
     let again = d.join("again");
     copy_dir(&packed, &again);
-    let o = seaway(&[
-        "experiment",
-        "--config",
-        plan.to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-    ]);
+    let o = experiment(&plan, &again, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
         !String::from_utf8_lossy(&o.stderr).contains("training it"),
@@ -416,13 +400,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
         .replace("lanes = \"auto\"", "lanes = \"off\"")
         .replace("eval_seeds = 1", "eval_seeds = 2");
     std::fs::write(&plan, more).unwrap();
-    let o = seaway(&[
-        "experiment",
-        "--config",
-        plan.to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-    ]);
+    let o = experiment(&plan, &again, &[]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
