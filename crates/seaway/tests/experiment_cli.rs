@@ -96,15 +96,8 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     let plan = d.join("plan.toml");
     std::fs::write(&plan, TINY).unwrap();
     let out = d.join("results");
-    let args = [
-        "experiment",
-        "--config",
-        plan.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
     // Two training runs at a time, in worker processes; `--jobs 1` follows below.
-    let o = seaway(&[&args[..], &["--jobs", "2"]].concat());
+    let o = experiment(&plan, &out, &["--jobs", "2"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("report.html"));
     assert!(
@@ -270,7 +263,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     let csv = out.join("runs/case1/ddpg-s0/episodes.csv");
     let before = std::fs::read(&csv).unwrap();
     let ck = std::fs::read_to_string(out.join("runs/case1/crl-s0/checkpoint")).unwrap();
-    let o = seaway(&args);
+    let o = experiment(&plan, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read(&csv).unwrap(), before);
     assert_eq!(
@@ -300,7 +293,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     let gbdt_before = std::fs::read(&gbdt_file).unwrap();
     std::fs::remove_file(out.join("fuel/result.json")).unwrap();
     std::fs::remove_file(out.join("fuel/model-rf.json")).unwrap();
-    let o = seaway(&args);
+    let o = experiment(&plan, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read(&gbdt_file).unwrap(), gbdt_before, "gbdt kept");
     assert!(out.join("fuel/model-rf.json").exists(), "rf fitted again");
@@ -317,7 +310,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     let stamp = out.join("runs/case1/ddpg-s0/traffic.crc32");
     let stamp_before = std::fs::read_to_string(&stamp).unwrap();
     std::fs::write(&plan, TINY.replace("lanes = \"auto\"", "lanes = \"off\"")).unwrap();
-    let o = seaway(&args);
+    let o = experiment(&plan, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
         std::fs::read_to_string(out.join("traffic/dm/checkpoint")).unwrap(),
