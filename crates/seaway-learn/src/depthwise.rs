@@ -107,9 +107,35 @@ pub mod kernel {
     }
 
     /// The four phases of one batch element `xb: [h, w, c]` into `ph` (`4 · h/2 · w/2 · c`).
-    /// Pixel by pixel in plain loops: `copy_from_slice` of `c` values became a call to
-    /// `memcpy` per pixel, which took more time than the convolution with three channels.
+    /// Pixel by pixel in plain loops, unrolled for the network's channel counts:
+    /// `copy_from_slice` of `c` values became a call to `memcpy` per pixel, which took more
+    /// time than the convolution with three channels.
     fn split(xb: &[f32], [h, w, c]: [usize; 3], ph: &mut [f32]) {
+        match c {
+            3 => split_c::<3>(xb, [h, w], ph),
+            16 => split_c::<16>(xb, [h, w], ph),
+            _ => split_any(xb, [h, w, c], ph),
+        }
+    }
+
+    fn split_c<const C: usize>(xb: &[f32], [h, w]: [usize; 2], ph: &mut [f32]) {
+        let (l, plane) = ((w / 2) * C, (h / 2) * (w / 2) * C);
+        for (r, row) in xb.chunks_exact(w * C).enumerate() {
+            let at = 2 * (r % 2) * plane + (r / 2) * l;
+            let (even, odd) = ph.split_at_mut(at + plane);
+            let (even, odd) = (&mut even[at..at + l], &mut odd[..l]);
+            for ((pair, e), o) in row
+                .chunks_exact(2 * C)
+                .zip(even.chunks_exact_mut(C))
+                .zip(odd.chunks_exact_mut(C))
+            {
+                e.copy_from_slice(&pair[..C]);
+                o.copy_from_slice(&pair[C..]);
+            }
+        }
+    }
+
+    fn split_any(xb: &[f32], [h, w, c]: [usize; 3], ph: &mut [f32]) {
         let (l, plane) = ((w / 2) * c, (h / 2) * (w / 2) * c);
         for (r, row) in xb.chunks_exact(w * c).enumerate() {
             let at = 2 * (r % 2) * plane + (r / 2) * l;
@@ -470,41 +496,46 @@ mod tests {
     use burn::tensor::TensorData;
 
     /// The kernels' forward and all three gradients agree with burn's autodiff through the
-    /// composed tensor operations, on a batch with odd channel count and non-square images.
+    /// composed tensor operations, on a batch of non-square images, for the network's channel
+    /// counts (3 and 16, which have their own phase split) and an odd one.
     #[test]
     fn kernels_match_autodiff_of_the_composed_layer() {
         let dev = crate::device().autodiff();
-        let dims = [3usize, 8, 6, 5];
-        let n: usize = dims.iter().product();
-        let (xv, wv, bv) = (values(n, 1), values(9 * 5, 2), values(5, 3));
-        let r = values(3 * 4 * 3 * 5, 4);
-        let run = |f: fn(Tensor<4>, Tensor<2>, Tensor<1>) -> Tensor<4>| {
-            let x = Tensor::<4>::from_data(TensorData::new(xv.clone(), dims), &dev).require_grad();
-            let w =
-                Tensor::<2>::from_data(TensorData::new(wv.clone(), [9, 5]), &dev).require_grad();
-            let b = Tensor::<1>::from_data(TensorData::new(bv.clone(), [5]), &dev).require_grad();
-            let rt = Tensor::<4>::from_data(TensorData::new(r.clone(), [3, 4, 3, 5]), &dev);
-            let y = f(x.clone(), w.clone(), b.clone());
-            let yv = crate::nets::to_vec(y.clone());
-            let grads = (y * rt).sum().backward();
-            (
-                yv,
-                crate::nets::to_vec(x.grad(&grads).expect("x grad")),
-                crate::nets::to_vec(w.grad(&grads).expect("w grad")),
-                crate::nets::to_vec(b.grad(&grads).expect("b grad")),
-            )
-        };
-        let fast = run(depthwise3x3s2);
-        let slow = run(composed);
-        assert_close(
-            "depthwise",
-            &[
-                ("output", &fast.0, &slow.0),
-                ("input grad", &fast.1, &slow.1),
-                ("weight grad", &fast.2, &slow.2),
-                ("bias grad", &fast.3, &slow.3),
-            ],
-            1e-4,
-        );
+        for c in [3usize, 5, 16] {
+            let dims = [3usize, 8, 6, c];
+            let n: usize = dims.iter().product();
+            let (xv, wv, bv) = (values(n, 1), values(9 * c, 2), values(c, 3));
+            let r = values(3 * 4 * 3 * c, 4);
+            let run = |f: fn(Tensor<4>, Tensor<2>, Tensor<1>) -> Tensor<4>| {
+                let x =
+                    Tensor::<4>::from_data(TensorData::new(xv.clone(), dims), &dev).require_grad();
+                let w = Tensor::<2>::from_data(TensorData::new(wv.clone(), [9, c]), &dev)
+                    .require_grad();
+                let b =
+                    Tensor::<1>::from_data(TensorData::new(bv.clone(), [c]), &dev).require_grad();
+                let rt = Tensor::<4>::from_data(TensorData::new(r.clone(), [3, 4, 3, c]), &dev);
+                let y = f(x.clone(), w.clone(), b.clone());
+                let yv = crate::nets::to_vec(y.clone());
+                let grads = (y * rt).sum().backward();
+                (
+                    yv,
+                    crate::nets::to_vec(x.grad(&grads).expect("x grad")),
+                    crate::nets::to_vec(w.grad(&grads).expect("w grad")),
+                    crate::nets::to_vec(b.grad(&grads).expect("b grad")),
+                )
+            };
+            let fast = run(depthwise3x3s2);
+            let slow = run(composed);
+            assert_close(
+                &format!("depthwise, {c} channels"),
+                &[
+                    ("output", &fast.0, &slow.0),
+                    ("input grad", &fast.1, &slow.1),
+                    ("weight grad", &fast.2, &slow.2),
+                    ("bias grad", &fast.3, &slow.3),
+                ],
+                1e-4,
+            );
+        }
     }
 }
