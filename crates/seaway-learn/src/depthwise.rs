@@ -112,30 +112,16 @@ pub mod kernel {
     /// time than the convolution with three channels.
     fn split(xb: &[f32], [h, w, c]: [usize; 3], ph: &mut [f32]) {
         match c {
-            3 => split_c::<3>(xb, [h, w], ph),
-            16 => split_c::<16>(xb, [h, w], ph),
-            _ => split_any(xb, [h, w, c], ph),
+            3 => split_with::<3>(xb, [h, w, c], ph),
+            16 => split_with::<16>(xb, [h, w, c], ph),
+            _ => split_with::<0>(xb, [h, w, c], ph),
         }
     }
 
-    fn split_c<const C: usize>(xb: &[f32], [h, w]: [usize; 2], ph: &mut [f32]) {
-        let (l, plane) = ((w / 2) * C, (h / 2) * (w / 2) * C);
-        for (r, row) in xb.chunks_exact(w * C).enumerate() {
-            let at = 2 * (r % 2) * plane + (r / 2) * l;
-            let (even, odd) = ph.split_at_mut(at + plane);
-            let (even, odd) = (&mut even[at..at + l], &mut odd[..l]);
-            for ((pair, e), o) in row
-                .chunks_exact(2 * C)
-                .zip(even.chunks_exact_mut(C))
-                .zip(odd.chunks_exact_mut(C))
-            {
-                e.copy_from_slice(&pair[..C]);
-                o.copy_from_slice(&pair[C..]);
-            }
-        }
-    }
-
-    fn split_any(xb: &[f32], [h, w, c]: [usize; 3], ph: &mut [f32]) {
+    /// [`split`] with the channel count `C` known at compile time (0: `c`, at run time), so
+    /// that the copy of each pixel's channels unrolls.
+    fn split_with<const C: usize>(xb: &[f32], [h, w, c]: [usize; 3], ph: &mut [f32]) {
+        let c = if C == 0 { c } else { C };
         let (l, plane) = ((w / 2) * c, (h / 2) * (w / 2) * c);
         for (r, row) in xb.chunks_exact(w * c).enumerate() {
             let at = 2 * (r % 2) * plane + (r / 2) * l;
@@ -146,9 +132,14 @@ pub mod kernel {
                 .zip(even.chunks_exact_mut(c))
                 .zip(odd.chunks_exact_mut(c))
             {
-                for k in 0..c {
-                    e[k] = pair[k];
-                    o[k] = pair[c + k];
+                if C == 0 {
+                    for k in 0..c {
+                        e[k] = pair[k];
+                        o[k] = pair[c + k];
+                    }
+                } else {
+                    e.copy_from_slice(&pair[..C]);
+                    o.copy_from_slice(&pair[C..]);
                 }
             }
         }

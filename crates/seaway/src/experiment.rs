@@ -914,6 +914,15 @@ fn run_wall_s(dir: &Path) -> f64 {
         .map_or(0.0, |s| s.wall_s)
 }
 
+/// Whether the run folder is trained to a budget of `episodes`, read from its latest
+/// checkpoint's state alone: a packed run has no weights, and needs none once trained.
+fn trained_to(dir: &Path, episodes: u64) -> bool {
+    seaway_learn::train::latest_state(dir)
+        .ok()
+        .flatten()
+        .is_some_and(|s| s.episodes_finished >= episodes)
+}
+
 /// The file in a run folder that records which generated traffic the run trained with.
 const TRAFFIC_STAMP: &str = "traffic.crc32";
 
@@ -1045,10 +1054,7 @@ fn pack(cfg: &ExperimentConfig, out: &Path, into: &Path) -> Result<Packed> {
     p.planned = runs.len();
     let mut finished = 0;
     for r in &runs {
-        let state = seaway_learn::train::latest_state(&r.dir).ok().flatten();
-        if !state.is_some_and(|s| s.episodes_finished >= cfg.agents.episodes)
-            || !r.dir.join("evaluation.json").is_file()
-        {
+        if !trained_to(&r.dir, cfg.agents.episodes) || !r.dir.join("evaluation.json").is_file() {
             continue;
         }
         let rel = r.dir.strip_prefix(out)?;
@@ -1059,14 +1065,16 @@ fn pack(cfg: &ExperimentConfig, out: &Path, into: &Path) -> Result<Packed> {
             "evaluation.json",
             "checkpoint",
             TRAFFIC_STAMP,
-            FUEL_STAMP,
         ] {
             copy(&rel.join(n), &mut put)?;
         }
         copy(&rel.join(ck.trim()).join("state.json"), &mut put)?;
         copy(&rel.with_extension("log"), &mut put)?;
-        if let Ok(b) = std::fs::read(r.dir.join("fuel_model.json")) {
-            put(&rel.join(FUEL_STAMP), checksum(&b).as_bytes())?;
+        // The fuel model's stamp: made from the run's copy, or (a run restored from a record)
+        // the stamp it already has.
+        match std::fs::read(r.dir.join("fuel_model.json")) {
+            Ok(b) => put(&rel.join(FUEL_STAMP), checksum(&b).as_bytes())?,
+            Err(_) => copy(&rel.join(FUEL_STAMP), &mut put)?,
         }
         finished += 1;
     }
@@ -1180,15 +1188,8 @@ fn train_agent(
             false
         }
     };
-    // Finished is read from the checkpoint's state alone: a packed run has no weights, and
-    // needs none once trained and evaluated. One whose budget grew has nothing to resume from.
-    let finished = |dir: &Path| {
-        seaway_learn::train::latest_state(dir)
-            .ok()
-            .flatten()
-            .is_some_and(|s| s.episodes_finished >= want.episodes)
-    };
-    let resume = if resume && is_packed(dir) && !finished(dir) {
+    // A packed run whose budget grew has no weights to resume from.
+    let resume = if resume && is_packed(dir) && !trained_to(dir, want.episodes) {
         eprintln!(
             "{}: a packed run (no weights) with a larger budget now; training it from the start",
             dir.display()
@@ -1208,7 +1209,7 @@ fn train_agent(
     if let Some(sum) = &traffic {
         write_atomic(dir.join(TRAFFIC_STAMP), sum.as_bytes())?;
     }
-    let finished = finished(dir);
+    let finished = trained_to(dir, want.episodes);
     if !finished {
         struct P<'a> {
             show: &'a mut dyn FnMut(f64, &str),
