@@ -1134,6 +1134,7 @@ fn train_agent(
         batch_size: None,
         epochs: None,
         learning_rate: None,
+        gamma: None,
         out: None,
         resume: None,
         fuel_model: None,

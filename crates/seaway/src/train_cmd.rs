@@ -44,11 +44,19 @@ pub struct TrainArgs {
     pub epochs: Option<usize>,
     #[arg(long)]
     pub learning_rate: Option<f64>,
+    /// Discount factor per environment step (10 min by default; default 0.99). The reward pays
+    /// progress each step, so a smaller γ favours arriving early over saving fuel.
+    #[arg(long)]
+    pub gamma: Option<f64>,
     /// The run folder (config.json, episodes.csv, checkpoints).
     #[arg(long, required_unless_present = "resume")]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder from its latest checkpoint.
-    #[arg(long, conflicts_with_all = ["out", "scenario", "no_curriculum", "fuel_model"])]
+    /// (The agent's settings are the run's own: the flags above that set them are refused.)
+    #[arg(long, conflicts_with_all = [
+        "out", "scenario", "no_curriculum", "fuel_model", "envs", "n_steps", "batch_size",
+        "epochs", "learning_rate", "gamma",
+    ])]
     pub resume: Option<PathBuf>,
     /// A trained fuel model (`seaway fuel train`) for the environment to call every step,
     /// copied into the run folder; default the physics formula.
@@ -113,13 +121,14 @@ impl Progress for Bar {
 }
 
 /// The command-line overrides shared by DDPG and the branching DQN (their settings differ, these
-/// four fields do not).
+/// five fields do not).
 fn off_policy_overrides(
     a: &TrainArgs,
     n_envs: &mut usize,
     iteration_steps: &mut usize,
     batch_size: &mut usize,
     learning_rate: &mut f64,
+    gamma: &mut f64,
 ) -> Result<()> {
     if a.epochs.is_some() {
         bail!("--epochs does not apply to --algo {}", a.algo);
@@ -136,6 +145,9 @@ fn off_policy_overrides(
     if let Some(v) = a.learning_rate {
         *learning_rate = v;
     }
+    if let Some(v) = a.gamma {
+        *gamma = v;
+    }
     if *n_envs == 0 || *iteration_steps == 0 || *batch_size == 0 {
         bail!("--envs, --n-steps and --batch-size must be at least 1");
     }
@@ -144,6 +156,11 @@ fn off_policy_overrides(
 
 /// The algorithm's navigation defaults with the command line's overrides.
 pub fn agent_config(a: &TrainArgs) -> Result<seaway_learn::train::AgentConfig> {
+    if let Some(g) = a.gamma {
+        if !(g > 0.0 && g <= 1.0) {
+            bail!("--gamma must be in (0, 1], got {g}");
+        }
+    }
     let mut agent = default_nav_config(&a.algo)?;
     use seaway_learn::train::AgentConfig;
     match &mut agent {
@@ -159,6 +176,9 @@ pub fn agent_config(a: &TrainArgs) -> Result<seaway_learn::train::AgentConfig> {
             }
             if let Some(v) = a.learning_rate {
                 c.learning_rate = v;
+            }
+            if let Some(v) = a.gamma {
+                c.gamma = v;
             }
             c.batch_size = match (a.batch_size, a.algo.as_str()) {
                 (Some(v), _) => v,
@@ -176,6 +196,7 @@ pub fn agent_config(a: &TrainArgs) -> Result<seaway_learn::train::AgentConfig> {
             &mut c.iteration_steps,
             &mut c.batch_size,
             &mut c.learning_rate,
+            &mut c.gamma,
         )?,
         AgentConfig::Abddqn(c) => off_policy_overrides(
             a,
@@ -183,6 +204,7 @@ pub fn agent_config(a: &TrainArgs) -> Result<seaway_learn::train::AgentConfig> {
             &mut c.iteration_steps,
             &mut c.batch_size,
             &mut c.learning_rate,
+            &mut c.gamma,
         )?,
     }
     Ok(agent)
@@ -463,4 +485,50 @@ fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+    use seaway_learn::train::AgentConfig;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        a: TrainArgs,
+    }
+
+    fn args(v: &[&str]) -> Result<TrainArgs, clap::Error> {
+        Cli::try_parse_from(std::iter::once("train").chain(v.iter().copied())).map(|c| c.a)
+    }
+
+    #[test]
+    fn gamma_reaches_every_algorithm_and_is_checked() {
+        let gamma = |algo: &str, g: &str| {
+            let a = args(&["--algo", algo, "--gamma", g, "--out", "r"]).unwrap();
+            match agent_config(&a).unwrap() {
+                AgentConfig::Ppo(c) | AgentConfig::A2c(c) => c.gamma,
+                AgentConfig::Ddpg(c) => c.gamma,
+                AgentConfig::Abddqn(c) => c.gamma,
+            }
+        };
+        for algo in ["ppo", "a2c", "ddpg", "abddqn"] {
+            assert_eq!(gamma(algo, "0.999"), 0.999, "{algo}");
+        }
+        let a = args(&["--algo", "ppo", "--out", "r"]).unwrap();
+        let AgentConfig::Ppo(c) = agent_config(&a).unwrap() else {
+            panic!("ppo")
+        };
+        assert_eq!(c.gamma, 0.99, "the default");
+        for bad in ["0", "1.5", "NaN"] {
+            let a = args(&["--gamma", bad, "--out", "r"]).unwrap();
+            let e = agent_config(&a).unwrap_err().to_string();
+            assert!(e.contains("--gamma"), "{bad}: {e}");
+        }
+        // A resumed run keeps its own settings.
+        assert!(args(&["--resume", "r", "--gamma", "0.9"]).is_err());
+        assert!(args(&["--resume", "r", "--learning-rate", "1e-3"]).is_err());
+        assert!(args(&["--resume", "r", "--episodes", "2000"]).is_ok());
+    }
 }
