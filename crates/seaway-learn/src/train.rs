@@ -608,12 +608,14 @@ pub fn load_run(dir: &Path) -> Result<TrainedRun, TrainError> {
     })
 }
 
-/// The greedy policy of a run on `world`, one episode per seed, at curriculum index `episode`.
+/// The greedy policy of a run on `world`, one episode per seed, at curriculum index `episode`;
+/// with `discount`, each episode's `discounted_ar` as well.
 pub fn evaluate(
     agent: &Agent,
     world: Arc<World>,
     seeds: &[u64],
     episode: u64,
+    discount: Option<f64>,
 ) -> Result<Vec<EpisodeMetrics>, EnvError> {
     if net_for(&world) != agent.net() {
         return Err(EnvError::Traffic(
@@ -622,6 +624,7 @@ pub fn evaluate(
     }
     let mut out = Vec::new();
     let mut env = NavEnv::new(world)?;
+    env.set_discount(discount);
     let space = Env::action_space(&env);
     let mut act = [0f32; 2];
     for &seed in seeds {

@@ -310,6 +310,10 @@ pub struct EpisodeMetrics {
     pub distance_nm: f64,
     /// The own ship's positions, [lat, lon], one per step from the start.
     pub track: Vec<[f64; 2]>,
+    /// `Σ γ^t r_t`, the return the agents maximise, when the episode was played with a
+    /// discount γ ([`NavEnv::set_discount`], `seaway eval --gamma`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub discounted_ar: Option<f64>,
 }
 
 /// Time spent in each part of `step`, nanoseconds summed over the steps profiled.
@@ -361,6 +365,8 @@ pub struct NavEnv {
     profile: Option<StepProfile>,
     /// Index into `world.route` of the waypoint the state points at (`waypoint` mode).
     waypoint: usize,
+    /// γ for `metrics.discounted_ar`, and γ^k for the current step.
+    discount: Option<(f64, f64)>,
 }
 
 /// Sea states of the own ship at the start: heading along the route's first leg (towards the
@@ -403,6 +409,7 @@ impl NavEnv {
             done: false,
             profile: None,
             waypoint: 1,
+            discount: None,
             world,
         })
     }
@@ -423,9 +430,19 @@ impl NavEnv {
         self.in_situation.clear();
         self.done = false;
         self.waypoint = 1;
+        if let Some((_, gk)) = &mut self.discount {
+            *gk = 1.0;
+            self.metrics.discounted_ar = Some(0.0);
+        }
         self.advance_waypoint();
         self.observe();
         Ok(&self.obs)
+    }
+
+    /// Also accumulate `Σ γ^t r_t` into `metrics.discounted_ar` from the next reset on
+    /// (`None`: stop). Nothing else about the episode changes.
+    pub fn set_discount(&mut self, gamma: Option<f64>) {
+        self.discount = gamma.map(|g| (g, 1.0));
     }
 
     /// Bytes this copy holds of its own (not the shared world): its observation buffers, the
@@ -633,6 +650,10 @@ impl NavEnv {
         );
         let truncated = matches!(outcome, Outcome::LeftRegion | Outcome::TimeLimit);
         self.metrics.ar += reward;
+        if let (Some((g, gk)), Some(d)) = (&mut self.discount, &mut self.metrics.discounted_ar) {
+            *d += *gk * reward;
+            *gk *= *g;
+        }
         self.metrics.co2_t = self.metrics.afc * seaway_fuel::ship::CO2_PER_T_HFO;
         if terminated || truncated {
             self.metrics.outcome = outcome;
@@ -804,6 +825,7 @@ fn empty_metrics(seed: u64) -> EpisodeMetrics {
         steps: 0,
         distance_nm: 0.0,
         track: Vec::new(),
+        discounted_ar: None,
     }
 }
 

@@ -451,3 +451,56 @@ impl seaway_fuel::models::FuelModel for SharedModel {
         self.0.record_interval_h()
     }
 }
+
+/// `seaway eval --gamma`: the discounted return is Σ γ^t r_t of the step rewards, restarts at
+/// each reset, and changes nothing else (an episode without it serialises as before).
+#[test]
+fn the_discounted_return_is_the_discounted_sum_of_the_step_rewards() {
+    let w = world("case1", 120);
+    let play = |env: &mut NavEnv, seed: u64| {
+        Env::reset(env, seed, ResetOptions { episode: 3 }).unwrap();
+        let mut rewards = Vec::new();
+        for k in 0..400 {
+            let a = [((k % 9) as f32 - 4.0) * 5.0, 8.0 + (k % 5) as f32];
+            let t = Env::step(env, &a).unwrap();
+            rewards.push(t.reward);
+            if t.done() {
+                break;
+            }
+        }
+        (rewards, env.metrics.clone())
+    };
+    let mut plain = NavEnv::new(w.clone()).unwrap();
+    let (r0, m0) = play(&mut plain, 2);
+    assert_eq!(m0.discounted_ar, None);
+    let json = serde_json::to_value(&m0).unwrap();
+    assert!(json.get("discounted_ar").is_none(), "{json}");
+
+    let g = 0.97;
+    let mut env = NavEnv::new(w).unwrap();
+    env.set_discount(Some(g));
+    for seed in [2, 3] {
+        let (r, m) = play(&mut env, seed);
+        assert!(r.len() > 10, "a real episode");
+        let want: f64 = r
+            .iter()
+            .enumerate()
+            .map(|(t, x)| g.powi(t as i32) * x)
+            .sum();
+        let got = m.discounted_ar.expect("played with a discount");
+        assert!(
+            (got - want).abs() < 1e-9 * want.abs().max(1.0),
+            "{got} vs {want}"
+        );
+        let ar: f64 = r.iter().sum();
+        assert!((m.ar - ar).abs() < 1e-9 * ar.abs().max(1.0));
+        if seed == 2 {
+            assert_eq!(
+                r.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                r0.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                "same rewards as without"
+            );
+            assert_eq!(m.ar.to_bits(), m0.ar.to_bits());
+        }
+    }
+}

@@ -129,6 +129,11 @@ pub struct EvalArgs {
     /// A trained fuel model (from `seaway fuel train`) instead of the physics formula.
     #[arg(long)]
     pub fuel_model: Option<PathBuf>,
+    /// Also report each episode's discounted return `Σ γ^t r_t` (`discounted_ar`), the
+    /// objective the agents maximise (they train with γ = 0.99 unless `train --gamma` said
+    /// otherwise), beside AR, its undiscounted sum.
+    #[arg(long)]
+    pub gamma: Option<f64>,
     #[arg(long)]
     pub json: bool,
 }
@@ -446,6 +451,8 @@ struct Mean {
     arrival_rate: f64,
     co2_t: f64,
     min_cpa_nm: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    discounted_ar: Option<f64>,
 }
 
 pub fn eval(a: EvalArgs) -> Result<()> {
@@ -473,12 +480,18 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         },
         _ => world_with(scn, a.fuel_model.as_deref())?,
     };
+    if let Some(g) = a.gamma {
+        if !(g > 0.0 && g <= 1.0) {
+            bail!("--gamma must be in (0, 1], got {g}");
+        }
+    }
     let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);
     let mut env = NavEnv::new(world.clone())?;
+    env.set_discount(a.gamma);
     let seeds: Vec<u64> = (a.first_seed..a.first_seed.saturating_add(a.seeds)).collect();
     let (eps, label): (Vec<EpisodeMetrics>, String) = match (run, &a.policy) {
         (Some((dir, r)), _) => (
-            seaway_learn::train::evaluate(&r.agent, world.clone(), &seeds, episode)?,
+            seaway_learn::train::evaluate(&r.agent, world.clone(), &seeds, episode, a.gamma)?,
             format!("{} ({})", dir.display(), r.config.algo),
         ),
         (None, Some(p)) => {
@@ -500,6 +513,9 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         arrival_rate: eps.iter().filter(|e| e.arrived).count() as f64 / n,
         co2_t: eps.iter().map(|e| e.co2_t).sum::<f64>() / n,
         min_cpa_nm: (!cpas.is_empty()).then(|| cpas.iter().sum::<f64>() / cpas.len() as f64),
+        discounted_ar: a
+            .gamma
+            .map(|_| eps.iter().filter_map(|e| e.discounted_ar).sum::<f64>() / n),
     };
     if a.json {
         println!(
@@ -517,14 +533,21 @@ pub fn eval(a: EvalArgs) -> Result<()> {
             a.first_seed,
             world.scenario.curriculum.omega_nm(episode)
         );
-        println!("| seed | outcome | AR | AFC (t) | ASS | arrival vs deadline (min) | CO2 (t) | closest (nm) |");
-        println!("|---|---|---|---|---|---|---|---|");
+        // The discounted return, a column of its own only when asked for.
+        let (dh, dl) = match a.gamma {
+            Some(g) => (format!(" discounted (γ = {g}) |"), "---|"),
+            None => (String::new(), ""),
+        };
+        let disc = |d: Option<f64>| d.map(|v| format!(" {v:.2} |")).unwrap_or_default();
+        println!("| seed | outcome | AR |{dh} AFC (t) | ASS | arrival vs deadline (min) | CO2 (t) | closest (nm) |");
+        println!("|---|---|---|{dl}---|---|---|---|---|");
         for e in &eps {
             println!(
-                "| {} | {:?} | {:.2} | {:.2} | {:.2} | {} | {:.1} | {} |",
+                "| {} | {:?} | {:.2} |{} {:.2} | {:.2} | {} | {:.1} | {} |",
                 e.seed,
                 e.outcome,
                 e.ar,
+                disc(e.discounted_ar),
                 e.afc,
                 e.ass,
                 e.arrival_vs_deadline_min
@@ -537,9 +560,10 @@ pub fn eval(a: EvalArgs) -> Result<()> {
             );
         }
         println!(
-            "| mean | arrival {:.0} % | {:.2} | {:.2} | {:.2} | | {:.1} | {} |",
+            "| mean | arrival {:.0} % | {:.2} |{} {:.2} | {:.2} | | {:.1} | {} |",
             mean.arrival_rate * 100.0,
             mean.ar,
+            disc(mean.discounted_ar),
             mean.afc,
             mean.ass,
             mean.co2_t,

@@ -898,7 +898,7 @@ fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
     eval_cfg.scenario = eval_cfg.scenario.held_out_traffic();
     let world = run_world(&eval_cfg, dir)?;
     let ep = r.config.scenario.curriculum.episodes;
-    let eps = evaluate(&r.agent, world, seeds, ep)?;
+    let eps = evaluate(&r.agent, world, seeds, ep, None)?;
     write_atomic(
         &cache,
         &serde_json::to_vec(&json!({"key": key, "episodes": eps}))?,
