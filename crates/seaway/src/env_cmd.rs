@@ -480,11 +480,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         },
         _ => world_with(scn, a.fuel_model.as_deref())?,
     };
-    if let Some(g) = a.gamma {
-        if !(g > 0.0 && g <= 1.0) {
-            bail!("--gamma must be in (0, 1], got {g}");
-        }
-    }
+    crate::train_cmd::check_gamma(a.gamma)?;
     let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);
     let mut env = NavEnv::new(world.clone())?;
     env.set_discount(a.gamma);
