@@ -18,6 +18,13 @@ pub struct RewardConfig {
     pub fuel_alpha: f64,
     /// Reward of a collision or grounding (terminal).
     pub casualty_penalty: f64,
+    /// Beyond the paper: `Some(γ)` makes progress potential-based, `g = d_pre − γ · d_cur`
+    /// (Ng, Harada and Russell 1999, with potential `−d`). Its discounted sum over a voyage is
+    /// `d_0 − γ^T d_T` however fast the ship sails, so progress no longer pays for haste and
+    /// the optimal policy is that of the reward without it; set γ to the agent's. `None` (the
+    /// default): the paper's `g = d_pre − d_cur`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub progress_discount: Option<f64>,
 }
 
 impl Default for RewardConfig {
@@ -29,6 +36,7 @@ impl Default for RewardConfig {
             late_per_nm: 0.1,
             fuel_alpha: 8_000.0,
             casualty_penalty: -30.0,
+            progress_discount: None,
         }
     }
 }
@@ -58,7 +66,11 @@ pub fn step_reward(
     late: bool,
     omega_nm: f64,
 ) -> (f64, RewardCase) {
-    let base = cfg.progress_weight * (d_pre_nm - d_cur_nm) - fuel - safety;
+    let g = match cfg.progress_discount {
+        None => d_pre_nm - d_cur_nm,
+        Some(gamma) => d_pre_nm - gamma * d_cur_nm,
+    };
+    let base = cfg.progress_weight * g - fuel - safety;
     if d_arrive_nm < omega_nm {
         (cfg.arrival_bonus + base, RewardCase::Arrival)
     } else if d_cur_nm > d_pre_nm {
@@ -143,6 +155,37 @@ mod tests {
         let (r, k) = step_reward(&c, 2.2, 1.5, 0.4, 0.2, 0.1, false, 1.0);
         assert_eq!(k, RewardCase::Arrival);
         assert!((r - 30.75).abs() < 1e-12);
+    }
+
+    #[test]
+    fn potential_based_progress_does_not_pay_for_haste() {
+        let c = RewardConfig {
+            progress_discount: Some(0.9),
+            ..RewardConfig::default()
+        };
+        // One step: 1.5 · (10 − 0.9 · 8) − 0.2 = 4.0.
+        let (r, k) = step_reward(&c, 10.0, 8.0, 8.0, 0.2, 0.0, false, 1.0);
+        assert_eq!(k, RewardCase::Normal);
+        assert!((r - 4.0).abs() < 1e-12);
+        // The discounted progress of a 12 nm voyage is 1.5 · 12 whether it takes 3 or 6
+        // steps; the paper's progress pays the fast voyage more.
+        let voyage = |c: &RewardConfig, n: usize| {
+            let d = |k: usize| 12.0 * (1.0 - k as f64 / n as f64);
+            (0..n)
+                .map(|k| {
+                    0.9f64.powi(k as i32)
+                        * step_reward(c, d(k), d(k + 1), 9.0, 0.0, 0.0, false, 0.0).0
+                })
+                .sum::<f64>()
+        };
+        assert!((voyage(&c, 3) - 18.0).abs() < 1e-9);
+        assert!((voyage(&c, 6) - 18.0).abs() < 1e-9);
+        let paper = RewardConfig::default();
+        assert!(voyage(&paper, 3) > voyage(&paper, 6) + 1.0);
+        // Left out of a scenario file, the paper's progress (and nothing in the serialised form).
+        assert!(!serde_json::to_string(&paper)
+            .unwrap()
+            .contains("progress_discount"));
     }
 
     #[test]

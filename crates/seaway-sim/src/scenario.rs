@@ -458,6 +458,14 @@ impl Scenario {
                 ),
             );
         }
+        if let Some(g) = self.reward.progress_discount {
+            if !(g > 0.0 && g <= 1.0) {
+                return bad(
+                    "reward.progress_discount",
+                    format!("a discount factor must be in (0, 1], got {g}"),
+                );
+            }
+        }
         if !(o.max_turn_deg > 0.0 && o.max_turn_deg <= 180.0) {
             return bad(
                 "own_ship.max_turn_deg",
