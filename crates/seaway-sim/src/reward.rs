@@ -41,6 +41,11 @@ impl Default for RewardConfig {
     }
 }
 
+/// A discount factor γ is in (0, 1]: the agents' `--gamma` and `progress_discount` alike.
+pub fn valid_discount(gamma: f64) -> bool {
+    gamma > 0.0 && gamma <= 1.0
+}
+
 /// Which case of the reward applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -459,7 +459,7 @@ impl Scenario {
             );
         }
         if let Some(g) = self.reward.progress_discount {
-            if !(g > 0.0 && g <= 1.0) {
+            if !crate::reward::valid_discount(g) {
                 return bad(
                     "reward.progress_discount",
                     format!("a discount factor must be in (0, 1], got {g}"),

@@ -154,15 +154,17 @@ fn off_policy_overrides(
     Ok(())
 }
 
-/// The algorithm's navigation defaults with the command line's overrides.
 /// `--gamma`, of `train` and `eval`: a discount factor in (0, 1].
 pub fn check_gamma(gamma: Option<f64>) -> Result<()> {
     match gamma {
-        Some(g) if !(g > 0.0 && g <= 1.0) => bail!("--gamma must be in (0, 1], got {g}"),
+        Some(g) if !seaway_sim::reward::valid_discount(g) => {
+            bail!("--gamma must be in (0, 1], got {g}")
+        }
         _ => Ok(()),
     }
 }
 
+/// The algorithm's navigation defaults with the command line's overrides.
 pub fn agent_config(a: &TrainArgs) -> Result<seaway_learn::train::AgentConfig> {
     check_gamma(a.gamma)?;
     let mut agent = default_nav_config(&a.algo)?;
