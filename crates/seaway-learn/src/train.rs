@@ -102,6 +102,15 @@ impl AgentConfig {
             AgentConfig::Abddqn(c) => c.n_envs,
         }
     }
+
+    /// The discount factor the agent maximises its return under.
+    pub fn gamma(&self) -> f64 {
+        match self {
+            AgentConfig::Ppo(c) | AgentConfig::A2c(c) => c.gamma,
+            AgentConfig::Ddpg(c) => c.gamma,
+            AgentConfig::Abddqn(c) => c.gamma,
+        }
+    }
 }
 
 /// A trainable agent of any of the four algorithms.

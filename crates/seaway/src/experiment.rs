@@ -138,7 +138,8 @@ pub struct TrafficPlan {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AgentPlan {
-    /// Of crl, cl_abddqn, cl_a2c, ddpg, crl_wo_cl.
+    /// Of crl, cl_abddqn, cl_a2c, ddpg, crl_wo_cl (the paper's), and crl_potential (CRL
+    /// trained with potential-based progress).
     pub methods: Vec<String>,
     /// Built-in cases or scenario files.
     pub cases: Vec<String>,
@@ -222,7 +223,10 @@ impl Default for TrafficPlan {
 impl Default for AgentPlan {
     fn default() -> Self {
         Self {
-            methods: METHODS.map(|m| m.0.to_string()).to_vec(),
+            methods: METHODS[..PAPER_METHODS]
+                .iter()
+                .map(|m| m.name.to_string())
+                .collect(),
             cases: ["case1", "case2", "case3"].map(String::from).to_vec(),
             episodes: 1000,
             seeds: vec![0, 1, 2],
@@ -234,25 +238,57 @@ impl Default for AgentPlan {
     }
 }
 
-/// Method names of the report and `metrics.json`: (name, algorithm, curriculum, label).
-const METHODS: [(&str, &str, bool, &str); 5] = [
-    ("crl", "ppo", true, "CRL (PPO + curriculum)"),
-    ("cl_abddqn", "abddqn", true, "CL-ABDDQN"),
-    ("cl_a2c", "a2c", true, "CL-A2C"),
-    ("ddpg", "ddpg", false, "DDPG"),
-    ("crl_wo_cl", "ppo", false, "CRL w/o CL"),
-];
+/// A method of the plan: its name in the report and `metrics.json`, and what it trains.
+struct Method {
+    name: &'static str,
+    algo: &'static str,
+    curriculum: bool,
+    /// Beyond the paper: trained with potential-based progress (`reward.progress_discount` =
+    /// the agent's γ), judged with the paper's reward like every other method.
+    potential: bool,
+    label: &'static str,
+}
 
-fn method(name: &str) -> Result<(&'static str, bool, &'static str)> {
-    METHODS
-        .iter()
-        .find(|m| m.0 == name)
-        .map(|m| (m.1, m.2, m.3))
-        .with_context(|| {
-            format!(
-                "agents.methods: `{name}` is not one of crl, cl_abddqn, cl_a2c, ddpg, crl_wo_cl"
-            )
-        })
+const fn m(
+    name: &'static str,
+    algo: &'static str,
+    curriculum: bool,
+    potential: bool,
+    label: &'static str,
+) -> Method {
+    Method {
+        name,
+        algo,
+        curriculum,
+        potential,
+        label,
+    }
+}
+
+/// The paper's five methods (the default plan), then seaway's own.
+const METHODS: [Method; 6] = [
+    m("crl", "ppo", true, false, "CRL (PPO + curriculum)"),
+    m("cl_abddqn", "abddqn", true, false, "CL-ABDDQN"),
+    m("cl_a2c", "a2c", true, false, "CL-A2C"),
+    m("ddpg", "ddpg", false, false, "DDPG"),
+    m("crl_wo_cl", "ppo", false, false, "CRL w/o CL"),
+    m(
+        "crl_potential",
+        "ppo",
+        true,
+        true,
+        "CRL, potential progress",
+    ),
+];
+const PAPER_METHODS: usize = 5;
+
+fn method(name: &str) -> Result<&'static Method> {
+    METHODS.iter().find(|m| m.name == name).with_context(|| {
+        format!(
+            "agents.methods: `{name}` is not one of crl, cl_abddqn, cl_a2c, ddpg, crl_wo_cl, \
+             crl_potential"
+        )
+    })
 }
 
 impl ExperimentConfig {
@@ -367,22 +403,22 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
         let seeds = eval_seeds(cfg);
         let mut rows: Vec<MethodResult> = Vec::new();
         for name in &cfg.agents.methods {
-            let (algo, curriculum, label) = method(name)?;
+            let me = method(name)?;
             let (mut runs, mut curves) = (Vec::new(), Vec::new());
             for &seed in &cfg.agents.seeds {
                 let dir = run_dir(out, &scenario.name, name, seed);
                 let frac0 = 0.20 + 0.78 * run_k as f64 / n_runs.max(1) as f64;
                 let span = 0.78 / n_runs.max(1) as f64;
                 let what = format!(
-                    "{label} on {} seed {seed} (run {}/{n_runs})",
+                    "{} on {} seed {seed} (run {}/{n_runs})",
+                    me.label,
                     scenario.name,
                     run_k + 1
                 );
                 train_agent(
                     cfg,
                     &dir,
-                    algo,
-                    curriculum,
+                    me,
                     &scenario,
                     seed,
                     fuel_model.as_deref(),
@@ -396,7 +432,7 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
             }
             rows.push(MethodResult {
                 name: name.clone(),
-                label: label.into(),
+                label: me.label.into(),
                 curves,
                 episodes: runs.into_iter().flatten().collect(),
             });
@@ -896,6 +932,8 @@ fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
     let r = load_run(dir)?;
     let mut eval_cfg = r.config.clone();
     eval_cfg.scenario = eval_cfg.scenario.held_out_traffic();
+    // Every method is judged by the paper's reward, whatever progress term it trained with.
+    eval_cfg.scenario.reward.progress_discount = None;
     let world = run_world(&eval_cfg, dir)?;
     let ep = r.config.scenario.curriculum.episodes;
     let eps = evaluate(&r.agent, world, seeds, ep, None)?;
@@ -1116,16 +1154,15 @@ fn same_traffic(dir: &Path, want: Option<&str>) -> bool {
 fn train_agent(
     cfg: &ExperimentConfig,
     dir: &Path,
-    algo: &str,
-    curriculum: bool,
+    me: &Method,
     scenario: &Scenario,
     seed: u64,
     fuel_model: Option<&Path>,
     show: &mut dyn FnMut(f64, &str),
 ) -> Result<()> {
     let args = TrainArgs {
-        algo: algo.into(),
-        no_curriculum: !curriculum,
+        algo: me.algo.into(),
+        no_curriculum: !me.curriculum,
         scenario: scenario.name.clone(),
         episodes: Some(cfg.agents.episodes),
         seed,
@@ -1140,19 +1177,24 @@ fn train_agent(
         fuel_model: None,
         json: true,
     };
+    let agent = agent_config(&args)?;
+    let mut scenario = scenario.clone();
+    if me.potential {
+        scenario.reward.progress_discount = Some(agent.gamma());
+    }
     let mut want = new_run_config(
-        algo,
+        me.algo,
         scenario.clone(),
-        curriculum,
+        me.curriculum,
         cfg.agents.episodes,
         seed,
-        agent_config(&args)?,
+        agent,
     )?;
     if fuel_model.is_some() {
         want.fuel_model = Some("fuel_model.json".into());
     }
     // Reuse the folder when it holds this run (its budget may have grown); otherwise start over.
-    let traffic = generated_checksum(scenario)?;
+    let traffic = generated_checksum(&scenario)?;
     let have: Option<RunConfig> = std::fs::read_to_string(dir.join("config.json"))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
@@ -1407,7 +1449,7 @@ fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
         .iter()
         .find(|r| r.key() == key)
         .with_context(|| format!("--worker: `{key}` is not a run of the plan"))?;
-    let (algo, curriculum, label) = method(&r.method)?;
+    let me = method(&r.method)?;
     let scenario = case_scenario(cfg, out, &r.case)?;
     let fuel_model = env_fuel_model(cfg, out);
     let mut bar = Overall::new();
@@ -1418,8 +1460,7 @@ fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
     train_agent(
         cfg,
         &r.dir,
-        algo,
-        curriculum,
+        me,
         &scenario,
         r.seed,
         fuel_model.as_deref(),
@@ -1429,7 +1470,7 @@ fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
                 eprintln!("{key}: the experiment process is gone; stopping");
                 std::process::exit(130);
             }
-            bar.show(f, &format!("{label} {key}: {msg}"))
+            bar.show(f, &format!("{} {key}: {msg}", me.label))
         },
     )?;
     // The evaluation too, so the main process only reads it back.
@@ -1545,7 +1586,7 @@ fn metrics_json(
             }
             rows.insert(r.name.clone(), v);
         }
-        let ab: serde_json::Map<String, Value> = ["crl", "crl_wo_cl"]
+        let ab: serde_json::Map<String, Value> = ["crl", "crl_wo_cl", "crl_potential"]
             .iter()
             .filter_map(|k| rows.get(*k).map(|v| (k.to_string(), v.clone())))
             .collect();
@@ -1842,14 +1883,16 @@ fn build_report(
                 ord.push(k);
             }
         }
+        let mut caption = String::from("Table 5: CRL against CRL w/o CL (ω fixed at ω_f)");
+        if ord.iter().any(|k| k.ends_with(".crl_potential")) {
+            caption.push_str(
+                " and CRL trained with potential-based progress (g = d_pre − γ·d_cur, γ the \
+                 agent's; judged by the paper's reward)",
+            );
+        }
         sections.push(Section {
             title: "Ablation: CRL with and without the curriculum".into(),
-            blocks: vec![Block::Table(case_table(
-                "ablation",
-                "Table 5: CRL against CRL w/o CL (ω fixed at ω_f)",
-                &rows,
-                &ord,
-            ))],
+            blocks: vec![Block::Table(case_table("ablation", &caption, &rows, &ord))],
         });
     }
     // Traffic.
@@ -2151,6 +2194,35 @@ mod tests {
         let mut d = ExperimentConfig::default();
         d.title = paper.title.clone();
         assert_eq!(paper, d, "experiments/paper.toml states the defaults");
+    }
+
+    /// `crl_potential` trains with potential-based progress (its run says so) and, like every
+    /// method, is judged by the paper's reward.
+    #[test]
+    fn crl_potential_trains_with_potential_progress_and_is_judged_by_the_papers_reward() {
+        let dir = std::env::temp_dir().join(format!("seaway-potential-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut cfg = ExperimentConfig::default();
+        cfg.agents.episodes = 1;
+        cfg.agents.envs = Some(2);
+        let scenario = Scenario::load("case1").unwrap();
+        let me = method("crl_potential").unwrap();
+        train_agent(&cfg, &dir, me, &scenario, 0, None, &mut |_, _| {}).unwrap();
+        let r = load_run(&dir).unwrap();
+        assert_eq!(r.config.scenario.reward.progress_discount, Some(0.99));
+        let seeds = [7];
+        let eps = evaluate_run(&dir, &seeds).unwrap();
+        let judge = |progress_discount| {
+            let mut c = r.config.clone();
+            c.scenario = c.scenario.held_out_traffic();
+            c.scenario.reward.progress_discount = progress_discount;
+            let world = run_world(&c, &dir).unwrap();
+            let ep = c.scenario.curriculum.episodes;
+            evaluate(&r.agent, world, &seeds, ep, None).unwrap()[0].ar
+        };
+        assert_eq!(eps[0].ar, judge(None), "the paper's reward");
+        assert_ne!(eps[0].ar, judge(Some(0.99)), "not the training reward");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -27,7 +27,7 @@ samples = 12
 sampler_steps = 4
 lanes = "auto"
 [agents]
-methods = ["crl", "cl_abddqn", "cl_a2c", "ddpg", "crl_wo_cl"]
+methods = ["crl", "cl_abddqn", "cl_a2c", "ddpg", "crl_wo_cl", "crl_potential"]
 cases = ["case1"]
 episodes = 1
 seeds = [0]
@@ -35,13 +35,15 @@ eval_seeds = 1
 envs = 2
 "#;
 
-/// The rows of a case table: the five methods and the two reference policies.
-const ROWS: [&str; 7] = [
+/// The rows of a case table: the paper's five methods, seaway's CRL with potential-based
+/// progress, and the two reference policies.
+const ROWS: [&str; 8] = [
     "crl",
     "cl_abddqn",
     "cl_a2c",
     "ddpg",
     "crl_wo_cl",
+    "crl_potential",
     "straight",
     "planner",
 ];
@@ -170,12 +172,19 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
             checked += 1;
         }
     }
-    for (col, text) in html_row(&html, "ablation", "case1.crl_wo_cl").unwrap() {
-        let v = &m["ablation"]["case1"]["crl_wo_cl"][&col];
-        if !v.is_null() {
-            assert!(close(cell_numbers(&text)[0], v["mean"].as_f64().unwrap()));
+    for row in ["crl_wo_cl", "crl_potential"] {
+        for (col, text) in html_row(&html, "ablation", &format!("case1.{row}")).unwrap() {
+            let v = &m["ablation"]["case1"][row][&col];
+            if !v.is_null() {
+                assert!(close(cell_numbers(&text)[0], v["mean"].as_f64().unwrap()));
+            }
         }
     }
+    let potential = read_json(&out.join("runs/case1/crl_potential-s0/config.json"));
+    assert_eq!(
+        potential["scenario"]["reward"]["progress_discount"], 0.99,
+        "crl_potential trains with potential-based progress"
+    );
     for (col, text) in html_row(&html, "traffic", "random_walk").unwrap() {
         if let Some(want) = m["traffic"]["random_walk"][&col].as_f64() {
             assert!(close(cell_numbers(&text)[0], want), "traffic.{col}");
@@ -349,7 +358,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     let o = experiment(&plan, &out, &["--pack", packed.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
-        String::from_utf8_lossy(&o.stdout).contains("5/5 runs finished"),
+        String::from_utf8_lossy(&o.stdout).contains("6/6 runs finished"),
         "{}",
         String::from_utf8_lossy(&o.stdout)
     );
