@@ -223,10 +223,7 @@ impl Default for TrafficPlan {
 impl Default for AgentPlan {
     fn default() -> Self {
         Self {
-            methods: METHODS[..PAPER_METHODS]
-                .iter()
-                .map(|m| m.name.to_string())
-                .collect(),
+            methods: METHODS.iter().map(|m| m.name.to_string()).collect(),
             cases: ["case1", "case2", "case3"].map(String::from).to_vec(),
             episodes: 1000,
             seeds: vec![0, 1, 2],
@@ -265,7 +262,7 @@ const fn m(
     }
 }
 
-/// The paper's five methods (the default plan), then seaway's own.
+/// The paper's five methods, then seaway's own; the default plan has all six.
 const METHODS: [Method; 6] = [
     m("crl", "ppo", true, false, "CRL (PPO + curriculum)"),
     m("cl_abddqn", "abddqn", true, false, "CL-ABDDQN"),
@@ -280,7 +277,6 @@ const METHODS: [Method; 6] = [
         "CRL, potential progress",
     ),
 ];
-const PAPER_METHODS: usize = 5;
 
 fn method(name: &str) -> Result<&'static Method> {
     METHODS.iter().find(|m| m.name == name).with_context(|| {
