@@ -235,6 +235,9 @@ impl Default for AgentPlan {
     }
 }
 
+/// The rows of Table 5, in its order.
+const ABLATION: [&str; 3] = ["crl", "crl_wo_cl", "crl_potential"];
+
 /// A method of the plan: its name in the report and `metrics.json`, and what it trains.
 struct Method {
     name: &'static str,
@@ -1582,7 +1585,7 @@ fn metrics_json(
             }
             rows.insert(r.name.clone(), v);
         }
-        let ab: serde_json::Map<String, Value> = ["crl", "crl_wo_cl", "crl_potential"]
+        let ab: serde_json::Map<String, Value> = ABLATION
             .iter()
             .filter_map(|k| rows.get(*k).map(|v| (k.to_string(), v.clone())))
             .collect();
@@ -1781,7 +1784,11 @@ fn build_report(
                 "Table 1: fuel consumption models on the test split".into()
             },
             &fuel_cols,
-            fm.iter().map(|(k, v)| (k.clone(), v)),
+            // The plan's order (the paper's Table 1 lists svr, mlp, et, lgbm, rf, gbdt).
+            cfg.fuel
+                .models
+                .iter()
+                .filter_map(|k| fm.get(k).map(|v| (k.clone(), v))),
             num_cell,
         )),
     ];
@@ -1873,10 +1880,12 @@ fn build_report(
         let mut rows = serde_json::Map::new();
         let mut ord = Vec::new();
         for (case, v) in &ab {
-            for (m, s) in v.as_object().into_iter().flatten() {
-                let k = format!("{case}.{m}");
-                rows.insert(k.clone(), s.clone());
-                ord.push(k);
+            for m in ABLATION {
+                if let Some(s) = v.get(m) {
+                    let k = format!("{case}.{m}");
+                    rows.insert(k.clone(), s.clone());
+                    ord.push(k);
+                }
             }
         }
         let mut caption = String::from("Table 5: CRL against CRL w/o CL (ω fixed at ω_f)");
