@@ -283,9 +283,10 @@ const METHODS: [Method; 6] = [
 
 fn method(name: &str) -> Result<&'static Method> {
     METHODS.iter().find(|m| m.name == name).with_context(|| {
+        let names: Vec<&str> = METHODS.iter().map(|m| m.name).collect();
         format!(
-            "agents.methods: `{name}` is not one of crl, cl_abddqn, cl_a2c, ddpg, crl_wo_cl, \
-             crl_potential"
+            "agents.methods: `{name}` is not one of {}",
+            names.join(", ")
         )
     })
 }
