@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The full plan (experiments/paper.toml) needs about 10 h of a 2-core machine: more than one
+# The full plan (experiments/paper.toml) needs about 6.5 h of a 2-core machine (docs/results.md): more than one
 # sitting on a machine that does not keep its files. Its progress is kept in the repository as
 # a weight-free record (`seaway experiment --pack`), experiments/paper-run/, a few megabytes.
 #
