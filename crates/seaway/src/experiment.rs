@@ -394,8 +394,8 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
     let mut runs_s = 0.0;
     for case in &cfg.agents.cases {
         let scenario = case_scenario(cfg, out, case)?;
-        // The reference policies meet the same held-out traffic as the agents' evaluation.
-        let eval_scenario = scenario.clone().held_out_traffic();
+        // The reference policies are judged as the agents are.
+        let eval_scenario = judged(scenario.clone());
         let world = match &fuel_model {
             Some(p) => World::with_fuel(eval_scenario, Box::new(TrainedModel::load(p)?))?,
             None => World::new(eval_scenario)?,
@@ -931,9 +931,7 @@ fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
     }
     let r = load_run(dir)?;
     let mut eval_cfg = r.config.clone();
-    eval_cfg.scenario = eval_cfg.scenario.held_out_traffic();
-    // Every method is judged by the paper's reward, whatever progress term it trained with.
-    eval_cfg.scenario.reward.progress_discount = None;
+    eval_cfg.scenario = judged(eval_cfg.scenario);
     let world = run_world(&eval_cfg, dir)?;
     let ep = r.config.scenario.curriculum.episodes;
     let eps = evaluate(&r.agent, world, seeds, ep, None)?;
@@ -942,6 +940,14 @@ fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
         &serde_json::to_vec(&json!({"key": key, "episodes": eps}))?,
     )?;
     Ok(eps)
+}
+
+/// The scenario every policy of the plan is judged in: traffic training never met, and the
+/// paper's reward whatever progress term a method trained with.
+fn judged(scenario: Scenario) -> Scenario {
+    let mut s = scenario.held_out_traffic();
+    s.reward.progress_discount = None;
+    s
 }
 
 /// Seconds a run folder's training took, over every resume (its latest checkpoint's state).

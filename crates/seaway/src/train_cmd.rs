@@ -513,11 +513,7 @@ mod tests {
     fn gamma_reaches_every_algorithm_and_is_checked() {
         let gamma = |algo: &str, g: &str| {
             let a = args(&["--algo", algo, "--gamma", g, "--out", "r"]).unwrap();
-            match agent_config(&a).unwrap() {
-                AgentConfig::Ppo(c) | AgentConfig::A2c(c) => c.gamma,
-                AgentConfig::Ddpg(c) => c.gamma,
-                AgentConfig::Abddqn(c) => c.gamma,
-            }
+            agent_config(&a).unwrap().gamma()
         };
         for algo in ["ppo", "a2c", "ddpg", "abddqn"] {
             assert_eq!(gamma(algo, "0.999"), 0.999, "{algo}");
