@@ -274,7 +274,7 @@ pub fn random_walk(
                     heading_deg: None,
                 }
             } else {
-                starts[rng.random_range(0..starts.len())].clone()
+                starts[rng.random_range(0..starts.len())]
             };
             let (mut lat, mut lon, mut sog) = (s.lat_deg, s.lon_deg, s.sog_kn);
             let mut pts = Vec::with_capacity(len);

@@ -49,8 +49,11 @@ const NODES: [(&str, f64, f64); 16] = [
     ("gate_chagos", 2.0, 80.64),
 ];
 
+/// A lane edge: two node indices and the waypoints (lat, lon) between them.
+type Edge = (usize, usize, &'static [(f64, f64)]);
+
 /// Lane edges between node indices, with intermediate waypoints (lat, lon).
-const EDGES: [(usize, usize, &[(f64, f64)]); 18] = [
+const EDGES: [Edge; 18] = [
     (0, 1, &[]),               // Dondra Head traffic separation scheme
     (0, 3, &[(6.42, 79.83)]),  // Dondra to Colombo
     (3, 6, &[]),               // Colombo to the Gulf of Mannar approach

@@ -212,7 +212,7 @@ fn write_group<W: std::io::Write + Send>(
                     .write_batch(&v, None, None)
                     .map(|_| ())?
             }
-            10 | 11 | 12 => {
+            10..=12 => {
                 let (v, d) = opt(rows, |t, _| match col {
                     10 => t.vessel.length_m,
                     11 => t.vessel.beam_m,

@@ -91,7 +91,7 @@ fn truncated_gzip_and_garbage_are_counted_not_fatal() {
         "mmsi,time,lat,lon\n1,2024-02-08T00:00:00Z,5.5\n1,2024-02-08T00:01:00Z,5.5,80.0\n",
     )
     .unwrap();
-    let (_, s) = import(&[dir.clone()], &ImportConfig::default()).unwrap();
+    let (_, s) = import(std::slice::from_ref(&dir), &ImportConfig::default()).unwrap();
     assert_eq!(s.rejected["truncated_input"], 1, "{:?}", s.rejected);
     assert_eq!(s.rejected["csv_unmapped_file"], 1);
     assert_eq!(s.rejected["bad_checksum"], 1);

@@ -242,11 +242,12 @@ impl BitRaster {
                 if r1 < 0.0 {
                     continue;
                 }
-                for r in r0..=(r1 as usize).min(rows - 1) {
+                let r_hi = (r1 as usize).min(rows - 1);
+                for (r, row_xs) in xs.iter_mut().enumerate().take(r_hi + 1).skip(r0) {
                     let y = row_y(r);
                     // The same half-open rule as `Ring::crosses`.
                     if (yi > y) != (yj > y) {
-                        xs[r].push((xj - xi) * (y - yi) / (yj - yi) + xi);
+                        row_xs.push((xj - xi) * (y - yi) / (yj - yi) + xi);
                     }
                 }
             }

@@ -233,7 +233,7 @@ impl SvrModel {
     }
 
     fn fit(x: &[f32], y: &[f64], d: usize, p: &ModelParams) -> SvrModel {
-        let mut rng = StdRng::seed_from_u64(p.seed ^ 0x5356_52);
+        let mut rng = StdRng::seed_from_u64(p.seed ^ 0x0053_5652);
         let scaler = Standardizer::fit(x, d);
         let dd = p.svr_features;
         let normal = Normal::new(0.0, (2.0 * p.svr_gamma).sqrt()).unwrap();
@@ -443,17 +443,17 @@ impl MlpModel {
             g.b[2][0] += go;
             // Second hidden layer.
             g1.fill(0.0);
-            for k in 0..d2 {
-                if g2[k] == 0.0 {
+            for (k, &gk) in g2.iter().enumerate() {
+                if gk == 0.0 {
                     continue;
                 }
                 let row = &self.w[1][k * d1..(k + 1) * d1];
                 let grow = &mut g.w[1][k * d1..(k + 1) * d1];
                 for j in 0..d1 {
-                    grow[j] += g2[k] * h1[j];
-                    g1[j] += g2[k] * row[j];
+                    grow[j] += gk * h1[j];
+                    g1[j] += gk * row[j];
                 }
-                g.b[1][k] += g2[k];
+                g.b[1][k] += gk;
             }
             // First hidden layer.
             for j in 0..d1 {

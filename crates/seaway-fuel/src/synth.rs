@@ -253,7 +253,7 @@ pub fn generate_vessel(
 ) -> Vec<Record> {
     let fig = ty.figures();
     let n01: Normal<f64> = Normal::new(0.0, 1.0).unwrap();
-    let size = (0.45 * n01.sample(rng) as f64).exp();
+    let size = (0.45 * n01.sample(rng)).exp();
     let gt = (fig.gt * size).round().max(500.0);
     let v = Vessel {
         id,

@@ -133,10 +133,8 @@ pub mod kernel {
                 .zip(odd.chunks_exact_mut(c))
             {
                 if C == 0 {
-                    for k in 0..c {
-                        e[k] = pair[k];
-                        o[k] = pair[c + k];
-                    }
+                    e.copy_from_slice(&pair[..c]);
+                    o.copy_from_slice(&pair[c..]);
                 } else {
                     e.copy_from_slice(&pair[..C]);
                     o.copy_from_slice(&pair[C..]);
@@ -156,10 +154,8 @@ pub mod kernel {
                 .zip(even.chunks_exact(c))
                 .zip(odd.chunks_exact(c))
             {
-                for k in 0..c {
-                    pair[k] = e[k];
-                    pair[c + k] = o[k];
-                }
+                pair[..c].copy_from_slice(e);
+                pair[c..].copy_from_slice(o);
             }
         }
     }

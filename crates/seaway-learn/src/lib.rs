@@ -22,6 +22,19 @@ pub mod temporal_conv;
 pub mod traffic;
 pub mod train;
 
+/// The device learning code runs on: CUDA device 0 with the `cuda` feature, else burn's flex
+/// CPU backend.
+pub fn device() -> burn::tensor::Device {
+    #[cfg(feature = "cuda")]
+    {
+        burn::tensor::Device::cuda(0)
+    }
+    #[cfg(not(feature = "cuda"))]
+    {
+        burn::tensor::Device::flex()
+    }
+}
+
 /// Helpers of the kernels' tests against burn's autodiff.
 #[cfg(test)]
 pub(crate) mod testing {
@@ -40,18 +53,5 @@ pub(crate) mod testing {
                 assert!((u - v).abs() < tol, "{name} ({what}): {u} vs {v}");
             }
         }
-    }
-}
-
-/// The device learning code runs on: CUDA device 0 with the `cuda` feature, else burn's flex
-/// CPU backend.
-pub fn device() -> burn::tensor::Device {
-    #[cfg(feature = "cuda")]
-    {
-        burn::tensor::Device::cuda(0)
-    }
-    #[cfg(not(feature = "cuda"))]
-    {
-        burn::tensor::Device::flex()
     }
 }

@@ -753,7 +753,10 @@ impl Bdq {
             g,
         );
         self.grad_steps += 1;
-        if self.grad_steps % self.cfg.target_every.max(1) as u64 == 0 {
+        if self
+            .grad_steps
+            .is_multiple_of(self.cfg.target_every.max(1) as u64)
+        {
             self.q_t = soft_update(self.q_t.clone(), &self.q, 1.0);
         }
         lv

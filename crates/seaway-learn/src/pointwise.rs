@@ -300,7 +300,7 @@ mod tests {
             )
         };
         let (fast, slow) = (run(pointwise_relu), run(composed));
-        assert!(fast.0.iter().any(|&v| v == 0.0) && fast.0.iter().any(|&v| v > 0.0));
+        assert!(fast.0.contains(&0.0) && fast.0.iter().any(|&v| v > 0.0));
         assert_close(
             "pointwise",
             &[

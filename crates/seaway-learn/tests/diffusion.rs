@@ -166,7 +166,7 @@ fn the_velocity_frame_learns_step_lengths_and_headings_by_place() {
         if (bearing - 90.0).abs() < 15.0 {
             east += 1;
             own_lane += usize::from(!northern);
-        } else if bearing < 15.0 || bearing > 345.0 {
+        } else if !(15.0..=345.0).contains(&bearing) {
             north += 1;
             own_lane += usize::from(northern);
         }

@@ -294,8 +294,7 @@ impl MonthlyGrid {
             uv: vec![[0.0; 2]; 12 * n_lat * n_lon],
             source: "seaway monsoon model (embedded)".into(),
         };
-        for m in 0..12 {
-            let a = AMP[m];
+        for (m, &a) in AMP.iter().enumerate() {
             for i in 0..n_lat {
                 for j in 0..n_lon {
                     let lat = lat0 + i as f64 * step;
@@ -318,7 +317,7 @@ impl MonthlyGrid {
                     }
                     if lon < 77.5 && lat > 7.0 {
                         u = 0.0;
-                        v = 0.15 * a.signum() * (a.abs() / 0.6).min(1.0) * -1.0;
+                        v = -0.15 * a.signum() * (a.abs() / 0.6).min(1.0);
                     }
                     let k = g.idx(m, i, j);
                     g.uv[k] = [u as f32, v as f32];

@@ -2203,8 +2203,10 @@ mod tests {
             "paper.toml",
         )
         .unwrap();
-        let mut d = ExperimentConfig::default();
-        d.title = paper.title.clone();
+        let d = ExperimentConfig {
+            title: paper.title.clone(),
+            ..ExperimentConfig::default()
+        };
         assert_eq!(paper, d, "experiments/paper.toml states the defaults");
     }
 

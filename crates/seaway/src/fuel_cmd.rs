@@ -478,6 +478,17 @@ fn predict(a: PredictArgs) -> Result<()> {
     Ok(())
 }
 
+/// One model's scores on one split of `fuel compare`.
+#[derive(Clone)]
+struct RepeatScore {
+    mae: f64,
+    rmse: f64,
+    r2: f64,
+    fit_s: f64,
+    predict_s: f64,
+    setting: String,
+}
+
 #[derive(Serialize)]
 struct CompareRow {
     name: String,
@@ -539,8 +550,8 @@ pub fn compare_value(a: &CompareArgs) -> Result<serde_json::Value> {
     }
     for mode in a.p.modes()? {
         let enc = FeatureEncoder::new(mode);
-        // Per kind: (mae, rmse, r2, fit_s, predict_s, setting) of each repeat.
-        let mut runs: Vec<Vec<(f64, f64, f64, f64, f64, String)>> = vec![Vec::new(); kinds.len()];
+        // Per kind: the scores of each repeat.
+        let mut runs: Vec<Vec<RepeatScore>> = vec![Vec::new(); kinds.len()];
         for (r, split) in splits.iter().enumerate() {
             let (x, y) = (
                 matrix(&enc, &recs, &split.train),
@@ -598,30 +609,41 @@ pub fn compare_value(a: &CompareArgs) -> Result<serde_json::Value> {
                         fit_s
                     );
                 }
-                runs[ki].push((mt.mae, mt.rmse, mt.r2, fit_s, predict_s, setting));
+                runs[ki].push(RepeatScore {
+                    mae: mt.mae,
+                    rmse: mt.rmse,
+                    r2: mt.r2,
+                    fit_s,
+                    predict_s,
+                    setting,
+                });
             }
         }
         let rows: Vec<CompareRow> = kinds
             .iter()
             .zip(&runs)
             .map(|(k, v)| {
-                let col = |f: &dyn Fn(&(f64, f64, f64, f64, f64, String)) -> f64| {
+                let col = |f: &dyn Fn(&RepeatScore) -> f64| {
                     mean_std(&v.iter().map(f).collect::<Vec<_>>())
                 };
-                let (mae, mae_std) = col(&|r| r.0);
-                let (rmse, rmse_std) = col(&|r| r.1);
-                let (r2, r2_std) = col(&|r| r.2);
+                let (mae, mae_std) = col(&|r| r.mae);
+                let (rmse, rmse_std) = col(&|r| r.rmse);
+                let (r2, r2_std) = col(&|r| r.r2);
                 CompareRow {
                     name: k.name().into(),
                     mae,
                     rmse,
                     r2,
-                    fit_s: col(&|r| r.3).0,
-                    predict_s: col(&|r| r.4).0,
+                    fit_s: col(&|r| r.fit_s).0,
+                    predict_s: col(&|r| r.predict_s).0,
                     mae_std,
                     rmse_std,
                     r2_std,
-                    setting: v.iter().map(|r| r.5.clone()).collect::<Vec<_>>().join(" "),
+                    setting: v
+                        .iter()
+                        .map(|r| r.setting.clone())
+                        .collect::<Vec<_>>()
+                        .join(" "),
                 }
             })
             .collect();

@@ -21,8 +21,11 @@ pub const TABLE1: [(&str, f64, f64, f64); 6] = [
     ("gbdt", 0.1802, 0.3827, 0.8610),
 ];
 
-/// Tables 2–4: per case, (method, AR, AFC, ASS).
-pub const CASES: [(&str, [(&str, f64, f64, f64); 4]); 3] = [
+/// One method's row of Tables 2–4: (method, AR, AFC, ASS).
+pub type CaseRow = (&'static str, f64, f64, f64);
+
+/// Tables 2–4: per case, its four methods' rows.
+pub const CASES: [(&str, [CaseRow; 4]); 3] = [
     (
         "case1",
         [
