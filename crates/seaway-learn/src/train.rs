@@ -379,8 +379,8 @@ pub fn attach_fuel_model(dir: &Path, model: &Path) -> Result<String, TrainError>
 }
 
 fn net_for(world: &World) -> NetConfig {
-    let p = world.scenario.observation.pixels;
-    NetConfig::new(9, Some([3, p, p]))
+    let o = &world.scenario.observation;
+    NetConfig::new(o.state_dim(), Some([3, o.pixels, o.pixels]))
 }
 
 /// A fresh run configuration for `scenario`.
@@ -400,7 +400,7 @@ pub fn new_run_config(
         seed,
         checkpoint_every: 1,
         agent,
-        net: NetConfig::new(9, Some([3, p, p])),
+        net: NetConfig::new(scenario.observation.state_dim(), Some([3, p, p])),
         scenario,
         fuel_model: None,
         env_version: seaway_sim::ENV_VERSION,

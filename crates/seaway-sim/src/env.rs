@@ -254,10 +254,11 @@ pub struct Action {
     pub stw_kn: f64,
 }
 
-/// The observation: the 9-value state and the 3 × P × P traffic image (channel-major).
+/// The observation: the 9-value state (10 with `observation.time_to_deadline`) and the
+/// 3 × P × P traffic image (channel-major).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observation {
-    pub state: [f32; 9],
+    pub state: Vec<f32>,
     pub image: Vec<f32>,
     pub pixels: usize,
 }
@@ -398,7 +399,7 @@ impl NavEnv {
             episode: 0,
             omega_nm: world.scenario.curriculum.omega_nm(0),
             obs: Observation {
-                state: [0.0; 9],
+                state: vec![0.0; world.scenario.observation.state_dim()],
                 image: vec![0.0; 3 * p * p],
                 pixels: p,
             },
@@ -733,7 +734,8 @@ impl NavEnv {
         } else {
             (nx(dest.lat_deg), ny(dest.lon_deg))
         };
-        self.obs.state = [
+        self.obs.state.clear();
+        self.obs.state.extend([
             nx(self.state.pos.lat_deg),
             ny(self.state.pos.lon_deg),
             d_lat,
@@ -743,7 +745,14 @@ impl NavEnv {
             cdir.sin() as f32,
             cdir.cos() as f32,
             (self.state.stw_kn / s.own_ship.stw_max_kn) as f32,
-        ];
+        ]);
+        if s.observation.time_to_deadline {
+            let left_ms = (s.deadline_ms() - self.time_ms) as f64;
+            let window_ms = s.time.window_h * 3_600_000.0;
+            self.obs
+                .state
+                .push((left_ms / window_ms).clamp(-1.0, 1.0) as f32);
+        }
         render_image(
             &mut self.obs.image,
             s,

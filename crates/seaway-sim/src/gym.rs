@@ -150,8 +150,12 @@ impl Env for NavEnv {
         } else {
             ([la[0], lo[0]], [la[1], lo[1]])
         };
-        let low = vec![la[0], lo[0], dl[0], dl[1], -1.0, -1.0, -1.0, -1.0, 0.0];
-        let high = vec![la[1], lo[1], dh[0], dh[1], 1.0, 1.0, 1.0, 1.0, 1.0];
+        let mut low = vec![la[0], lo[0], dl[0], dl[1], -1.0, -1.0, -1.0, -1.0, 0.0];
+        let mut high = vec![la[1], lo[1], dh[0], dh[1], 1.0, 1.0, 1.0, 1.0, 1.0];
+        if self.world.scenario.observation.time_to_deadline {
+            low.push(-1.0);
+            high.push(1.0);
+        }
         ObservationSpace {
             state: BoxSpace { low, high },
             image_shape: Some([3, p, p]),

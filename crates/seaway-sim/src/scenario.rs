@@ -231,6 +231,18 @@ pub struct Observation {
     pub destination: String,
     /// Distance scale of the relative destination vector, nm.
     pub destination_scale_nm: f64,
+    /// Beyond the paper: a tenth state value, the time left to the deadline as a fraction of
+    /// the window (1 at the start, 0 at the deadline, negative after it, clamped to −1). The
+    /// paper's reward charges lateness, but its nine values do not say what time it is, so a
+    /// policy cannot tell whether it is late; with this it can sail to arrive on time.
+    pub time_to_deadline: bool,
+}
+
+impl Observation {
+    /// Values in the state vector: the paper's nine, plus the time left when asked for.
+    pub fn state_dim(&self) -> usize {
+        9 + usize::from(self.time_to_deadline)
+    }
 }
 
 impl Default for Observation {
@@ -243,6 +255,7 @@ impl Default for Observation {
             position_frame: "route".into(),
             destination: "waypoint".into(),
             destination_scale_nm: 20.0,
+            time_to_deadline: false,
         }
     }
 }

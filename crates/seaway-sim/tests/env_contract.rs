@@ -226,7 +226,7 @@ fn destination_slots_point_at_the_destination_or_hold_its_position() {
     env.reset(0, 0).unwrap();
     let (from, to) = (w.scenario.from(), w.scenario.to());
     let d_nm = from.distance_nm(to);
-    let s = env.observation().state;
+    let s = env.observation().state.clone();
     let len = (s[2] as f64).hypot(s[3] as f64);
     assert!((len - (d_nm / 20.0).tanh()).abs() < 1e-5, "length {len}");
     // Case 1 runs east and a little north: east component dominant, north positive.
@@ -235,7 +235,7 @@ fn destination_slots_point_at_the_destination_or_hold_its_position() {
     let w3 = relative("case3");
     let mut e3 = NavEnv::new(w3).unwrap();
     e3.reset(0, 0).unwrap();
-    let s3 = e3.observation().state;
+    let s3 = e3.observation().state.clone();
     assert!(s3[3] < -0.9 && s3[2] < 0.0, "{s3:?}");
     // Absolute (the paper's): the destination in the same frame as the own position.
     let mut sc = w.scenario.clone();
@@ -243,7 +243,7 @@ fn destination_slots_point_at_the_destination_or_hold_its_position() {
     let wa = World::new(sc).unwrap();
     let mut ea = NavEnv::new(wa.clone()).unwrap();
     ea.reset(0, 0).unwrap();
-    let a = ea.observation().state;
+    let a = ea.observation().state.clone();
     assert_eq!(&a[..2], &s[..2], "own position unchanged");
     assert!(
         a[3] > a[1],
@@ -253,10 +253,57 @@ fn destination_slots_point_at_the_destination_or_hold_its_position() {
     assert!(space.state.low[2] < 0.0 && space.state.high[3] > 1.0 - 1e-6);
 }
 
+#[test]
+fn the_time_to_deadline_slot_counts_down_the_window() {
+    let mut s = Scenario::named("case1").unwrap();
+    s.traffic.vessels = 20;
+    s.traffic.seed_pool = 1;
+    // Off (the paper's state): nine values, and no slot in the space.
+    let w = World::new(s.clone()).unwrap();
+    let mut env = NavEnv::new(w).unwrap();
+    env.reset(0, 0).unwrap();
+    assert_eq!(env.observation().state.len(), 9);
+    assert_eq!(Env::observation_space(&env).state.dim(), 9);
+    let nine = env.observation().state.clone();
+    // On: the same nine values, then the time left over the window, from 1 down by one step
+    // (10 min of 21 h) each step, and below 0 past the deadline.
+    s.observation.time_to_deadline = true;
+    let w = World::new(s.clone()).unwrap();
+    let mut env = NavEnv::new(w).unwrap();
+    env.reset(0, 0).unwrap();
+    let space = Env::observation_space(&env);
+    assert_eq!(space.state.dim(), 10);
+    assert_eq!(&env.observation().state[..9], &nine[..]);
+    assert_eq!(env.observation().state[9], 1.0);
+    let per_step = 10.0 / (21.0 * 60.0);
+    for k in 1..=140 {
+        // Along the route at the slowest speed, so the ship is still at sea after the
+        // deadline (step 126).
+        let o = env.observation().state.clone();
+        let want = (o[3] as f64).atan2(o[2] as f64).to_degrees();
+        let turn = seaway_core::geo::angle_diff_deg(env.state.heading_deg, want).clamp(-30.0, 30.0);
+        let st = env.step(Action {
+            dpsi_deg: turn,
+            stw_kn: 6.0,
+        });
+        let left = env.observation().state[9] as f64;
+        assert!(
+            (left - (1.0 - k as f64 * per_step)).abs() < 1e-6,
+            "step {k}: {left}"
+        );
+        assert!(space.state.contains(&env.observation().state), "step {k}");
+        if st.terminated || st.truncated {
+            panic!("episode ended at step {k}: {:?}", st.outcome);
+        }
+    }
+    assert!(env.observation().state[9] < 0.0);
+    check_env(&mut env, 3, 300).unwrap();
+}
+
 /// Sails at 14 kn steering wherever the state's destination slots point; how it ended.
 fn follow_slots(env: &mut NavEnv) -> seaway_sim::env::Outcome {
     loop {
-        let st = env.observation().state;
+        let st = env.observation().state.clone();
         let want = (st[3] as f64).atan2(st[2] as f64).to_degrees();
         let turn = seaway_core::geo::angle_diff_deg(env.state.heading_deg, want).clamp(-30.0, 30.0);
         let r = env.step(Action {

@@ -426,7 +426,10 @@ fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
         bail!("--n-steps, --batch-size, --epochs, --envs and --rollouts must be at least 1");
     }
     let world = World::new(Scenario::load(&a.scenario)?)?;
-    let p = world.scenario.observation.pixels;
+    let (p, sd) = (
+        world.scenario.observation.pixels,
+        world.scenario.observation.state_dim(),
+    );
     let cfg = PpoConfig {
         n_envs: a.envs,
         n_steps: a.n_steps,
@@ -434,7 +437,7 @@ fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
         epochs: a.epochs,
         ..PpoConfig::default()
     };
-    let mut ppo = Ppo::new(cfg, NetConfig::new(9, Some([3, p, p])), 2, 0);
+    let mut ppo = Ppo::new(cfg, NetConfig::new(sd, Some([3, p, p])), 2, 0);
     let w = world.clone();
     let mut envs = Envs::new(
         a.envs,
