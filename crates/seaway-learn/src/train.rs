@@ -626,10 +626,18 @@ pub fn evaluate(
     episode: u64,
     discount: Option<f64>,
 ) -> Result<Vec<EpisodeMetrics>, EnvError> {
-    if net_for(&world) != agent.net() {
-        return Err(EnvError::Traffic(
-            "the scenario's observation differs from the one the run was trained on".into(),
-        ));
+    let (want, have) = (net_for(&world), agent.net());
+    if want != have {
+        let shape = |n: &NetConfig| {
+            let [c, h, w] = n.image.unwrap_or([0; 3]);
+            format!("{} state values, a {c}×{h}×{w} image", n.state_dim)
+        };
+        return Err(EnvError::Interface(format!(
+            "the scenario's observation ({}) differs from the one the run was trained on ({}): \
+             give the scenario its `[observation]` settings (the run's config.json has them)",
+            shape(&want),
+            shape(&have)
+        )));
     }
     let mut out = Vec::new();
     let mut env = NavEnv::new(world)?;

@@ -62,3 +62,31 @@ fn checkpoint_round_trip_gives_the_same_actions() {
         "same actor and critic"
     );
 }
+
+/// A run is judged only on a scenario whose observation it was trained on: a ten-value state
+/// (with `time_to_deadline`) given to a nine-value network is refused, saying both shapes.
+#[test]
+fn a_run_refuses_a_scenario_of_another_observation() {
+    use seaway_sim::scenario::Scenario;
+    let mut s = Scenario::named("case1").unwrap();
+    s.traffic.vessels = 10;
+    s.traffic.seed_pool = 1;
+    let nine = NetConfig::new(9, Some([3, 64, 64]));
+    let agent = seaway_learn::train::Agent::new(
+        &seaway_learn::train::AgentConfig::Ppo(PpoConfig::default()),
+        nine,
+        0,
+    );
+    let world = |s: &Scenario| seaway_sim::env::World::new(s.clone()).unwrap();
+    let ok = seaway_learn::train::evaluate(&agent, world(&s), &[0], 0, None).unwrap();
+    assert_eq!(ok.len(), 1);
+    s.observation.time_to_deadline = true;
+    let e = seaway_learn::train::evaluate(&agent, world(&s), &[0], 0, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("(10 state values, a 3×64×64 image)")
+            && e.contains("trained on (9 state values"),
+        "{e}"
+    );
+}

@@ -29,6 +29,9 @@ pub enum EnvError {
     Tracks(#[from] seaway_ais::tracks::TracksError),
     #[error("traffic: {0}")]
     Traffic(String),
+    /// A caller broke the interface: an action or observation of the wrong shape.
+    #[error("{0}")]
+    Interface(String),
 }
 
 /// What every copy of a scenario's environment shares: land, currents, the fuel model and the

@@ -138,7 +138,7 @@ impl<E: Env + ?Sized> Env for Box<E> {
 }
 
 fn bad_action(n: usize, want: usize) -> EnvError {
-    EnvError::Traffic(format!("action has {n} values, the action space {want}"))
+    EnvError::Interface(format!("action has {n} values, the action space {want}"))
 }
 
 impl Env for NavEnv {
