@@ -427,6 +427,23 @@ impl Scenario {
                 ),
             );
         }
+        let ot = self.episode.overtime_fraction;
+        if !(0.0..=10.0).contains(&ot) {
+            return bad(
+                "episode.overtime_fraction",
+                format!("must be in [0, 10] (a fraction of the window), got {ot}"),
+            );
+        }
+        // The embedded traffic covers at most a leap year; so does an episode.
+        let episode_h = self.time.window_h * (1.0 + ot);
+        if episode_h > 24.0 * 366.0 {
+            return bad(
+                "time.window_h",
+                format!(
+                    "an episode (window plus overtime) may last at most 8784 h (a year), got {episode_h} h"
+                ),
+            );
+        }
         if !(self.time.step_min > 0.0 && self.time.step_min <= 60.0) {
             return bad(
                 "time.step_min",
@@ -510,6 +527,17 @@ impl Scenario {
                 ),
             );
         }
+        if self.traffic.source == TrafficSource::Embedded
+            && !(1..=100_000).contains(&self.traffic.vessels)
+        {
+            return bad(
+                "traffic.vessels",
+                format!(
+                    "the embedded traffic needs 1 to 100000 vessels, got {}",
+                    self.traffic.vessels
+                ),
+            );
+        }
         if self.traffic.seed_pool == 0 {
             return bad("traffic.seed_pool", "must be at least 1".into());
         }
@@ -588,5 +616,25 @@ mod tests {
         assert!(err(negative).contains("field `own_ship.stw_min_kn`: speeds cannot be negative"));
         let unknown_ship = format!("{MINIMAL}[own_ship]\nwidth = 3\n");
         assert!(err(unknown_ship).contains("unknown field `width`"));
+        // An episode of one step (negative overtime) or of no defined length (NaN) was run
+        // silently before; now refused, as is one longer than the traffic can cover.
+        for v in ["-1.0", "nan"] {
+            let e = err(format!("{MINIMAL}[episode]\novertime_fraction = {v}\n"));
+            assert!(
+                e.contains("field `episode.overtime_fraction`: must be in [0, 10]"),
+                "{e}"
+            );
+        }
+        let long = MINIMAL.replace("window_h = 21", "window_h = 8000");
+        assert!(err(long).contains(
+            "field `time.window_h`: an episode (window plus overtime) may last at most 8784 h"
+        ));
+        let none = format!("{MINIMAL}[traffic]\nvessels = 0\n");
+        assert!(
+            err(none).contains("field `traffic.vessels`: the embedded traffic needs 1 to 100000")
+        );
+        // Without embedded traffic the count is not used.
+        let off = format!("{MINIMAL}[traffic]\nsource = \"none\"\nvessels = 0\n");
+        assert!(Scenario::from_toml(&off, "t.toml").is_ok());
     }
 }
