@@ -847,6 +847,9 @@ impl Ddpm {
         ddim_steps: Option<usize>,
         seed: u64,
     ) -> (Vec<f32>, Vec<[f64; 2]>) {
+        if n == 0 {
+            return (Vec::new(), Vec::new());
+        }
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ 0x5EED);
         let placed = self.norm.local_half_deg.is_some() || self.norm.step_scale_nm.is_some();
         let mut places: Vec<[f64; 2]> = (0..n)

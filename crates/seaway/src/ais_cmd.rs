@@ -171,6 +171,25 @@ pub fn import_config(a: &ImportArgs) -> Result<ImportConfig> {
 pub fn run_import(a: ImportArgs) -> Result<ImportSummary> {
     let cfg = import_config(&a)?;
     let (tracks, summary) = import(&a.inputs, &cfg)?;
+    // Not one position read (unreadable or unmapped files, or no position reports in them):
+    // an empty tracks file would hide that, so nothing is written.
+    if summary.fixes == 0 {
+        let errors: Vec<String> = summary
+            .files
+            .iter()
+            .filter_map(|f| f.error.as_ref().map(|e| format!("{}: {e}", f.path)))
+            .collect();
+        bail!(
+            "no position reports could be read from {} file(s){}; nothing written to {}",
+            summary.files.len(),
+            if errors.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", errors.join("; "))
+            },
+            a.out.display()
+        );
+    }
     let meta = TracksMeta {
         interval_s: Some(cfg.clean.interval_ms as f64 / 1000.0),
         source: Some(

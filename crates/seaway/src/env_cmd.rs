@@ -456,6 +456,9 @@ struct Mean {
 }
 
 pub fn eval(a: EvalArgs) -> Result<()> {
+    if a.seeds == 0 {
+        bail!("--seeds must be at least 1 (episodes to judge)");
+    }
     let run = a
         .run
         .as_ref()

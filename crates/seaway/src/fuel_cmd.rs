@@ -258,6 +258,10 @@ fn synth(a: SynthArgs) -> Result<()> {
     if cfg.vessels == 0 || !(cfg.days > 0.0) {
         bail!("--vessels and --days must be positive");
     }
+    // Records are hourly: less than an hour would write a file of no rows.
+    if cfg.days * 24.0 < 1.0 {
+        bail!("--days {}: less than one hour of records", cfg.days);
+    }
     let recs = generate_fleet(&cfg);
     write_records(&a.out, &recs)?;
     let config_path = sidecar(&a.out, "config.json");
@@ -332,9 +336,10 @@ pub(crate) fn matrix(enc: &FeatureEncoder, recs: &[Record], idx: &[usize]) -> Ve
     enc.encode_records(&rows)
 }
 
-fn kind(s: &str) -> Result<ModelKind> {
+/// The model kind named `s`; `flag` names the option it came from in the error.
+fn kind(flag: &str, s: &str) -> Result<ModelKind> {
     ModelKind::parse(s.trim())
-        .with_context(|| format!("--model: `{s}` is not one of gbdt, lgbm, rf, et, svr, mlp"))
+        .with_context(|| format!("{flag}: `{s}` is not one of gbdt, lgbm, rf, et, svr, mlp"))
 }
 
 #[derive(Serialize)]
@@ -352,7 +357,7 @@ struct TrainReport {
 }
 
 fn train(a: TrainArgs) -> Result<()> {
-    let k = kind(&a.model)?;
+    let k = kind("--model", &a.model)?;
     let modes = a.p.modes()?;
     if modes.len() != 1 {
         bail!("--features: train takes paper or physics");
@@ -528,10 +533,17 @@ fn compare(a: CompareArgs) -> Result<()> {
 /// The comparison table as `fuel compare --json` prints it; with `a.json` false it also prints
 /// the Markdown table and per-model progress as it goes.
 pub fn compare_value(a: &CompareArgs) -> Result<serde_json::Value> {
+    if a.repeats == 0 {
+        bail!("--repeats must be at least 1");
+    }
+    let kinds: Vec<ModelKind> = a
+        .models
+        .split(',')
+        .map(|s| kind("--models", s))
+        .collect::<Result<_>>()?;
     let recs = read_records(&a.data)?;
-    let kinds: Vec<ModelKind> = a.models.split(',').map(kind).collect::<Result<_>>()?;
     let params = a.p.params();
-    let repeats = a.repeats.max(1);
+    let repeats = a.repeats;
     let mut out = serde_json::Map::new();
     let mut splits = Vec::new();
     for r in 0..repeats {

@@ -426,9 +426,13 @@ pub fn generate(model: &Path, how: &Sampling) -> Result<Generated> {
 }
 
 fn sample(a: SampleArgs) -> Result<()> {
+    if a.n == 0 {
+        bail!("--n must be at least 1 (tracks to generate)");
+    }
     let ddim = match a.sampler.as_str() {
         "ddpm" => None,
-        "ddim" => Some(a.steps.max(1)),
+        "ddim" if a.steps == 0 => bail!("--steps must be at least 1 for the ddim sampler"),
+        "ddim" => Some(a.steps),
         s => bail!("--sampler {s}: ddpm or ddim"),
     };
     let start = match &a.start {

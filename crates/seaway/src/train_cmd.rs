@@ -217,6 +217,9 @@ pub fn agent_config(a: &TrainArgs) -> Result<seaway_learn::train::AgentConfig> {
 }
 
 pub fn run_train(a: TrainArgs) -> Result<()> {
+    if a.episodes == Some(0) {
+        bail!("--episodes must be at least 1");
+    }
     let (dir, resume) = match (&a.resume, &a.out) {
         (Some(d), _) => (d.clone(), true),
         (None, Some(d)) => (d.clone(), false),
@@ -535,5 +538,14 @@ mod tests {
         assert!(args(&["--resume", "r", "--gamma", "0.9"]).is_err());
         assert!(args(&["--resume", "r", "--learning-rate", "1e-3"]).is_err());
         assert!(args(&["--resume", "r", "--episodes", "2000"]).is_ok());
+    }
+
+    #[test]
+    fn a_budget_of_no_episodes_is_refused_before_a_folder_is_made() {
+        let dir = std::env::temp_dir().join(format!("seaway-train-0-{}", std::process::id()));
+        let a = args(&["--episodes", "0", "--out", dir.to_str().unwrap()]).unwrap();
+        let e = run_train(a).unwrap_err().to_string();
+        assert!(e.contains("--episodes must be at least 1"), "{e}");
+        assert!(!dir.exists());
     }
 }

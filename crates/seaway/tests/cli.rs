@@ -113,6 +113,31 @@ fn a_missing_file_is_a_clear_error() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8(o.stderr).unwrap().contains("--interval"));
+    // A file with no readable record at all is an error, not an empty tracks file.
+    let d = tmp("unreadable");
+    let junk = d.join("junk.csv");
+    std::fs::write(
+        &junk,
+        [0xffu8, 0xfe, 0x00, 0x81, b'\n', 0x9c, 0x00].repeat(50),
+    )
+    .unwrap();
+    let out = d.join("t.parquet");
+    let o = seaway(&[
+        "ais",
+        "import",
+        junk.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(
+        err.contains("no position reports could be read from 1 file(s)")
+            && err.contains("junk.csv"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written");
+    std::fs::remove_dir_all(d).unwrap();
 }
 
 #[test]

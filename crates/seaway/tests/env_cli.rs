@@ -78,6 +78,10 @@ fn eval_prints_the_documented_shape_and_render_writes_a_png() {
         assert!(v["mean"].get(k).is_some(), "mean.{k}");
     }
     assert_eq!(v["mean"]["arrival_rate"], 1.0);
+    // No episodes: refused, rather than a mean of nothing.
+    let o = seaway(&["eval", "--policy", "straight", "--seeds", "0"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--seeds must be at least 1"));
 
     let png = tmp("frame.png");
     let r = ok_json(&seaway(&[

@@ -150,6 +150,23 @@ fn synth_train_eval_predict_compare() {
     assert_ne!(o.status.code(), Some(0));
     let err = String::from_utf8(o.stderr).unwrap();
     assert!(err.contains("vessel-day, later, unseen"), "{err}");
+    // Less than an hour of hourly records is refused, not written as an empty file.
+    let o = seaway(&["fuel", "synth", "--days", "0.01", "--out", &p("none.csv")]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8(o.stderr)
+        .unwrap()
+        .contains("less than one hour"));
+    assert!(!d.join("none.csv").exists());
+    // No splits at all, and an unknown model in the list, are refused by their flags.
+    for (flag, value, want) in [
+        ("--repeats", "0", "--repeats must be at least 1"),
+        ("--models", "gbdt,xgb", "--models: `xgb` is not one of gbdt"),
+    ] {
+        let o = seaway(&["fuel", "compare", "--data", &p("r.csv"), flag, value]);
+        assert_eq!(o.status.code(), Some(1), "{flag} {value}");
+        let err = String::from_utf8(o.stderr).unwrap();
+        assert!(err.contains(want), "{err}");
+    }
     // Bad input: the error names the file, the line and the column.
     let text = std::fs::read_to_string(d.join("r.csv")).unwrap();
     let mut lines: Vec<String> = text.lines().map(String::from).collect();

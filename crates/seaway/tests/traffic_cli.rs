@@ -211,6 +211,8 @@ fn train_sample_eval_and_resume() {
     };
     assert!(refused(&sample, "--lane-margin-nm", "wide").contains("`wide`: a distance in nm"));
     assert!(refused(&sample, "--sampler", "gan").contains("ddpm or ddim"));
+    assert!(refused(&sample, "--n", "0").contains("--n must be at least 1"));
+    assert!(refused(&sample, "--steps", "0").contains("--steps must be at least 1"));
     assert!(refused(&train, "--learning-rate", "0").contains("--learning-rate 0: above 0"));
     assert!(refused(&train, "--channels", "0").contains("--channels must be at least 1"));
 }
