@@ -130,7 +130,7 @@ impl Default for ModelParams {
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     #[error("training: {0}")]
-    Boost(#[from] HessboostError),
+    Boost(HessboostError),
     #[error("{path}: {source}")]
     Io {
         path: String,
@@ -144,6 +144,14 @@ pub enum ModelError {
     Version { path: String, found: u64 },
     #[error("{0}")]
     Invalid(String),
+}
+
+// Not `#[from]`: that would also make the booster's error the source, and every message
+// would print twice ("training: X", then "caused by: X").
+impl From<HessboostError> for ModelError {
+    fn from(e: HessboostError) -> Self {
+        ModelError::Boost(e)
+    }
 }
 
 /// A model that predicts the fuel rate (t/h) of one interval: the trained models and the
@@ -655,6 +663,20 @@ impl TrainedModel {
             return Err(ModelError::Invalid("targets must be finite".into()));
         }
         let p = params;
+        // What the booster and the dense models would accept but fit nothing with.
+        let refuse = |msg: &str| Err(ModelError::Invalid(msg.into()));
+        match kind {
+            ModelKind::Gbdt | ModelKind::Lgbm if p.trees == 0 => {
+                return refuse("trees (boosting rounds) must be at least 1")
+            }
+            ModelKind::Gbdt | ModelKind::Lgbm if !(p.colsample > 0.0 && p.colsample <= 1.0) => {
+                return refuse(&format!("colsample must be in (0, 1], got {}", p.colsample))
+            }
+            ModelKind::Svr | ModelKind::Mlp if p.epochs == 0 || p.max_rows_dense == 0 => {
+                return refuse("epochs and max_rows_dense must be at least 1")
+            }
+            _ => {}
+        }
         let payload = match kind {
             ModelKind::Svr | ModelKind::Mlp => {
                 let (xs, ys) = sample_rows(x, y, d, p.max_rows_dense, p.seed);

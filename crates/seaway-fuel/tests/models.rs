@@ -94,6 +94,56 @@ fn foreign_truncated_and_future_files_are_refused() {
     )
     .unwrap()
     .with_record_interval_h(24.0);
+    // Settings that would fit nothing (no rounds, no epochs, no columns) are refused, and a
+    // booster's own refusal is said once (no source to print again under it).
+    let fit = |kind, p: ModelParams| {
+        TrainedModel::fit(
+            kind,
+            FeatureEncoder::new(FeatureMode::Physics),
+            &p,
+            &x,
+            &y,
+            None,
+        )
+        .err()
+        .expect("refused")
+    };
+    let d = ModelParams::default;
+    for (kind, p, want) in [
+        (
+            ModelKind::Lgbm,
+            ModelParams { trees: 0, ..d() },
+            "trees (boosting rounds) must be at least 1",
+        ),
+        (
+            ModelKind::Gbdt,
+            ModelParams {
+                colsample: 0.0,
+                ..d()
+            },
+            "colsample must be in (0, 1]",
+        ),
+        (
+            ModelKind::Mlp,
+            ModelParams { epochs: 0, ..d() },
+            "epochs and max_rows_dense must be at least 1",
+        ),
+        (
+            ModelKind::Gbdt,
+            ModelParams {
+                lambda: -1.0,
+                ..d()
+            },
+            "training: invalid parameter `lambda`",
+        ),
+    ] {
+        let e = fit(kind, p);
+        assert!(e.to_string().contains(want), "{kind:?}: {e}");
+        assert!(
+            std::error::Error::source(&e).is_none(),
+            "{kind:?}: said twice"
+        );
+    }
     let dir = tmp("refuse");
     let path = dir.join("m.json");
     m.save(&path).unwrap();
