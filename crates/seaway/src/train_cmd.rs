@@ -167,6 +167,12 @@ pub fn check_gamma(gamma: Option<f64>) -> Result<()> {
 /// The algorithm's navigation defaults with the command line's overrides.
 pub fn agent_config(a: &TrainArgs) -> Result<seaway_learn::train::AgentConfig> {
     check_gamma(a.gamma)?;
+    // NaN would not even survive the run's config.json (JSON has no NaN), and 0 learns nothing.
+    if let Some(lr) = a.learning_rate {
+        if !(lr > 0.0 && lr.is_finite()) {
+            bail!("--learning-rate must be positive and finite, got {lr}");
+        }
+    }
     let mut agent = default_nav_config(&a.algo)?;
     use seaway_learn::train::AgentConfig;
     match &mut agent {
@@ -533,6 +539,13 @@ mod tests {
             let a = args(&["--gamma", bad, "--out", "r"]).unwrap();
             let e = agent_config(&a).unwrap_err().to_string();
             assert!(e.contains("--gamma"), "{bad}: {e}");
+            let a = args(&["--learning-rate", bad, "--out", "r"]).unwrap();
+            let e = agent_config(&a)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default();
+            let refused = e.contains("--learning-rate must be positive and finite");
+            assert_eq!(refused, bad != "1.5", "{bad}: {e}");
         }
         // A resumed run keeps its own settings.
         assert!(args(&["--resume", "r", "--gamma", "0.9"]).is_err());
