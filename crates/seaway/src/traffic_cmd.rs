@@ -159,6 +159,9 @@ fn median_interval_ms(tracks: &[Track]) -> Option<i64> {
 }
 
 fn train(a: TrainArgs) -> Result<()> {
+    if a.steps == Some(0) {
+        bail!("--steps must be at least 1 (gradient steps)");
+    }
     let dir = match (&a.resume, &a.out) {
         (Some(d), _) => {
             if let Some(n) = a.steps {
@@ -187,6 +190,9 @@ fn train(a: TrainArgs) -> Result<()> {
                 })?;
             if a.batch_size == 0 || a.diffusion_steps == 0 || a.channels == 0 {
                 bail!("--batch-size, --diffusion-steps and --channels must be at least 1");
+            }
+            if a.stride == Some(0) {
+                bail!("--stride must be at least 1 (points between window starts)");
             }
             if !(a.learning_rate > 0.0 && a.learning_rate < 1.0) {
                 bail!("--learning-rate {}: above 0 and below 1", a.learning_rate);

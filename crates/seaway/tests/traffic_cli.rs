@@ -215,4 +215,6 @@ fn train_sample_eval_and_resume() {
     assert!(refused(&sample, "--steps", "0").contains("--steps must be at least 1"));
     assert!(refused(&train, "--learning-rate", "0").contains("--learning-rate 0: above 0"));
     assert!(refused(&train, "--channels", "0").contains("--channels must be at least 1"));
+    assert!(refused(&train, "--stride", "0").contains("--stride must be at least 1"));
+    assert!(refused(&train, "--steps", "0").contains("--steps must be at least 1"));
 }
