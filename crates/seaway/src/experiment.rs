@@ -328,12 +328,31 @@ impl ExperimentConfig {
         if f.vessels < 10 || !(f.days > 0.0) || f.repeats == 0 || f.trees == 0 {
             bail!("fuel: at least 10 vessels, a positive number of days, repeats and trees");
         }
+        // Found here rather than stages later, after the work before them.
+        if f.days * 24.0 < 1.0 {
+            bail!(
+                "fuel.days: {} is less than one hour of hourly records",
+                f.days
+            );
+        }
+        if f.scatter_points == 0 {
+            bail!("fuel.scatter_points: the figure needs at least 1");
+        }
+        if a.envs == Some(0) {
+            bail!("agents.envs: at least 1 environment copy");
+        }
         let t = &self.traffic;
         if t.len < 4 || t.steps == 0 || t.samples == 0 || !(0.0..1.0).contains(&t.holdout) {
             bail!("traffic: len at least 4, steps and samples at least 1, holdout in [0, 1)");
         }
         if !(t.hours > 0.0 && t.interval_min > 0.0) || t.vessels == 0 {
             bail!("traffic: hours, interval_min and vessels must be positive");
+        }
+        if t.hours > 24.0 * 366.0 || t.vessels > 100_000 {
+            bail!("traffic: at most 8784 hours (a year) and 100000 vessels of embedded traffic");
+        }
+        if t.sampler_steps == 0 {
+            bail!("traffic.sampler_steps: the fast sampler needs at least 1 step");
         }
         t.lanes()?;
         Ok(())

@@ -515,5 +515,19 @@ fn a_bad_plan_is_refused_with_the_file_and_the_field() {
         e.contains("bad.toml") && e.contains("vesels") && e.contains("line 2"),
         "{e}"
     );
+    // Values that would fail stages later, after the work before them, fail at once.
+    for (text, want) in [
+        (
+            "[fuel]\ndays = 0.01\n",
+            "fuel.days: 0.01 is less than one hour",
+        ),
+        ("[agents]\nenvs = 0\n", "agents.envs: at least 1"),
+        ("[traffic]\nsampler_steps = 0\n", "traffic.sampler_steps"),
+        ("[traffic]\nhours = 1e9\n", "at most 8784 hours"),
+    ] {
+        let e = refused(text);
+        assert!(e.contains("bad.toml") && e.contains(want), "{text}: {e}");
+        assert!(!d.join("r").exists(), "{text}: nothing started");
+    }
     let _ = std::fs::remove_dir_all(&d);
 }
