@@ -103,8 +103,15 @@ fn main() -> ExitCode {
                 return ExitCode::SUCCESS;
             }
             eprintln!("error: {e}");
+            // Errors that embed their cause in their own message ("path: reason") would print
+            // the reason twice; a cause already said is left out.
+            let mut said = e.to_string();
             for cause in e.chain().skip(1) {
-                eprintln!("  caused by: {cause}");
+                let c = cause.to_string();
+                if !said.contains(&c) {
+                    eprintln!("  caused by: {c}");
+                }
+                said = c;
             }
             ExitCode::FAILURE
         }

@@ -137,6 +137,21 @@ fn a_missing_file_is_a_clear_error() {
         "{err}"
     );
     assert!(!out.exists(), "nothing written");
+    // An output that cannot be made says why, once (the cause is in the message already).
+    let o = seaway(&[
+        "ais",
+        "synth",
+        "--vessels",
+        "2",
+        "--hours",
+        "1",
+        "--out",
+        junk.join("t.parquet").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(err.contains("junk.csv"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
     std::fs::remove_dir_all(d).unwrap();
 }
 
