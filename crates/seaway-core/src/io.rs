@@ -18,7 +18,14 @@ impl AtomicFile {
     pub fn create(target: impl AsRef<Path>) -> std::io::Result<Self> {
         let target = target.as_ref().to_path_buf();
         if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir)?;
+            // Say which folder could not be made: the caller names the target file, and
+            // "File exists" about it would mislead when a parent is a file.
+            std::fs::create_dir_all(dir).map_err(|e| {
+                std::io::Error::new(
+                    e.kind(),
+                    format!("cannot create the folder {}: {e}", dir.display()),
+                )
+            })?;
         }
         let name = target
             .file_name()

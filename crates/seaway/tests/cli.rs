@@ -150,7 +150,10 @@ fn a_missing_file_is_a_clear_error() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8(o.stderr).unwrap();
-    assert!(err.contains("junk.csv"), "{err}");
+    assert!(
+        err.contains("cannot create the folder") && err.contains("junk.csv"),
+        "{err}"
+    );
     assert_eq!(err.lines().count(), 1, "{err}");
     std::fs::remove_dir_all(d).unwrap();
 }
