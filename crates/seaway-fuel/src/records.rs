@@ -297,6 +297,10 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
             if !v.is_finite() {
                 return Err(bad(i, format!("`{s}` is not a finite number")));
             }
+            // Features are f32: a larger value would reach the models as infinity.
+            if v.abs() > f32::MAX as f64 {
+                return Err(bad(i, format!("`{s}` is out of range")));
+            }
             Ok(v)
         };
         let onum = |i: usize| -> Result<Option<f64>, RecordsError> {
@@ -366,6 +370,20 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
         if let Some(l) = r.load_frac {
             if !(0.0..=1.0).contains(&l) {
                 return Err(bad(15, format!("load fraction {l} is outside [0, 1]")));
+            }
+        }
+        for (i, what, v) in [
+            (4, "distance", Some(r.distance_nm)),
+            (5, "speed", Some(r.sog_kn)),
+            (6, "speed", r.stw_kn),
+        ] {
+            if let Some(v) = v.filter(|v| *v < 0.0) {
+                return Err(bad(i, format!("negative {what} {v}")));
+            }
+        }
+        for (i, v) in [(8, r.loa_m), (9, r.beam_m), (10, r.gt)] {
+            if v <= 0.0 {
+                return Err(bad(i, format!("{v}: a ship's size must be positive")));
             }
         }
         if r.fcr_mt_per_h < 0.0 {
@@ -473,5 +491,30 @@ mod tests {
                 .contains("column `ship_type`: `yacht` is not one of"),
             "{e}"
         );
+        // Values no ship has, and one too large for the f32 features.
+        for (row, want) in [
+            (
+                "5.5,80.0,-3,12.0,190,32,32000",
+                "column `distance_nm`: negative distance -3",
+            ),
+            (
+                "5.5,80.0,12,-1,190,32,32000",
+                "column `sog_kn`: negative speed -1",
+            ),
+            (
+                "5.5,80.0,12,12.0,0,32,32000",
+                "column `loa_m`: 0: a ship's size must be positive",
+            ),
+            (
+                "5.5,80.0,12,12.0,190,32,1e300",
+                "column `gt`: `1e300` is out of range",
+            ),
+        ] {
+            let e = read(&format!(
+                "{HEAD}1,2024-02-08T00:00:00Z,{row},bulk_carrier,1.1\n"
+            ))
+            .unwrap_err();
+            assert!(e.to_string().contains(&format!("line 2, {want}")), "{e}");
+        }
     }
 }
