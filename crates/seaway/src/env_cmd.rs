@@ -201,6 +201,14 @@ fn currents(a: CurrentsArgs) -> Result<()> {
                 })
         };
         let (lat, lon) = (num(cla, "lat")?, num(clo, "lon")?);
+        // Off the globe (or not finite) the fields answer "no current", which would pass for
+        // a real answer.
+        if !(-90.0..=90.0).contains(&lat) {
+            bail!("{p}: line {line}, column `lat`: latitude {lat} is outside [-90, 90]");
+        }
+        if !(-180.0..=180.0).contains(&lon) {
+            bail!("{p}: line {line}, column `lon`: longitude {lon} is outside [-180, 180]");
+        }
         let ts = r.get(ct).unwrap_or("");
         let t = parse_utc_ms(ts).with_context(|| {
             format!("{p}: line {line}, column `time`: `{ts}` is not an ISO 8601 UTC time")

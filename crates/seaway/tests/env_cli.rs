@@ -57,6 +57,22 @@ fn currents_answer_each_point_from_the_globcurrent_grid_and_the_embedded_model()
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(err.contains("line 2") && err.contains("`lon`"), "{err}");
+    // Off the globe: refused, not answered with "no current".
+    std::fs::write(&pts, "lat,lon,time\n95,80,2025-02-15T00:00:00Z\n").unwrap();
+    let o = seaway(&[
+        "env",
+        "currents",
+        "--scenario",
+        "case1",
+        "--points",
+        pts.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("line 2, column `lat`: latitude 95 is outside"),
+        "{err}"
+    );
 }
 
 #[test]
