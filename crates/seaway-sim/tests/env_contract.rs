@@ -279,13 +279,7 @@ fn the_time_to_deadline_slot_counts_down_the_window() {
     for k in 1..=140 {
         // Along the route at the slowest speed, so the ship is still at sea after the
         // deadline (step 126).
-        let o = env.observation().state.clone();
-        let want = (o[3] as f64).atan2(o[2] as f64).to_degrees();
-        let turn = seaway_core::geo::angle_diff_deg(env.state.heading_deg, want).clamp(-30.0, 30.0);
-        let st = env.step(Action {
-            dpsi_deg: turn,
-            stw_kn: 6.0,
-        });
+        let st = env.step(along_slots(&env, 6.0));
         let left = env.observation().state[9] as f64;
         assert!(
             (left - (1.0 - k as f64 * per_step)).abs() < 1e-6,
@@ -300,16 +294,20 @@ fn the_time_to_deadline_slot_counts_down_the_window() {
     check_env(&mut env, 3, 300).unwrap();
 }
 
+/// Steers where the state's destination slots point (within the 30° turn limit) at `stw_kn`.
+fn along_slots(env: &NavEnv, stw_kn: f64) -> Action {
+    let st = &env.observation().state;
+    let want = (st[3] as f64).atan2(st[2] as f64).to_degrees();
+    Action {
+        dpsi_deg: seaway_core::geo::angle_diff_deg(env.state.heading_deg, want).clamp(-30.0, 30.0),
+        stw_kn,
+    }
+}
+
 /// Sails at 14 kn steering wherever the state's destination slots point; how it ended.
 fn follow_slots(env: &mut NavEnv) -> seaway_sim::env::Outcome {
     loop {
-        let st = env.observation().state.clone();
-        let want = (st[3] as f64).atan2(st[2] as f64).to_degrees();
-        let turn = seaway_core::geo::angle_diff_deg(env.state.heading_deg, want).clamp(-30.0, 30.0);
-        let r = env.step(Action {
-            dpsi_deg: turn,
-            stw_kn: 14.0,
-        });
+        let r = env.step(along_slots(env, 14.0));
         if r.terminated || r.truncated {
             return r.outcome;
         }

@@ -1,7 +1,7 @@
 //! The commands as a user runs them: flags, `--json` keys, exit codes, files.
 
 mod common;
-use common::{ok_json as json, seaway};
+use common::{ok_json as json, refused, seaway};
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -122,15 +122,13 @@ fn a_missing_file_is_a_clear_error() {
     )
     .unwrap();
     let out = d.join("t.parquet");
-    let o = seaway(&[
+    let err = refused(&[
         "ais",
         "import",
         junk.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(1));
-    let err = String::from_utf8(o.stderr).unwrap();
     assert!(
         err.contains("no position reports could be read from 1 file(s)")
             && err.contains("junk.csv"),
@@ -138,7 +136,7 @@ fn a_missing_file_is_a_clear_error() {
     );
     assert!(!out.exists(), "nothing written");
     // An output that cannot be made says why, once (the cause is in the message already).
-    let o = seaway(&[
+    let err = refused(&[
         "ais",
         "synth",
         "--vessels",
@@ -148,8 +146,6 @@ fn a_missing_file_is_a_clear_error() {
         "--out",
         junk.join("t.parquet").to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(1));
-    let err = String::from_utf8(o.stderr).unwrap();
     assert!(
         err.contains("cannot create the folder") && err.contains("junk.csv"),
         "{err}"

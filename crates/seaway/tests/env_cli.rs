@@ -1,7 +1,7 @@
 //! `seaway env …` and `seaway eval` as a user runs them.
 
 mod common;
-use common::{ok_json, seaway};
+use common::{ok_json, refused, seaway};
 
 fn tmp(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("seaway-env-cli-{}", std::process::id()));
@@ -33,42 +33,27 @@ fn currents_answer_each_point_from_the_globcurrent_grid_and_the_embedded_model()
     for k in ["u_ms", "v_ms", "speed_kn", "dir_to_deg"] {
         assert!(v[1][k].is_number(), "{k}");
     }
-    let v = ok_json(&seaway(&[
+    let on_case1 = [
         "env",
         "currents",
         "--scenario",
         "case1",
         "--points",
         pts.to_str().unwrap(),
-        "--json",
-    ]));
+    ];
+    let v = ok_json(&seaway(&[&on_case1[..], &["--json"]].concat()));
     // February off southern Sri Lanka: the North-East Monsoon Current sets west.
     assert!(v[1]["u_ms"].as_f64().unwrap() < -0.1, "{}", v[1]);
 
-    std::fs::write(&pts, "lat,lon,time\n5.8,east,2025-02-15T00:00:00Z\n").unwrap();
-    let o = seaway(&[
-        "env",
-        "currents",
-        "--scenario",
-        "case1",
-        "--points",
-        pts.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success());
+    // A bad point is refused with its line and column: what the command says of `text`.
+    let bad_points = |text: &str| {
+        std::fs::write(&pts, text).unwrap();
+        refused(&on_case1)
+    };
+    let err = bad_points("lat,lon,time\n5.8,east,2025-02-15T00:00:00Z\n");
     assert!(err.contains("line 2") && err.contains("`lon`"), "{err}");
     // Off the globe: refused, not answered with "no current".
-    std::fs::write(&pts, "lat,lon,time\n95,80,2025-02-15T00:00:00Z\n").unwrap();
-    let o = seaway(&[
-        "env",
-        "currents",
-        "--scenario",
-        "case1",
-        "--points",
-        pts.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success());
+    let err = bad_points("lat,lon,time\n95,80,2025-02-15T00:00:00Z\n");
     assert!(
         err.contains("line 2, column `lat`: latitude 95 is outside"),
         "{err}"
@@ -95,9 +80,8 @@ fn eval_prints_the_documented_shape_and_render_writes_a_png() {
     }
     assert_eq!(v["mean"]["arrival_rate"], 1.0);
     // No episodes: refused, rather than a mean of nothing.
-    let o = seaway(&["eval", "--policy", "straight", "--seeds", "0"]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--seeds must be at least 1"));
+    let err = refused(&["eval", "--policy", "straight", "--seeds", "0"]);
+    assert!(err.contains("--seeds must be at least 1"), "{err}");
 
     let png = tmp("frame.png");
     let r = ok_json(&seaway(&[
@@ -122,15 +106,13 @@ fn eval_prints_the_documented_shape_and_render_writes_a_png() {
                 step_min = 10.0\n[route]\nfrom = [5.60, 78.50]\nto = [5.90, 82.20]\n\
                 [own_ship]\nstw_min_kn = -3.0\n";
     std::fs::write(&bad, toml).unwrap();
-    let o = seaway(&[
+    let err = refused(&[
         "eval",
         "--policy",
         "straight",
         "--scenario",
         bad.to_str().unwrap(),
     ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success());
     assert!(err.contains("own_ship.stw_min_kn"), "{err}");
 }
 

@@ -1,7 +1,7 @@
 //! `seaway fuel …` as a user runs it.
 
 mod common;
-use common::{ok_json, seaway};
+use common::{ok_json, refused, seaway};
 
 #[test]
 fn synth_train_eval_predict_compare() {
@@ -151,20 +151,15 @@ fn synth_train_eval_predict_compare() {
     let err = String::from_utf8(o.stderr).unwrap();
     assert!(err.contains("vessel-day, later, unseen"), "{err}");
     // Less than an hour of hourly records is refused, not written as an empty file.
-    let o = seaway(&["fuel", "synth", "--days", "0.01", "--out", &p("none.csv")]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8(o.stderr)
-        .unwrap()
-        .contains("less than one hour"));
+    let err = refused(&["fuel", "synth", "--days", "0.01", "--out", &p("none.csv")]);
+    assert!(err.contains("less than one hour"), "{err}");
     assert!(!d.join("none.csv").exists());
     // No splits at all, and an unknown model in the list, are refused by their flags.
     for (flag, value, want) in [
         ("--repeats", "0", "--repeats must be at least 1"),
         ("--models", "gbdt,xgb", "--models: `xgb` is not one of gbdt"),
     ] {
-        let o = seaway(&["fuel", "compare", "--data", &p("r.csv"), flag, value]);
-        assert_eq!(o.status.code(), Some(1), "{flag} {value}");
-        let err = String::from_utf8(o.stderr).unwrap();
+        let err = refused(&["fuel", "compare", "--data", &p("r.csv"), flag, value]);
         assert!(err.contains(want), "{err}");
     }
     // Bad input: the error names the file, the line and the column.

@@ -21,3 +21,11 @@ pub fn ok_json(o: &Output) -> Value {
     );
     serde_json::from_slice(&o.stdout).expect("JSON on stdout")
 }
+
+/// Runs a command that must fail with exit code 1 (an error, not a panic); its stderr.
+pub fn refused(args: &[&str]) -> String {
+    let o = seaway(args);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+    err
+}
