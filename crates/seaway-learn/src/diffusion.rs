@@ -770,6 +770,9 @@ impl Ddpm {
         ddim_steps: Option<usize>,
         seed: u64,
     ) -> Vec<f32> {
+        if n == 0 {
+            return Vec::new();
+        }
         let cond = self.cfg.conditioned();
         assert!(!cond || places.len() == n, "one place per trajectory");
         let net = FrozenDenoiser::of(&self.sampling_model().valid());

@@ -103,6 +103,9 @@ fn a_briefly_trained_model_generates_both_clusters_and_checkpoints_round_trip() 
         dm.sample(4, &[], Some(10), 1),
         again.sample(4, &[], Some(10), 1)
     );
+    // Asked for none, the samplers give none (the batched kernels panicked on an empty batch).
+    assert!(dm.sample(0, &[], Some(10), 1).is_empty());
+    assert!(dm.sample(0, &[], None, 1).is_empty());
 }
 
 /// In the velocity frame (the default) the model outputs displacements, and conditioned on

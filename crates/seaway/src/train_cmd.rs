@@ -370,8 +370,8 @@ pub fn run_bench(c: BenchCommand) -> Result<()> {
 
 fn bench_dm(a: DmBenchArgs) -> Result<()> {
     use seaway_learn::diffusion::{Ddpm, DmConfig, Norm};
-    if a.len < 2 || a.batch_size == 0 || a.steps == 0 {
-        bail!("--len must be at least 2, --batch-size and --steps at least 1");
+    if a.len < 2 || a.batch_size == 0 || a.steps == 0 || a.n == 0 || a.ddim_steps == 0 {
+        bail!("--len must be at least 2, --batch-size, --steps, --n and --ddim-steps at least 1");
     }
     let cfg = DmConfig {
         len: a.len,
