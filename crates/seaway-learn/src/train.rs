@@ -378,8 +378,9 @@ pub fn attach_fuel_model(dir: &Path, model: &Path) -> Result<String, TrainError>
     Ok(name.into())
 }
 
-fn net_for(world: &World) -> NetConfig {
-    let o = &world.scenario.observation;
+/// The paper's network for a scenario's observation (its state size and image side).
+pub fn net_for(scenario: &Scenario) -> NetConfig {
+    let o = &scenario.observation;
     NetConfig::new(o.state_dim(), Some([3, o.pixels, o.pixels]))
 }
 
@@ -392,7 +393,6 @@ pub fn new_run_config(
     seed: u64,
     agent: AgentConfig,
 ) -> Result<RunConfig, TrainError> {
-    let p = scenario.observation.pixels;
     Ok(RunConfig {
         algo: algo.into(),
         curriculum,
@@ -400,7 +400,7 @@ pub fn new_run_config(
         seed,
         checkpoint_every: 1,
         agent,
-        net: NetConfig::new(scenario.observation.state_dim(), Some([3, p, p])),
+        net: net_for(&scenario),
         scenario,
         fuel_model: None,
         env_version: seaway_sim::ENV_VERSION,
@@ -626,7 +626,7 @@ pub fn evaluate(
     episode: u64,
     discount: Option<f64>,
 ) -> Result<Vec<EpisodeMetrics>, EnvError> {
-    let (want, have) = (net_for(&world), agent.net());
+    let (want, have) = (net_for(&world.scenario), agent.net());
     if want != have {
         let shape = |n: &NetConfig| {
             let [c, h, w] = n.image.unwrap_or([0; 3]);

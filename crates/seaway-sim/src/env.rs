@@ -751,7 +751,7 @@ impl NavEnv {
         ]);
         if s.observation.time_to_deadline {
             let left_ms = (s.deadline_ms() - self.time_ms) as f64;
-            let window_ms = s.time.window_h * 3_600_000.0;
+            let window_ms = (s.deadline_ms() - s.start_ms()) as f64;
             self.obs
                 .state
                 .push((left_ms / window_ms).clamp(-1.0, 1.0) as f32);

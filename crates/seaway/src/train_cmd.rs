@@ -3,7 +3,6 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use seaway_learn::envs::{Envs, Finished};
-use seaway_learn::nets::NetConfig;
 use seaway_learn::ppo::{update_rng, Ppo, PpoConfig};
 use seaway_learn::train::{default_nav_config, new_run_config, train, Progress, RunState};
 use seaway_sim::env::{NavEnv, World};
@@ -435,10 +434,6 @@ fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
         bail!("--n-steps, --batch-size, --epochs, --envs and --rollouts must be at least 1");
     }
     let world = World::new(Scenario::load(&a.scenario)?)?;
-    let (p, sd) = (
-        world.scenario.observation.pixels,
-        world.scenario.observation.state_dim(),
-    );
     let cfg = PpoConfig {
         n_envs: a.envs,
         n_steps: a.n_steps,
@@ -446,7 +441,7 @@ fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
         epochs: a.epochs,
         ..PpoConfig::default()
     };
-    let mut ppo = Ppo::new(cfg, NetConfig::new(sd, Some([3, p, p])), 2, 0);
+    let mut ppo = Ppo::new(cfg, seaway_learn::train::net_for(&world.scenario), 2, 0);
     let w = world.clone();
     let mut envs = Envs::new(
         a.envs,
