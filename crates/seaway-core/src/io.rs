@@ -6,6 +6,22 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+/// Creates `dir` and its parents. The error names the folder that could not be made, and says
+/// so plainly when a file stands where it should be ("File exists" would mislead: the caller
+/// usually names a file inside it).
+pub fn create_folder(dir: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        let why = match dir.ancestors().find(|a| a.is_file()) {
+            Some(f) => format!("{} is a file, not a folder", f.display()),
+            None => e.to_string(),
+        };
+        std::io::Error::new(
+            e.kind(),
+            format!("cannot create the folder {}: {why}", dir.display()),
+        )
+    })
+}
+
 /// A file being written; [`AtomicFile::commit`] makes it appear under its final name. Dropping
 /// it uncommitted removes the temporary file.
 pub struct AtomicFile {
@@ -18,14 +34,7 @@ impl AtomicFile {
     pub fn create(target: impl AsRef<Path>) -> std::io::Result<Self> {
         let target = target.as_ref().to_path_buf();
         if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
-            // Say which folder could not be made: the caller names the target file, and
-            // "File exists" about it would mislead when a parent is a file.
-            std::fs::create_dir_all(dir).map_err(|e| {
-                std::io::Error::new(
-                    e.kind(),
-                    format!("cannot create the folder {}: {e}", dir.display()),
-                )
-            })?;
+            create_folder(dir)?;
         }
         let name = target
             .file_name()

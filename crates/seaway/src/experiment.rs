@@ -396,7 +396,7 @@ pub fn run(a: ExperimentArgs) -> Result<()> {
 /// runs at a time (1: all in this process).
 pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathBuf> {
     let t0 = Instant::now();
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    seaway_core::io::create_folder(out)?;
     write_atomic(out.join("config.json"), &serde_json::to_vec_pretty(cfg)?)?;
     let mut bar = Overall::new();
     let n_runs = cfg.agents.cases.len() * cfg.agents.methods.len() * cfg.agents.seeds.len();
@@ -1045,7 +1045,7 @@ fn pack(cfg: &ExperimentConfig, out: &Path, into: &Path) -> Result<Packed> {
     if !out.join("config.json").is_file() {
         bail!("{}: not a results folder (no config.json)", out.display());
     }
-    std::fs::create_dir_all(into).with_context(|| format!("creating {}", into.display()))?;
+    seaway_core::io::create_folder(into)?;
     let (o, i) = (std::fs::canonicalize(out)?, std::fs::canonicalize(into)?);
     if i.starts_with(&o) || o.starts_with(&i) {
         bail!(
@@ -1063,7 +1063,7 @@ fn pack(cfg: &ExperimentConfig, out: &Path, into: &Path) -> Result<Packed> {
     let mut put = |rel: &Path, bytes: &[u8]| -> Result<()> {
         let dst = into.join(rel);
         if let Some(d) = dst.parent() {
-            std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+            seaway_core::io::create_folder(d)?;
         }
         write_atomic(&dst, bytes).with_context(|| format!("writing {}", dst.display()))?;
         p.files += 1;

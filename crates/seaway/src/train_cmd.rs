@@ -247,7 +247,7 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
                 dir.display()
             );
         }
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        seaway_core::io::create_folder(&dir)?;
         if let Some(m) = &a.fuel_model {
             cfg.fuel_model = Some(seaway_learn::train::attach_fuel_model(&dir, m)?);
         }

@@ -146,11 +146,16 @@ fn a_missing_file_is_a_clear_error() {
         "--out",
         junk.join("t.parquet").to_str().unwrap(),
     ]);
+    let file_in_the_way = format!("{} is a file, not a folder", junk.display());
     assert!(
-        err.contains("cannot create the folder") && err.contains("junk.csv"),
+        err.contains("cannot create the folder") && err.contains(&file_in_the_way),
         "{err}"
     );
     assert_eq!(err.lines().count(), 1, "{err}");
+    // The same for a run folder.
+    let run = junk.join("run");
+    let err = refused(&["train", "--episodes", "1", "--out", run.to_str().unwrap()]);
+    assert!(err.contains(&file_in_the_way), "{err}");
     std::fs::remove_dir_all(d).unwrap();
 }
 
