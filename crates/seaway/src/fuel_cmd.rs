@@ -477,7 +477,11 @@ fn predict(a: PredictArgs) -> Result<()> {
         ));
     }
     match a.out {
-        Some(p) => seaway_core::io::write_atomic(&p, text.as_bytes())?,
+        Some(p) => {
+            seaway_core::io::write_atomic(&p, text.as_bytes())?;
+            // Stderr, like a progress note: stdout stays the predictions' channel.
+            eprintln!("wrote {} ({} predictions)", p.display(), pred.len());
+        }
         None => std::io::stdout().lock().write_all(text.as_bytes())?,
     }
     Ok(())

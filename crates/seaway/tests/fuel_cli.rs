@@ -79,19 +79,26 @@ fn synth_train_eval_predict_compare() {
         assert!(e[k].is_number(), "{k} in {e}");
     }
     assert!(e["r2"].as_f64().unwrap() > 0.5);
-    let o = seaway(&[
+    let predict = [
         "fuel",
         "predict",
         "--model",
         &p("m.json"),
         "--data",
         &p("r.csv"),
-    ]);
+    ];
+    let o = seaway(&predict);
     assert!(o.status.success());
+    let printed = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(printed.lines().count(), 60 * 4 * 24 + 1);
+    // With --out the same rows go to the file, and stderr says where.
+    let o = seaway(&[&predict[..], &["--out", &p("pred.csv")]].concat());
+    assert!(o.status.success() && o.stdout.is_empty());
     assert_eq!(
-        String::from_utf8(o.stdout).unwrap().lines().count(),
-        60 * 4 * 24 + 1
+        std::fs::read_to_string(d.join("pred.csv")).unwrap(),
+        printed
     );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("(5760 predictions)"));
     let c = ok_json(&seaway(&[
         "fuel",
         "compare",
