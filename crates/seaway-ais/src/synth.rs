@@ -568,21 +568,26 @@ fn pick_od(rng: &mut StdRng) -> (usize, usize) {
     }
 }
 
+/// The most hours of traffic one generation covers (a leap year), and the most vessels: the
+/// limits scenarios and plans check against before they ask for traffic.
+pub const MAX_HOURS: f64 = 24.0 * 366.0;
+pub const MAX_VESSELS: usize = 100_000;
+
 /// Generates the default traffic. Same config, same tracks, bit for bit.
 pub fn generate(cfg: &SynthConfig) -> Result<(Vec<Track>, TracksMeta), SynthError> {
     let region: BBox = match cfg.region.as_str() {
         "default" | "sri-lanka" | "sri_lanka" => DEFAULT_REGION,
         other => return Err(SynthError::UnknownRegion(other.to_string())),
     };
-    if !(cfg.hours > 0.0 && cfg.hours <= 24.0 * 366.0) {
+    if !(cfg.hours > 0.0 && cfg.hours <= MAX_HOURS) {
         return Err(SynthError::Invalid(format!(
-            "hours must be in (0, 8784], got {}",
+            "hours must be in (0, {MAX_HOURS}], got {}",
             cfg.hours
         )));
     }
-    if cfg.vessels == 0 || cfg.vessels > 100_000 {
+    if cfg.vessels == 0 || cfg.vessels > MAX_VESSELS {
         return Err(SynthError::Invalid(format!(
-            "vessels must be in 1..=100000, got {}",
+            "vessels must be in 1..={MAX_VESSELS}, got {}",
             cfg.vessels
         )));
     }

@@ -68,6 +68,9 @@ const PORTS: [(&str, f64, f64); 28] = [
     ("Ras Tanura", 26.64, 50.16),
 ];
 
+/// The shortest span a fleet can be generated for: one hourly record.
+pub const MIN_DAYS: f64 = 1.0 / 24.0;
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FleetConfig {
     pub vessels: usize,

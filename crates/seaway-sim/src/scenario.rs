@@ -434,13 +434,14 @@ impl Scenario {
                 format!("must be in [0, 10] (a fraction of the window), got {ot}"),
             );
         }
-        // The embedded traffic covers at most a leap year; so does an episode.
+        // An episode may last as long as the embedded traffic can cover.
+        use seaway_ais::synth::{MAX_HOURS, MAX_VESSELS};
         let episode_h = self.time.window_h * (1.0 + ot);
-        if episode_h > 24.0 * 366.0 {
+        if episode_h > MAX_HOURS {
             return bad(
                 "time.window_h",
                 format!(
-                    "an episode (window plus overtime) may last at most 8784 h (a year), got {episode_h} h"
+                    "an episode (window plus overtime) may last at most {MAX_HOURS} h (a year), got {episode_h} h"
                 ),
             );
         }
@@ -528,12 +529,12 @@ impl Scenario {
             );
         }
         if self.traffic.source == TrafficSource::Embedded
-            && !(1..=100_000).contains(&self.traffic.vessels)
+            && !(1..=MAX_VESSELS).contains(&self.traffic.vessels)
         {
             return bad(
                 "traffic.vessels",
                 format!(
-                    "the embedded traffic needs 1 to 100000 vessels, got {}",
+                    "the embedded traffic needs 1 to {MAX_VESSELS} vessels, got {}",
                     self.traffic.vessels
                 ),
             );

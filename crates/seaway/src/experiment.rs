@@ -329,7 +329,7 @@ impl ExperimentConfig {
             bail!("fuel: at least 10 vessels, a positive number of days, repeats and trees");
         }
         // Found here rather than stages later, after the work before them.
-        if f.days * 24.0 < 1.0 {
+        if f.days < seaway_fuel::synth::MIN_DAYS {
             bail!(
                 "fuel.days: {} is less than one hour of hourly records",
                 f.days
@@ -348,8 +348,9 @@ impl ExperimentConfig {
         if !(t.hours > 0.0 && t.interval_min > 0.0) || t.vessels == 0 {
             bail!("traffic: hours, interval_min and vessels must be positive");
         }
-        if t.hours > 24.0 * 366.0 || t.vessels > 100_000 {
-            bail!("traffic: at most 8784 hours (a year) and 100000 vessels of embedded traffic");
+        use seaway_ais::synth::{MAX_HOURS, MAX_VESSELS};
+        if t.hours > MAX_HOURS || t.vessels > MAX_VESSELS {
+            bail!("traffic: at most {MAX_HOURS} hours (a year) and {MAX_VESSELS} vessels of embedded traffic");
         }
         if t.sampler_steps == 0 {
             bail!("traffic.sampler_steps: the fast sampler needs at least 1 step");

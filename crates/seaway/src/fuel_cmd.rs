@@ -259,7 +259,7 @@ fn synth(a: SynthArgs) -> Result<()> {
         bail!("--vessels and --days must be positive");
     }
     // Records are hourly: less than an hour would write a file of no rows.
-    if cfg.days * 24.0 < 1.0 {
+    if cfg.days < seaway_fuel::synth::MIN_DAYS {
         bail!("--days {}: less than one hour of records", cfg.days);
     }
     let recs = generate_fleet(&cfg);
