@@ -3,13 +3,13 @@
 #
 #   bench/ais_decode.sh [--json] [FILE] [SECONDS]
 #
-# FILE defaults to ../shared/data/ais/dma_stream_2010-06-11.nmea (DMA, with fragments and
+# FILE defaults to data/ais/dma_stream_2010-06-11.nmea (DMA, with fragments and
 # $PGHP time tags). Sets up pyais in bench/.venv on first use (PyPI), builds seaway in release.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 json=0
 if [ "${1:-}" = "--json" ]; then json=1; shift; fi
-file=${1:-../shared/data/ais/dma_stream_2010-06-11.nmea}
+file=${1:-data/ais/dma_stream_2010-06-11.nmea}
 secs=${2:-3}
 if [ ! -x bench/.venv/bin/python ]; then
   python3 -m venv bench/.venv >&2

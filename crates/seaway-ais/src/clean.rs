@@ -1,4 +1,4 @@
-//! Cleaning, segmentation and resampling (SPEC.md section 2).
+//! Cleaning, segmentation and resampling (docs/design/spec.md section 2).
 //!
 //! Fixes arrive in any order from any number of files; [`TrackBuilder`] keeps them per vessel in
 //! a compact 24-byte form, sorts and de-duplicates them as they accumulate (so memory follows the
@@ -52,7 +52,7 @@ impl RawFix {
     }
 }
 
-/// Cleaning parameters; every default is SPEC.md's.
+/// Cleaning parameters; every default is docs/design/spec.md's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CleanConfig {
     /// Resampling interval.

@@ -1,6 +1,6 @@
 //! seaway-ais: AIS in, clean tracks out.
 //!
-//! Data flow (SPEC.md section 2):
+//! Data flow (docs/design/spec.md section 2):
 //! [`nmea`] frames sentences and reassembles fragments → [`message`] decodes ITU-R M.1371 bodies
 //! (with [`bits`]) → [`gpsd`] prints them the way `gpsdecode` does; [`csv_input`] reads
 //! MarineCadastre, DMA and mapped CSV exports → [`clean`] drops bad fixes, splits tracks at gaps

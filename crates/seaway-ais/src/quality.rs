@@ -1,4 +1,4 @@
-//! How plausible a set of tracks is against real ones (SPEC.md section 4): Jensen–Shannon
+//! How plausible a set of tracks is against real ones (docs/design/spec.md section 4): Jensen–Shannon
 //! divergences of SOG, step length and turn angle, of the spatial density on a grid, the
 //! fraction of points on land, and the nearest-neighbour distance to training tracks (copies
 //! sit at zero). Also the two baselines generated tracks are judged beside: a fitted Gaussian

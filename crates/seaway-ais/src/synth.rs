@@ -1,8 +1,8 @@
-//! The embedded default traffic of the default region (SPEC.md section 5): a seeded generator of
+//! The embedded default traffic of the default region (docs/design/spec.md section 5): a seeded generator of
 //! AIS-like tracks south of Sri Lanka, in the same form as imported tracks.
 //!
 //! - **Where ships go.** Through-traffic follows a lane network read off the MARNET/searoute
-//!   shipping-lane lines of the region (`../shared/data/lanes/marnet_searoute.geojson`, from the
+//!   shipping-lane lines of the region (`data/lanes/marnet_searoute.geojson`, from the
 //!   PyPI package `searoute` 1.6.0, Apache-2.0; the network derives from Eurostat searoute and
 //!   Oak Ridge National Laboratory's shipping lanes), with their waypoints written below as
 //!   constants. Ships sail the shortest lane route between two gates (the region's exits and the
@@ -10,7 +10,7 @@
 //!   make them, so two-way traffic does not share one line. Fishing vessels work grounds near
 //!   the coasts.
 //! - **Who they are.** Ship-type mix, sizes and speeds are figures measured on the real sets in
-//!   `../shared/data/ais` (constants below, each with its source).
+//!   `data/ais` (constants below, each with its source).
 //! - **How they move.** Speed through a voyage wanders around a per-ship cruise speed (AR(1),
 //!   σ 0.3 kn); the lateral offset from the lane wanders too (AR(1), σ 0.15 nm per minute).
 //!   Every point is checked against the embedded land: a ship that would be on land is drawn

@@ -7,7 +7,7 @@
 use crate::geo::{BBox, LatLon};
 use std::sync::OnceLock;
 
-/// The default region of SPEC.md section 5: the sea south of Sri Lanka.
+/// The default region of docs/design/spec.md section 5: the sea south of Sri Lanka.
 pub const DEFAULT_REGION: BBox = BBox::new(2.0, 10.0, 76.0, 88.0);
 
 const EMBEDDED: &str = include_str!("../data/land_default.json");

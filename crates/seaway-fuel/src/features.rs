@@ -5,7 +5,7 @@
 //! (12), day of month (31) and hour (24).
 //!
 //! Physics mode (d = 87): SOG is replaced by speed through water and the current along track,
-//! so a ship riding a favourable current is not taken to burn more (SPEC.md "Beyond the paper").
+//! so a ship riding a favourable current is not taken to burn more (docs/design/spec.md "Beyond the paper").
 
 use crate::records::Record;
 use crate::ship::FuelShipType;

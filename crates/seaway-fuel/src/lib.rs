@@ -1,4 +1,4 @@
-//! seaway-fuel: the fuel consumption module (SPEC.md section 3, paper "Fuel Consumption
+//! seaway-fuel: the fuel consumption module (docs/design/spec.md section 3, paper "Fuel Consumption
 //! Prediction").
 //!
 //! [`synth`] generates realistic hourly operational records from physics, calibrated on EU MRV;

@@ -22,7 +22,7 @@ pub enum FuelShipType {
 }
 
 /// Figures per type. `mrv_*`: medians over the ships of EU MRV (THETIS-MRV) 2018 with more
-/// than 100 h at sea (`../shared/data/fuel/eu_mrv_2018_per_ship.csv`; "Source: EMSA
+/// than 100 h at sea (`data/fuel/eu_mrv_2018_per_ship.csv`; "Source: EMSA
 /// THETIS-MRV, EU MRV public data"): fuel per nautical mile (kg), fuel per hour at sea (t,
 /// annual fuel over annual hours at sea), average speed (kn), and the share of CO2 emitted at
 /// berth. `gt`, `loa_m`, `beam_m`: a typical ship of the type (engineering estimates from

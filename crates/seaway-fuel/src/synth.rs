@@ -1,4 +1,4 @@
-//! Realistic generated operational records for a fleet (SPEC.md section 3).
+//! Realistic generated operational records for a fleet (docs/design/spec.md section 3).
 //!
 //! Each vessel sails great-circle legs between major ports, waits at anchor, and lies in port.
 //! Every hour at sea its fuel rate follows from physics:
@@ -24,7 +24,7 @@
 //!
 //! Calibration: each type's fuel per hour at sea and per nautical mile match the medians of
 //! the EU MRV 2018 reports ([`crate::ship::TYPES`]); a test holds the generated medians within
-//! 25 % of MRV's, computed afresh from `../shared/data/fuel`.
+//! 25 % of MRV's, computed afresh from `data/fuel`.
 
 use crate::records::{Mode, Record};
 use crate::ship::{FuelShipType, TypeFigures, TYPES};

@@ -1,6 +1,6 @@
 //! The generator against EU MRV: for every ship type, the generated fleet's median fuel per
 //! hour at sea and per nautical mile fall within 25 % of MRV's, computed here afresh from
-//! `../shared/data/fuel/eu_mrv_2018_per_ship.csv`.
+//! `data/fuel/eu_mrv_2018_per_ship.csv`.
 
 use rand::SeedableRng;
 use seaway_fuel::records::Mode;
@@ -20,8 +20,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// (fuel t per hour at sea, fuel kg per nm) medians by MRV label, ships with > 100 h at sea.
 fn mrv_medians() -> std::collections::HashMap<String, (f64, f64)> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/fuel/eu_mrv_2018_per_ship.csv");
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/fuel/eu_mrv_2018_per_ship.csv");
     let mut rdr =
         csv::Reader::from_path(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let h = rdr.headers().unwrap().clone();

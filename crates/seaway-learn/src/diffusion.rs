@@ -1,4 +1,4 @@
-//! The traffic diffusion model (SPEC.md section 4, paper eqs. 2–6): a DDPM over trajectories of
+//! The traffic diffusion model (docs/design/spec.md section 4, paper eqs. 2–6): a DDPM over trajectories of
 //! T points × (latitude, longitude, SOG), normalised per feature over the region.
 //!
 //! - Forward process `q(x_t | x_0) = N(√ᾱ_t x_0, (1 − ᾱ_t) I)`, N steps, linear β (or cosine).
@@ -93,7 +93,7 @@ impl Default for DmConfig {
             stride: 8,
             frame: default_frame(),
             // Measured on the synthetic and North Sea sets: place conditioning made SOG (and on
-            // the North Sea, step lengths) worse; see the README.
+            // the North Sea, step lengths) worse; see docs/notes/traffic-model.md.
             condition_on_place: false,
             dilated: true,
             ema_decay: 0.0,

@@ -1,4 +1,4 @@
-//! seaway-learn: the agents (SPEC.md section 6) and the networks they train, on burn.
+//! seaway-learn: the agents (docs/design/spec.md section 6) and the networks they train, on burn.
 //!
 //! - [`nets`]: the paper's actor and critic (depthwise-separable convolutions over the traffic
 //!   image, dense layers over the state);

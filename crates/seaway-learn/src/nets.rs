@@ -1,4 +1,4 @@
-//! The paper's actor and critic networks (SPEC.md section 6): the traffic image through two
+//! The paper's actor and critic networks (docs/design/spec.md section 6): the traffic image through two
 //! depthwise-separable convolutions, the state through two dense layers, concatenated, one tanh
 //! layer, then the head. Sizes are the defaults: depthwise 3×3 stride 2 → pointwise 16,
 //! ReLU, depthwise 3×3 stride 2 → pointwise 32, ReLU, flatten (32×16×16 for a 64-pixel image)

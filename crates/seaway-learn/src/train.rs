@@ -318,7 +318,7 @@ pub fn default_nav_config(algo: &str) -> Result<AgentConfig, TrainError> {
         // The off-policy agents learn from replay, and on 2 cores their gradient steps through
         // the image network, not the environment, set the pace: one step of 64 transitions
         // per 32 environment steps (2 replayed samples per new one) keeps a 1,000-episode run
-        // to a time like PPO's (README, Agents).
+        // to a time like PPO's (docs/notes/agents.md).
         "ddpg" => AgentConfig::Ddpg(DdpgConfig {
             n_envs: 8,
             batch_size: 64,

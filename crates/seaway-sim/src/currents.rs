@@ -267,7 +267,7 @@ impl MonthlyGrid {
     ///
     /// - The monsoon current south of Sri Lanka runs along ~5.5° N (Gaussian profile, e-folding
     ///   width 1.6° of latitude): west-going in the north-east monsoon (the Northeast Monsoon
-    ///   Current, strongest Dec–Feb, 0.4–0.45 m/s ≈ 0.8–0.9 kn, SPEC.md's "0.5–1 kn in
+    ///   Current, strongest Dec–Feb, 0.4–0.45 m/s ≈ 0.8–0.9 kn, docs/design/spec.md's "0.5–1 kn in
     ///   February"), east-going in the south-west monsoon (the Southwest Monsoon Current,
     ///   strongest July, 0.6 m/s), weak in the transition months (April, October).
     /// - East of Sri Lanka (east of 81.5° E) the SMC turns north-east into the Bay of Bengal,

@@ -291,7 +291,7 @@ pub struct Step {
     pub safety: f64,
 }
 
-/// An episode's metrics (SPEC.md section 5).
+/// An episode's metrics (docs/design/spec.md section 5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
     pub seed: u64,

@@ -1,4 +1,4 @@
-//! seaway-sim: the navigation environment (SPEC.md section 5, paper eqs. 7–16).
+//! seaway-sim: the navigation environment (docs/design/spec.md section 5, paper eqs. 7–16).
 //!
 //! Built so far: [`currents`] (monthly climatologies, bilinear in space and linear in time,
 //! the embedded monsoon model, CSV loading), [`safety`] (DCPA/TCPA, the safe distance, the

@@ -1,4 +1,4 @@
-//! The own ship's motion for one step (SPEC.md section 5): heading += Δψ; velocity over ground
+//! The own ship's motion for one step (docs/design/spec.md section 5): heading += Δψ; velocity over ground
 //! = speed through water along the heading + the current; the position advances along the rhumb
 //! line of that velocity for Δt. COG and SOG follow from the velocity.
 

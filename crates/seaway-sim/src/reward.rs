@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Every constant of the reward, as the scenario file gives them (SPEC.md defaults).
+/// Every constant of the reward, as the scenario file gives them (docs/design/spec.md defaults).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RewardConfig {
@@ -56,7 +56,7 @@ pub enum RewardCase {
     Normal,
 }
 
-/// The reward of one step, cases checked in SPEC.md's order: arrival, moving away, late,
+/// The reward of one step, cases checked in docs/design/spec.md's order: arrival, moving away, late,
 /// otherwise. `fuel` is `f`, `safety` is `s`, distances in nm.
 /// `d_arrive_nm` is the distance arrival is judged by: `d_cur_nm` in the paper, or the step
 /// leg's closest approach to the destination (see `Episode::arrival_on_leg`).

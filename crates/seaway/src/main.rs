@@ -1,5 +1,5 @@
 //! `seaway`: the command-line tool. A thin layer: parse, validate, call the library crates,
-//! print. Every `--json` output is a stable interface documented in the README.
+//! print. Every `--json` output is a stable interface documented in docs/guide.md.
 
 mod ais_cmd;
 mod demo;

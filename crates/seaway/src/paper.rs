@@ -1,4 +1,4 @@
-//! The paper's Tables 1–5 (`../shared/paper/crl_vessel_navigation.tex`, tables `tab1`–`tab4`
+//! The paper's Tables 1–5 (`docs/design/paper.md`, the paper's tables `tab1`–`tab4`
 //! and `ablation`) and the findings its text draws from them, each checked against a run's
 //! `metrics.json`: where the open reproduction agrees with the paper and where it does not.
 //!

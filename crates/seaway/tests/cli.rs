@@ -9,7 +9,7 @@ use std::process::Command;
 
 fn data(name: &str) -> String {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/ais")
+        .join("../../data/ais")
         .join(name);
     assert!(p.exists(), "missing real data {}", p.display());
     p.display().to_string()

@@ -17,7 +17,7 @@ fn currents_answer_each_point_from_the_globcurrent_grid_and_the_embedded_model()
         "lat,lon,time\n-40.125,14.875,2002-01-16T12:00:00Z\n5.8,80.5,2025-02-15T00:00:00Z\n",
     )
     .unwrap();
-    let grid = "../../../shared/data/currents/globcurrent_agulhas_2002_monthly_mean.csv.gz";
+    let grid = "../../data/currents/globcurrent_agulhas_2002_monthly_mean.csv.gz";
     let v = ok_json(&seaway(&[
         "env",
         "currents",

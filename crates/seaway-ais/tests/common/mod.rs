@@ -3,19 +3,19 @@
 
 use std::path::PathBuf;
 
-/// `../shared/data` beside the repository (CI lays it there), or `$SEAWAY_SHARED_DATA`.
-pub fn shared_data() -> PathBuf {
-    let dir = std::env::var_os("SEAWAY_SHARED_DATA")
+/// The repository's `data/` (real public data sets, see its README), or `$SEAWAY_DATA`.
+pub fn data_dir() -> PathBuf {
+    let dir = std::env::var_os("SEAWAY_DATA")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data"));
     assert!(
         dir.is_dir(),
-        "the real data set is missing: expected {} (or set SEAWAY_SHARED_DATA)",
+        "the real data set is missing: expected {} (or set SEAWAY_DATA)",
         dir.display()
     );
     dir
 }
 
 pub fn ais(name: &str) -> PathBuf {
-    shared_data().join("ais").join(name)
+    data_dir().join("ais").join(name)
 }
