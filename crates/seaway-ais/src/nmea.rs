@@ -307,7 +307,11 @@ impl NmeaDecoder {
         }
     }
 
-    fn line(&mut self, mut line: &[u8]) -> Result<Option<Decoded>, Reject> {
+    /// A line's sentence with its framing taken off (whitespace, a tag block, a receive-time
+    /// prefix) and the tag block's time; `None` for lines with no sentence (blank, comments,
+    /// `$PGHP` time tags, whose time is kept for the next sentence).
+    #[inline]
+    fn sentence<'a>(&mut self, mut line: &'a [u8]) -> Result<Option<Sentence<'a>>, Reject> {
         while let [rest @ .., b'\r' | b'\n' | b' ' | b'\t'] = line {
             line = rest;
         }
@@ -366,6 +370,13 @@ impl NmeaDecoder {
                 }
             }
         }
+        Ok(Some((line, tag_time)))
+    }
+
+    fn line(&mut self, line: &[u8]) -> Result<Option<Decoded>, Reject> {
+        let Some((line, tag_time)) = self.sentence(line)? else {
+            return Ok(None);
+        };
         if line.len() < 7 {
             return Err(Reject::NotNmea);
         }
@@ -428,7 +439,26 @@ impl NmeaDecoder {
                 own_ship: own,
             }));
         }
+        let f = Fragment {
+            total,
+            index,
+            seq,
+            channel,
+            fill,
+            talker,
+            own,
+        };
+        self.reassemble(&f, payload, time_ms)
+    }
 
+    /// One fragment of a multi-sentence message: starts, continues or completes the set on its
+    /// channel and sequence id, dropping sets too old to complete; the message when complete.
+    fn reassemble(
+        &mut self,
+        f: &Fragment,
+        payload: &[u8],
+        time_ms: Option<UnixMs>,
+    ) -> Result<Option<Decoded>, Reject> {
         let line_no = self.stats.lines;
         let max_age = self.max_fragment_age_lines;
         // Sweep fragment sets too old to complete.
@@ -445,8 +475,8 @@ impl NmeaDecoder {
         let slot = self
             .pending
             .iter()
-            .position(|p| p.channel == channel && p.seq == seq);
-        if index == 1 {
+            .position(|p| p.channel == f.channel && p.seq == f.seq);
+        if f.index == 1 {
             if let Some(s) = slot {
                 // A new first fragment supersedes an unfinished set on the same key.
                 let p = self.pending.swap_remove(s);
@@ -455,25 +485,25 @@ impl NmeaDecoder {
             }
             let mut bits = self.spare.pop().unwrap_or_default();
             bits.clear();
-            if !bits.push_armored(payload, fill) {
+            if !bits.push_armored(payload, f.fill) {
                 self.spare.push(bits);
                 return Err(Reject::BadPayload);
             }
             self.pending.push(Pending {
-                channel,
-                seq,
-                total,
+                channel: f.channel,
+                seq: f.seq,
+                total: f.total,
                 next: 2,
                 started_line: line_no,
                 time_ms,
-                talker,
-                own,
+                talker: f.talker,
+                own: f.own,
                 bits,
             });
             return Ok(None);
         }
         let s = match slot {
-            Some(s) if self.pending[s].next == index && self.pending[s].total == total => s,
+            Some(s) if self.pending[s].next == f.index && self.pending[s].total == f.total => s,
             Some(s) => {
                 let p = self.pending.swap_remove(s);
                 self.spare.push(p.bits);
@@ -482,13 +512,13 @@ impl NmeaDecoder {
             }
             None => return Err(Reject::FragmentOutOfOrder),
         };
-        if !self.pending[s].bits.push_armored(payload, fill) {
+        if !self.pending[s].bits.push_armored(payload, f.fill) {
             let p = self.pending.swap_remove(s);
             self.spare.push(p.bits);
             return Err(Reject::BadPayload);
         }
         self.pending[s].next += 1;
-        if index < total {
+        if f.index < f.total {
             return Ok(None);
         }
         let p = self.pending.swap_remove(s);
@@ -505,6 +535,20 @@ impl NmeaDecoder {
         self.spare.push(p.bits);
         out
     }
+}
+
+/// A sentence without its framing, and the receive time its tag block gave.
+type Sentence<'a> = (&'a [u8], Option<UnixMs>);
+
+/// The header of one VDM/VDO sentence: which fragment of which set it is.
+struct Fragment {
+    total: u8,
+    index: u8,
+    seq: u8,
+    channel: u8,
+    fill: usize,
+    talker: [u8; 2],
+    own: bool,
 }
 
 fn decode_counted(bits: &BitBuf, stats: &mut DecodeStats) -> Result<AisMessage, Reject> {

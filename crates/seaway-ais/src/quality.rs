@@ -8,6 +8,7 @@ use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use seaway_core::geo::{angle_diff_deg, BBox, LatLon};
 use seaway_core::land::LandMask;
+use seaway_core::stats::mean_std;
 use seaway_core::track::{Track, TrackPoint};
 use serde::Serialize;
 
@@ -313,6 +314,114 @@ pub fn replay(train_windows: &[Track], n: usize, seed: u64) -> Vec<Track> {
     (0..n)
         .map(|_| train_windows[rng.random_range(0..train_windows.len())].clone())
         .collect()
+}
+
+/// The training tracks cut into windows of `len` points at an eighth of `len` apart: what
+/// generated tracks' nearest-neighbour distances are measured against.
+pub fn training_windows(train: &[Track], len: usize) -> Vec<Track> {
+    cut_windows(train, len, (len / 8).max(1))
+}
+
+/// One table from several: each source's measures as the mean over the tables, with their
+/// standard deviations under `sd` (only when there are several) and `samples`, the count.
+pub fn mean_table(
+    tables: &[serde_json::Map<String, serde_json::Value>],
+) -> serde_json::Map<String, serde_json::Value> {
+    use serde_json::Value;
+    let mut out = tables[0].clone();
+    if tables.len() < 2 {
+        return out;
+    }
+    for src in ["generated", "random_walk", "replay"] {
+        let Some(Value::Object(first)) = tables[0].get(src) else {
+            continue;
+        };
+        let mut mean = first.clone();
+        let mut sd = serde_json::Map::new();
+        for key in first.keys() {
+            if key == "tracks" {
+                continue;
+            }
+            let v: Vec<f64> = tables
+                .iter()
+                .filter_map(|t| t.get(src)?.get(key)?.as_f64())
+                .collect();
+            if v.len() == tables.len() {
+                let (m, s) = mean_std(&v);
+                mean.insert(key.clone(), m.into());
+                sd.insert(key.clone(), s.into());
+            }
+        }
+        mean.insert("sd".into(), Value::Object(sd));
+        mean.insert("samples".into(), tables.len().into());
+        out.insert(src.into(), Value::Object(mean));
+    }
+    out.insert("samples".into(), tables.len().into());
+    out
+}
+
+/// The quality measures of each generated set (tracks, interval) against `real` (in windows of
+/// the generated length), and with training tracks the random-walk and replay baselines (seeds
+/// `seed`, `seed + 1`, … one per set) and the held-out and leave-one-vessel-out NN distances,
+/// which depend on the window length only and are measured once per length: the objects
+/// `seaway traffic eval --json` prints (one per set, before [`mean_table`]).
+pub fn quality_tables(
+    real: &[Track],
+    gens: &[(&[Track], i64)],
+    train: Option<&[Track]>,
+    land: Option<&LandMask>,
+    seed: u64,
+) -> Result<Vec<serde_json::Map<String, serde_json::Value>>, serde_json::Error> {
+    use serde_json::Value;
+    // Per window length: the real windows, the training windows, and the two NN references.
+    let mut refs: std::collections::BTreeMap<usize, (Vec<Track>, Vec<Track>, Value, Value)> =
+        Default::default();
+    let mut tables = Vec::new();
+    for (i, &(gen, interval_ms)) in gens.iter().enumerate() {
+        let len = gen.iter().map(|t| t.points.len()).max().unwrap_or(2);
+        let (real_ref, train_w, heldout_nn, lovo_nn) = refs.entry(len).or_insert_with(|| {
+            // Judge real tracks in windows of the generated length, so step and turn
+            // statistics compare like with like.
+            let real_w = cut_windows(real, len, len);
+            let real_ref = if real_w.is_empty() {
+                real.to_vec()
+            } else {
+                real_w
+            };
+            let train_w = train.map(|t| training_windows(t, len)).unwrap_or_default();
+            let heldout = nn_distance_nm(&real_ref, &train_w).into();
+            // The same novelty measured inside the training set (each training vessel's
+            // windows against the other vessels'): a reference that does not hang on one split.
+            let lovo = train
+                .and_then(|t| leave_one_vessel_out_nn_nm(&cut_windows(t, len, len), &train_w))
+                .into();
+            (real_ref, train_w, heldout, lovo)
+        });
+        let seed = seed + i as u64;
+        let mut out = serde_json::Map::new();
+        out.insert(
+            "generated".into(),
+            serde_json::to_value(assess(real_ref, gen, train_w, land))?,
+        );
+        if let Some(tr) = train {
+            let rw = random_walk(tr, gen.len(), len, interval_ms, seed);
+            out.insert(
+                "random_walk".into(),
+                serde_json::to_value(assess(real_ref, &rw, train_w, land))?,
+            );
+            let rp = replay(train_w, gen.len(), seed);
+            out.insert(
+                "replay".into(),
+                serde_json::to_value(assess(real_ref, &rp, train_w, land))?,
+            );
+            out.insert("heldout_nn_dist_nm".into(), heldout_nn.clone());
+            out.insert("train_lovo_nn_dist_nm".into(), lovo_nn.clone());
+        }
+        out.insert("len".into(), len.into());
+        out.insert("real_windows".into(), real_ref.len().into());
+        tables.push(out);
+    }
+    Ok(tables)
 }
 
 #[cfg(test)]

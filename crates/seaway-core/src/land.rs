@@ -18,6 +18,8 @@ pub enum LandError {
     Json(#[from] serde_json::Error),
     #[error("land polygons: {0}")]
     Shape(String),
+    #[error("{0}")]
+    File(String),
 }
 
 /// One closed ring of (lon, lat) vertices; the closing vertex is implicit.
@@ -77,6 +79,24 @@ impl Land {
                 source: doc.source,
             }
         })
+    }
+
+    /// Land from a GeoJSON file, plain or gzip-compressed; errors name the file.
+    pub fn read_file(p: &std::path::Path) -> Result<Land, LandError> {
+        use std::io::Read;
+        let err = |what: String| LandError::File(format!("{}: {what}", p.display()));
+        let bytes = std::fs::read(p)
+            .map_err(|e| LandError::File(format!("cannot read {}: {e}", p.display())))?;
+        let text = if bytes.starts_with(&[0x1f, 0x8b]) {
+            let mut s = String::new();
+            flate2::read::MultiGzDecoder::new(&bytes[..])
+                .read_to_string(&mut s)
+                .map_err(|e| err(format!("not gzip-compressed text: {e}")))?;
+            s
+        } else {
+            String::from_utf8(bytes).map_err(|e| err(format!("not UTF-8: {e}")))?
+        };
+        Land::from_geojson(&text, &p.display().to_string())
     }
 
     /// Land from GeoJSON text: a FeatureCollection, Feature, Polygon or MultiPolygon.

@@ -5,7 +5,9 @@
 //! - [`land`]: the embedded Natural Earth clip of the default region and a fast land mask;
 //! - [`track`]: vessel static data, ship classes and resampled track points;
 //! - [`io`]: atomic file output (temporary file, then rename);
-//! - [`canvas`]: an RGB raster with lines and dots, saved as PNG.
+//! - [`checkpoint`]: checkpoint folders that a killed process never leaves half-written;
+//! - [`canvas`]: an RGB raster with lines and dots, saved as PNG;
+//! - [`stats`]: the mean ± sd the tables report.
 //!
 //! ```
 //! use seaway_core::geo::LatLon;
@@ -15,9 +17,11 @@
 //! ```
 
 pub mod canvas;
+pub mod checkpoint;
 pub mod geo;
 pub mod io;
 pub mod land;
+pub mod stats;
 pub mod time;
 pub mod track;
 

@@ -43,7 +43,7 @@ pub struct FlatForest {
 
 impl FlatForest {
     /// The flat form of `model`'s trees up to `Iterations::Best`, or `None` for a model this
-    /// layout does not cover (not squared-error regression, deeper than [`MAX_DEPTH`], more than
+    /// layout does not cover (not squared-error regression, deeper than `MAX_DEPTH`, more than
     /// 255 features or 255 thresholds on one feature, categorical or linear leaves, vector
     /// leaves, model shrinkage, gblinear).
     pub fn new(model: &BoostedModel) -> Option<FlatForest> {

@@ -5,8 +5,10 @@
 //! [`records`] reads and writes them (and users' own) as CSV; [`features`] is the one encoder of
 //! the paper's 86 features (and the physics-consistent variant) that every model and the
 //! environment share; [`models`] fits and predicts the main GBDT and the comparison set;
-//! [`eval`] splits by vessel and time and computes MAE, RMSE and R².
+//! [`eval`] splits by vessel and time and computes MAE, RMSE and R²; [`compare`] makes the
+//! paper's Table 1: every model on every split.
 
+pub mod compare;
 pub mod eval;
 pub mod features;
 pub mod flat_forest;

@@ -3,11 +3,11 @@
 //! (arrival, collision, grounding) or truncated (left the region, ran out of time), kept apart
 //! because bootstrapping differs. Observations live in buffers reused from step to step.
 
-use crate::currents::{CurrentField, MonthlyGrid, NoCurrent};
+use crate::currents::{Current, CurrentField, MonthlyGrid, NoCurrent};
 use crate::motion::{advance, OwnShipState};
 use crate::reward::{step_reward, RewardCase};
 use crate::safety::{cpa, encounter, local_nm, risk, safe_distance_nm, Encounter, ShipKinematics};
-use crate::scenario::{CurrentSource, Scenario, TrafficSource};
+use crate::scenario::{CurrentSource, DestinationSlots, PositionFrame, Scenario, TrafficSource};
 use crate::traffic::TrafficFrames;
 use seaway_core::geo::{normalize_deg, LatLon, MS_PER_KN};
 use seaway_core::land::{Land, LandMask};
@@ -97,8 +97,8 @@ impl World {
             ((scenario.time.window_h * (1.0 + scenario.episode.overtime_fraction) * 60.0)
                 / scenario.time.step_min)
                 .ceil() as usize;
-        let route = if scenario.observation.destination == "waypoint" {
-            crate::policy::plan_route(&scenario, &mask, 0.05, 1)
+        let route = if scenario.observation.destination == DestinationSlots::Waypoint {
+            crate::route::plan_route(&scenario, &mask, 0.05, 1)
                 .unwrap_or_else(|| vec![scenario.from(), scenario.to()])
         } else {
             vec![scenario.from(), scenario.to()]
@@ -534,7 +534,70 @@ impl NavEnv {
 
         laps.lap(&mut prof.motion_ns);
 
-        // Fuel.
+        let (fcr, fuel_term) = self.charge_fuel(&w, dist, stw, cur);
+        laps.lap(&mut prof.fuel_ns);
+        let (safety, collision) = self.assess_traffic(&w);
+        laps.lap(&mut prof.safety_ns);
+
+        // Reward and episode end.
+        let late = self.time_ms > s.deadline_ms();
+        let grounded = w.mask.leg_touches_land(prev, self.state.pos, 0.25);
+        laps.lap(&mut prof.land_ns);
+        let d_arrive = if s.episode.arrival_on_leg {
+            leg_closest_nm(prev, self.state.pos, dest)
+        } else {
+            d_cur
+        };
+        let (reward, case) = step_reward(
+            &s.reward,
+            d_pre,
+            d_cur,
+            d_arrive,
+            fuel_term,
+            safety,
+            late,
+            self.omega_nm,
+        );
+        let (outcome, reward, case) =
+            self.outcome_of(&w, reward, case, grounded || collision, grounded);
+        let terminated = matches!(
+            outcome,
+            Outcome::Arrival | Outcome::Collision | Outcome::Grounding
+        );
+        let truncated = matches!(outcome, Outcome::LeftRegion | Outcome::TimeLimit);
+        self.metrics.ar += reward;
+        if let (Some((g, gk)), Some(d)) = (&mut self.discount, &mut self.metrics.discounted_ar) {
+            *d += *gk * reward;
+            *gk *= *g;
+        }
+        self.metrics.co2_t = self.metrics.afc * seaway_fuel::ship::CO2_PER_T_HFO;
+        if terminated || truncated {
+            self.metrics.outcome = outcome;
+            self.done = true;
+        }
+        laps.lap(&mut prof.reward_ns);
+        self.observe();
+        laps.lap(&mut prof.observation_ns);
+        if self.profile.is_some() {
+            prof.steps += 1;
+            self.profile = Some(prof);
+        }
+        Step {
+            reward,
+            terminated,
+            truncated,
+            outcome,
+            case,
+            fcr_mt_per_h: fcr,
+            safety,
+        }
+    }
+
+    /// The fuel of the step just sailed (`dist` nm at `stw` kn through water in current `cur`):
+    /// the rate the fuel model predicts (t/h) and the reward's fuel term; AFC grows by it.
+    fn charge_fuel(&mut self, w: &World, dist: f64, stw: f64, cur: Current) -> (f64, f64) {
+        let s = &w.scenario;
+        let dt_s = s.time.step_min * 60.0;
         let h = self.state.heading_deg.to_radians();
         let along = (cur.u_ms * h.sin() + cur.v_ms * h.cos()) / MS_PER_KN;
         // The model learned `distance_nm` over its records' interval (an hour for seaway's
@@ -555,9 +618,14 @@ impl NavEnv {
         let fcr = w.fuel.predict_one(&fin).max(0.0);
         let fuel_term = s.reward.fuel_alpha * fcr / s.own_ship.gt;
         self.metrics.afc += fcr * dt_s / 3600.0;
-        laps.lap(&mut prof.fuel_ns);
+        (fcr, fuel_term)
+    }
 
-        // Safety: targets within the observation window.
+    /// The traffic within the observation window after the step: the paper's safety term (the
+    /// mean risk over those vessels) and whether one is hit; updates the closest approach,
+    /// ASS and the close-quarters count (each situation counted once, when it begins).
+    fn assess_traffic(&mut self, w: &World) -> (f64, bool) {
+        let s = &w.scenario;
         let own = self.own_kin();
         let half = s.observation.window_nm / 2.0;
         let mut near = std::mem::take(&mut self.near);
@@ -607,30 +675,25 @@ impl NavEnv {
         self.now_in = std::mem::replace(&mut self.in_situation, now_in);
         let safety = if n > 0 { sum / n as f64 } else { 0.0 };
         self.metrics.ass += safety;
-        laps.lap(&mut prof.safety_ns);
+        (safety, collision)
+    }
 
-        // Reward and episode end.
-        let late = self.time_ms > s.deadline_ms();
-        let grounded = w.mask.leg_touches_land(prev, self.state.pos, 0.25);
-        laps.lap(&mut prof.land_ns);
-        let d_arrive = if s.episode.arrival_on_leg {
-            leg_closest_nm(prev, self.state.pos, dest)
-        } else {
-            d_cur
-        };
-        let (mut reward, case) = step_reward(
-            &s.reward,
-            d_pre,
-            d_cur,
-            d_arrive,
-            fuel_term,
-            safety,
-            late,
-            self.omega_nm,
-        );
+    /// How the step ends the episode, if it does: a casualty (grounding or collision) overrides
+    /// the reward, an arrival records its time against the deadline, leaving the region or the
+    /// step limit truncates.
+    fn outcome_of(
+        &mut self,
+        w: &World,
+        reward: f64,
+        case: RewardCase,
+        casualty: bool,
+        grounded: bool,
+    ) -> (Outcome, f64, Option<RewardCase>) {
+        let s = &w.scenario;
+        let mut reward = reward;
         let mut outcome = Outcome::Running;
         let mut case = Some(case);
-        if grounded || collision {
+        if casualty {
             reward = s.reward.casualty_penalty;
             outcome = if grounded {
                 Outcome::Grounding
@@ -648,37 +711,7 @@ impl NavEnv {
         } else if self.k >= w.max_steps {
             outcome = Outcome::TimeLimit;
         }
-        let terminated = matches!(
-            outcome,
-            Outcome::Arrival | Outcome::Collision | Outcome::Grounding
-        );
-        let truncated = matches!(outcome, Outcome::LeftRegion | Outcome::TimeLimit);
-        self.metrics.ar += reward;
-        if let (Some((g, gk)), Some(d)) = (&mut self.discount, &mut self.metrics.discounted_ar) {
-            *d += *gk * reward;
-            *gk *= *g;
-        }
-        self.metrics.co2_t = self.metrics.afc * seaway_fuel::ship::CO2_PER_T_HFO;
-        if terminated || truncated {
-            self.metrics.outcome = outcome;
-            self.done = true;
-        }
-        laps.lap(&mut prof.reward_ns);
-        self.observe();
-        laps.lap(&mut prof.observation_ns);
-        if self.profile.is_some() {
-            prof.steps += 1;
-            self.profile = Some(prof);
-        }
-        Step {
-            reward,
-            terminated,
-            truncated,
-            outcome,
-            case,
-            fcr_mt_per_h: fcr,
-            safety,
-        }
+        (outcome, reward, case)
     }
 
     /// The route's waypoint the ship is heading for: a waypoint counts as passed within 3 nm
@@ -725,7 +758,7 @@ impl NavEnv {
         let cur = w.currents.current(self.state.pos, self.time_ms);
         let cdir = cur.dir_to_deg().to_radians();
         let h = self.state.heading_deg.to_radians();
-        let (d_lat, d_lon) = if s.observation.destination != "absolute" {
+        let (d_lat, d_lon) = if s.observation.destination != DestinationSlots::Absolute {
             let (east, north) = crate::safety::local_nm(self.state.pos, dest);
             let d = east.hypot(north);
             let scale = if d > 0.0 {
@@ -786,7 +819,7 @@ pub fn leg_closest_nm(a: LatLon, b: LatLon, p: LatLon) -> f64 {
 /// `x = (lat − lat0) / span`, the same span on both axes in the route frame.
 fn position_frame(s: &Scenario) -> (f64, f64, f64, f64) {
     let r = &s.region;
-    if s.observation.position_frame == "region" {
+    if s.observation.position_frame == PositionFrame::Region {
         return (
             r.lat_min,
             r.lon_min,

@@ -145,7 +145,9 @@ impl Env for NavEnv {
     fn observation_space(&self) -> ObservationSpace {
         let p = self.world.scenario.observation.pixels;
         let (la, lo) = crate::env::position_bounds(&self.world.scenario);
-        let (dl, dh) = if self.world.scenario.observation.destination != "absolute" {
+        let (dl, dh) = if self.world.scenario.observation.destination
+            != crate::scenario::DestinationSlots::Absolute
+        {
             ([-1.0, -1.0], [1.0, 1.0])
         } else {
             ([la[0], lo[0]], [la[1], lo[1]])

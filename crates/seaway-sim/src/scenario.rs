@@ -220,7 +220,7 @@ pub struct Observation {
     /// How the state's four positions are normalised: `route` (the default) over a square box
     /// around the route (its larger extent plus 1° on each side), so that a nautical mile is
     /// several times larger in the state than over the whole region; `region` over the region.
-    pub position_frame: String,
+    pub position_frame: PositionFrame,
     /// What the state's destination slots carry (beyond the paper unless `absolute`): `waypoint`
     /// (the default, see below); `relative` the direction to
     /// the destination, north and east components of a vector of length
@@ -228,7 +228,7 @@ pub struct Observation {
     /// state pairs and the last miles are resolved; `waypoint` the same towards the next turning
     /// point of a land-avoiding route planned once per scenario (the destination on the last
     /// leg); `absolute` the destination's position in `position_frame`, as in the paper.
-    pub destination: String,
+    pub destination: DestinationSlots,
     /// Distance scale of the relative destination vector, nm.
     pub destination_scale_nm: f64,
     /// Beyond the paper: a tenth state value, the time left to the deadline as a fraction of
@@ -236,6 +236,28 @@ pub struct Observation {
     /// paper's reward charges lateness, but its nine values do not say what time it is, so a
     /// policy cannot tell whether it is late; with this it can sail to arrive on time.
     pub time_to_deadline: bool,
+}
+
+/// How the state's positions are normalised (`observation.position_frame`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PositionFrame {
+    /// A square box around the route.
+    Route,
+    /// The region.
+    Region,
+}
+
+/// What the state's destination slots carry (`observation.destination`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DestinationSlots {
+    /// The direction to the next turning point of the land-avoiding route.
+    Waypoint,
+    /// The direction to the destination.
+    Relative,
+    /// The destination's position, as in the paper.
+    Absolute,
 }
 
 impl Observation {
@@ -252,8 +274,8 @@ impl Default for Observation {
             pixels: 64,
             heading_up: false,
             land_in_occupancy: true,
-            position_frame: "route".into(),
-            destination: "waypoint".into(),
+            position_frame: PositionFrame::Route,
+            destination: DestinationSlots::Waypoint,
             destination_scale_nm: 20.0,
             time_to_deadline: false,
         }
@@ -395,13 +417,7 @@ impl Scenario {
 
     /// Checks every field a run depends on; the error names the field and says why.
     pub fn validate(&self, source_name: &str) -> Result<(), ScenarioError> {
-        let bad = |field: &str, msg: String| {
-            Err(ScenarioError::Field {
-                source_name: source_name.into(),
-                field: field.into(),
-                msg,
-            })
-        };
+        let bad = |field: &str, msg: String| field_error(source_name, field, msg);
         let r = &self.region;
         if !(r.lat_min < r.lat_max && r.lon_min < r.lon_max) {
             return bad(
@@ -412,6 +428,18 @@ impl Scenario {
                 ),
             );
         }
+        self.validate_time(source_name)?;
+        self.validate_route(source_name)?;
+        self.validate_own_ship(source_name)?;
+        self.validate_observation(source_name)?;
+        self.validate_sources(source_name)?;
+        self.validate_thresholds(source_name)?;
+        Ok(())
+    }
+
+    /// Checks the time window, the episode's length and the step.
+    fn validate_time(&self, source_name: &str) -> Result<(), ScenarioError> {
+        let bad = |field: &str, msg: String| field_error(source_name, field, msg);
         if parse_utc_ms(&self.time.start).is_none() {
             return bad(
                 "time.start",
@@ -435,7 +463,7 @@ impl Scenario {
             );
         }
         // An episode may last as long as the embedded traffic can cover.
-        use seaway_ais::synth::{MAX_HOURS, MAX_VESSELS};
+        use seaway_ais::synth::MAX_HOURS;
         let episode_h = self.time.window_h * (1.0 + ot);
         if episode_h > MAX_HOURS {
             return bad(
@@ -451,7 +479,13 @@ impl Scenario {
                 format!("must be in (0, 60] minutes, got {}", self.time.step_min),
             );
         }
-        let bbox = r.bbox();
+        Ok(())
+    }
+
+    /// Checks the route: both ends in the region and at sea.
+    fn validate_route(&self, source_name: &str) -> Result<(), ScenarioError> {
+        let bad = |field: &str, msg: String| field_error(source_name, field, msg);
+        let bbox = self.region.bbox();
         let land = Land::embedded();
         for (field, p) in [("route.from", self.from()), ("route.to", self.to())] {
             if !bbox.contains(p) {
@@ -464,6 +498,12 @@ impl Scenario {
                 return bad(field, format!("({}, {}) is on land", p.lat_deg, p.lon_deg));
             }
         }
+        Ok(())
+    }
+
+    /// Checks the own ship: positive sizes, a speed range, a turn limit, a discount.
+    fn validate_own_ship(&self, source_name: &str) -> Result<(), ScenarioError> {
+        let bad = |field: &str, msg: String| field_error(source_name, field, msg);
         let o = &self.own_ship;
         for (field, v) in [
             ("own_ship.loa_m", o.loa_m),
@@ -503,22 +543,12 @@ impl Scenario {
                 format!("must be in (0, 180], got {}", o.max_turn_deg),
             );
         }
-        if self.observation.position_frame != "route" && self.observation.position_frame != "region"
-        {
-            return bad(
-                "observation.position_frame",
-                format!("`{}`: route or region", self.observation.position_frame),
-            );
-        }
-        if !["waypoint", "relative", "absolute"].contains(&self.observation.destination.as_str()) {
-            return bad(
-                "observation.destination",
-                format!(
-                    "`{}`: waypoint, relative or absolute",
-                    self.observation.destination
-                ),
-            );
-        }
+        Ok(())
+    }
+
+    /// Checks the observation's scales.
+    fn validate_observation(&self, source_name: &str) -> Result<(), ScenarioError> {
+        let bad = |field: &str, msg: String| field_error(source_name, field, msg);
         if !(self.observation.destination_scale_nm > 0.0) {
             return bad(
                 "observation.destination_scale_nm",
@@ -528,13 +558,20 @@ impl Scenario {
                 ),
             );
         }
+        Ok(())
+    }
+
+    /// Checks the traffic and currents and where their files are.
+    fn validate_sources(&self, source_name: &str) -> Result<(), ScenarioError> {
+        let bad = |field: &str, msg: String| field_error(source_name, field, msg);
         if self.traffic.source == TrafficSource::Embedded
-            && !(1..=MAX_VESSELS).contains(&self.traffic.vessels)
+            && !(1..=seaway_ais::synth::MAX_VESSELS).contains(&self.traffic.vessels)
         {
             return bad(
                 "traffic.vessels",
                 format!(
-                    "the embedded traffic needs 1 to {MAX_VESSELS} vessels, got {}",
+                    "the embedded traffic needs 1 to {} vessels, got {}",
+                    seaway_ais::synth::MAX_VESSELS,
                     self.traffic.vessels
                 ),
             );
@@ -561,6 +598,12 @@ impl Scenario {
                 "source = \"csv\" needs a path to a CSV climatology".into(),
             );
         }
+        Ok(())
+    }
+
+    /// Checks the curriculum's, the safety term's and the image's sizes.
+    fn validate_thresholds(&self, source_name: &str) -> Result<(), ScenarioError> {
+        let bad = |field: &str, msg: String| field_error(source_name, field, msg);
         let c = &self.curriculum;
         if !(c.omega0_nm > 0.0 && c.omega_final_nm > 0.0) {
             return bad("curriculum", "thresholds must be positive".into());
@@ -576,6 +619,15 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// The error of a scenario field that fails its check, naming the file and the field.
+fn field_error(source_name: &str, field: &str, msg: String) -> Result<(), ScenarioError> {
+    Err(ScenarioError::Field {
+        source_name: source_name.into(),
+        field: field.into(),
+        msg,
+    })
 }
 
 #[cfg(test)]

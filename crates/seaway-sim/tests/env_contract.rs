@@ -9,9 +9,9 @@ use seaway_core::track::{Track, TrackPoint, VesselStatic};
 use seaway_sim::env::{render_image, Action, NavEnv, World};
 use seaway_sim::gym::{check_env, AutoReset, Env, EpisodeStats, ResetOptions};
 use seaway_sim::motion::OwnShipState;
-use seaway_sim::scenario::Scenario;
+use seaway_sim::scenario::{DestinationSlots, Scenario};
 use seaway_sim::traffic::TrafficFrames;
-use seaway_sim::vec_env::VecEnv;
+use seaway_sim::vec_env::Envs;
 
 fn world(case: &str, vessels: usize) -> std::sync::Arc<World> {
     let mut s = Scenario::named(case).unwrap();
@@ -85,17 +85,15 @@ fn same_scenario_seed_and_actions_are_bit_identical() {
             .build()
             .unwrap();
         pool.install(|| {
-            let mut v = VecEnv::new(world("case1", 150), 6, 0).unwrap();
+            let w = world("case1", 150);
+            let mut v: Envs<NavEnv> = Envs::new(6, || NavEnv::new(w.clone()), 0, 0, 0).unwrap();
             let mut out = Vec::new();
             for k in 0..160 {
-                let acts: Vec<Action> = (0..6)
-                    .map(|i| Action {
-                        dpsi_deg: ((k + i) % 7) as f64 * 3.0 - 9.0,
-                        stw_kn: 9.0 + i as f64,
-                    })
+                let acts: Vec<f32> = (0..6)
+                    .flat_map(|i| [((k + i) % 7) as f32 * 3.0 - 9.0, 9.0 + i as f32])
                     .collect();
                 v.step(&acts).unwrap();
-                out.extend(v.rewards.iter().map(|r| r.to_bits()));
+                out.extend(v.rewards.iter().map(|r| r.to_bits() as u64));
                 out.extend(v.images.iter().step_by(97).map(|x| x.to_bits() as u64));
                 out.extend(v.states.iter().map(|x| x.to_bits() as u64));
             }
@@ -218,7 +216,7 @@ fn destination_slots_point_at_the_destination_or_hold_its_position() {
         let mut s = Scenario::named(case).unwrap();
         s.traffic.vessels = 20;
         s.traffic.seed_pool = 1;
-        s.observation.destination = "relative".into();
+        s.observation.destination = DestinationSlots::Relative;
         World::new(s).unwrap()
     };
     let w = relative("case1");
@@ -239,7 +237,7 @@ fn destination_slots_point_at_the_destination_or_hold_its_position() {
     assert!(s3[3] < -0.9 && s3[2] < 0.0, "{s3:?}");
     // Absolute (the paper's): the destination in the same frame as the own position.
     let mut sc = w.scenario.clone();
-    sc.observation.destination = "absolute".into();
+    sc.observation.destination = DestinationSlots::Absolute;
     let wa = World::new(sc).unwrap();
     let mut ea = NavEnv::new(wa.clone()).unwrap();
     ea.reset(0, 0).unwrap();
@@ -321,7 +319,7 @@ fn steering_along_the_waypoint_slots_rounds_sri_lanka_in_case2() {
     let mut s = Scenario::named("case2").unwrap();
     s.traffic.vessels = 20;
     s.traffic.seed_pool = 1;
-    s.observation.destination = "waypoint".into();
+    s.observation.destination = DestinationSlots::Waypoint;
     let w = World::new(s).unwrap();
     assert!(
         w.route.len() > 2,
@@ -343,7 +341,7 @@ fn steering_along_the_waypoint_slots_rounds_sri_lanka_in_case2() {
     );
     // In `relative` mode the same steering runs aground.
     let mut s = w.scenario.clone();
-    s.observation.destination = "relative".into();
+    s.observation.destination = DestinationSlots::Relative;
     let mut env = NavEnv::new(World::new(s).unwrap()).unwrap();
     env.reset(0, 500).unwrap();
     assert!((env.to_go_nm() - straight_nm).abs() < 1e-9);

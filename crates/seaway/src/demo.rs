@@ -1,9 +1,9 @@
 //! `seaway demo`: the experiment pipeline (`seaway experiment`) on the embedded defaults with
 //! the small budget of `experiments/demo.toml`, ending with the path of the report.
 
-use crate::experiment::{run_plan, ExperimentConfig, DEMO_TOML};
 use anyhow::Result;
 use clap::Args;
+use seaway_experiment::{resolve_jobs, run_plan, ExperimentConfig, DEMO_TOML};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -29,7 +29,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         cfg.agents.cases.join(", "),
         cfg.agents.episodes
     );
-    let report = run_plan(&cfg, &a.out, crate::experiment::resolve_jobs(a.jobs))?;
+    let report = run_plan(&cfg, &a.out, resolve_jobs(a.jobs))?;
     let frame = a.out.join("frame.png");
     crate::env_cmd::render_png("case1", a.seed, 60, &frame)?;
     println!(

@@ -5,10 +5,10 @@ use clap::{Args, Subcommand};
 use seaway_core::geo::LatLon;
 use seaway_core::time::{format_utc, parse_utc_ms};
 use seaway_sim::currents::{CurrentField, MonthlyGrid};
-use seaway_sim::env::{Action, EpisodeMetrics, NavEnv, World};
-use seaway_sim::policy::{run_episode, Planner, Policy, Straight};
+use seaway_sim::env::{EpisodeMetrics, NavEnv, World};
+use seaway_sim::policy::{run_episode, Planner, Policy, Reference};
 use seaway_sim::scenario::{CurrentSource, Scenario};
-use seaway_sim::vec_env::VecEnv;
+use seaway_sim::vec_env::Envs;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -238,14 +238,13 @@ fn currents(a: CurrentsArgs) -> Result<()> {
     Ok(())
 }
 
-pub fn policy_named(name: &str) -> Result<Box<dyn Policy>> {
-    Ok(match name {
-        "straight" => Box::new(Straight),
-        "planner" => Box::new(Planner::default()),
-        p => {
-            bail!("--policy: `{p}` is not straight or planner (trained runs come with the agents)")
-        }
-    })
+fn policy_named(name: &str) -> Result<Box<dyn Policy>> {
+    match Reference::parse(name) {
+        Some(r) => Ok(r.policy()),
+        None => bail!(
+            "--policy: `{name}` is not straight or planner (trained runs come with the agents)"
+        ),
+    }
 }
 
 /// The environment after `policy` has sailed `steps` steps of an episode (fewer if the episode
@@ -324,25 +323,21 @@ fn bench(a: BenchArgs) -> Result<()> {
     }
     let world = load_world(&a.scenario, a.fuel_model.as_deref())?;
     let t = Instant::now();
-    let mut v = VecEnv::new(world.clone(), a.envs, 0)?;
+    world.prewarm(0..a.envs as u64)?;
+    let mut v: Envs<NavEnv> = Envs::new(a.envs, || NavEnv::new(world.clone()), 0, 0, 0)?;
     let setup_s = t.elapsed().as_secs_f64();
     // Every copy steers straight for the destination with a little weave, so episodes run
     // their course (arrivals and groundings reset copies as training would).
     let dest = world.scenario.to();
-    let mut actions = vec![
-        Action {
-            dpsi_deg: 0.0,
-            stw_kn: 12.0
-        };
-        a.envs
-    ];
-    let mut run = |v: &mut VecEnv, steps: usize| -> Result<usize> {
+    let mut actions = vec![0f32; 2 * a.envs];
+    let mut run = |v: &mut Envs<NavEnv>, steps: usize| -> Result<usize> {
         let mut finished = 0usize;
         for k in 0..steps {
-            for (act, e) in actions.iter_mut().zip(&v.envs) {
+            for (act, e) in actions.chunks_mut(2).zip(v.copies()) {
                 let want = e.state.pos.bearing_deg(dest);
-                act.dpsi_deg = seaway_core::geo::angle_diff_deg(e.state.heading_deg, want)
+                let dpsi = seaway_core::geo::angle_diff_deg(e.state.heading_deg, want)
                     + if k % 7 == 0 { 10.0 } else { 0.0 };
+                act.copy_from_slice(&[dpsi as f32, 12.0]);
             }
             v.step(&actions)?;
             finished += v.finished.len();
@@ -356,12 +351,12 @@ fn bench(a: BenchArgs) -> Result<()> {
 
     // The same run again with each part of the step timed (the timers cost a little, so the
     // figure above is taken without them).
-    for e in &mut v.envs {
+    for e in v.copies_mut() {
         e.set_profiling(true);
     }
     run(&mut v, a.steps)?;
     let mut p = seaway_sim::env::StepProfile::default();
-    for e in &v.envs {
+    for e in v.copies() {
         let q = e.profile().unwrap_or_default();
         p.steps += q.steps;
         p.motion_ns += q.motion_ns;
@@ -400,7 +395,7 @@ fn bench(a: BenchArgs) -> Result<()> {
     }
     let floor_steps_per_s = (reps * a.envs) as f64 / t.elapsed().as_secs_f64();
 
-    let per_copy = v.envs.iter().map(|e| e.own_bytes()).sum::<usize>() / a.envs;
+    let per_copy = v.copies().iter().map(|e| e.own_bytes()).sum::<usize>() / a.envs;
     let shared = world.shared_bytes();
     let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
     let r = serde_json::json!({
@@ -470,7 +465,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     let run = a
         .run
         .as_ref()
-        .map(|d| seaway_learn::train::load_run(d).map(|r| (d, r)))
+        .map(|d| seaway_agents::train::load_run(d).map(|r| (d, r)))
         .transpose()?;
     if let Some((dir, r)) = &run {
         if r.config.env_version != seaway_sim::ENV_VERSION {
@@ -485,7 +480,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     // A run that trained with a fuel model is judged with it unless --fuel-model says otherwise.
     let scn = Scenario::load(&a.scenario)?.held_out_traffic();
     let world = match (&run, &a.fuel_model) {
-        (Some((dir, r)), None) => match seaway_learn::train::run_fuel_model(&r.config, dir)? {
+        (Some((dir, r)), None) => match seaway_agents::train::run_fuel_model(&r.config, dir)? {
             Some(m) => World::with_fuel(scn, Box::new(m))?,
             None => World::new(scn)?,
         },
@@ -498,7 +493,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     let seeds: Vec<u64> = (a.first_seed..a.first_seed.saturating_add(a.seeds)).collect();
     let (eps, label): (Vec<EpisodeMetrics>, String) = match (run, &a.policy) {
         (Some((dir, r)), _) => (
-            seaway_learn::train::evaluate(&r.agent, world.clone(), &seeds, episode, a.gamma)?,
+            seaway_agents::train::evaluate(&r.agent, world.clone(), &seeds, episode, a.gamma)?,
             format!("{} ({})", dir.display(), r.config.algo),
         ),
         (None, Some(p)) => {

@@ -3,9 +3,10 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use seaway_core::time::parse_utc_ms;
-use seaway_fuel::eval::{metrics, split, Metrics, Split, SplitKind};
+use seaway_fuel::compare::{matrix, targets, CompareSettings, Comparison};
+use seaway_fuel::eval::{metrics, Metrics, SplitKind};
 use seaway_fuel::features::{FeatureEncoder, FeatureMode, FuelInput};
-use seaway_fuel::models::{tuning_grid, FuelModel, ModelKind, ModelParams, TrainedModel};
+use seaway_fuel::models::{FuelModel, ModelKind, ModelParams, TrainedModel};
 use seaway_fuel::records::{read_records, record_interval_h, write_records, Mode, Record};
 use seaway_fuel::synth::{generate_fleet, FleetConfig};
 use serde::Serialize;
@@ -327,15 +328,6 @@ fn sidecar(p: &Path, suffix: &str) -> PathBuf {
     p.with_file_name(format!("{stem}.{suffix}"))
 }
 
-pub(crate) fn targets(recs: &[Record], idx: &[usize]) -> Vec<f64> {
-    idx.iter().map(|&i| recs[i].fcr_mt_per_h).collect()
-}
-
-pub(crate) fn matrix(enc: &FeatureEncoder, recs: &[Record], idx: &[usize]) -> Vec<f32> {
-    let rows: Vec<Record> = idx.iter().map(|&i| recs[i].clone()).collect();
-    enc.encode_records(&rows)
-}
-
 /// The model kind named `s`; `flag` names the option it came from in the error.
 fn kind(flag: &str, s: &str) -> Result<ModelKind> {
     ModelKind::parse(s.trim())
@@ -487,56 +479,7 @@ fn predict(a: PredictArgs) -> Result<()> {
     Ok(())
 }
 
-/// One model's scores on one split of `fuel compare`.
-#[derive(Clone)]
-struct RepeatScore {
-    mae: f64,
-    rmse: f64,
-    r2: f64,
-    fit_s: f64,
-    predict_s: f64,
-    setting: String,
-}
-
-#[derive(Serialize)]
-struct CompareRow {
-    name: String,
-    /// Means over the repeats (one repeat: the values).
-    mae: f64,
-    rmse: f64,
-    r2: f64,
-    fit_s: f64,
-    predict_s: f64,
-    /// Standard deviations over the repeats (0 for one).
-    mae_std: f64,
-    rmse_std: f64,
-    r2_std: f64,
-    /// The setting chosen on the validation split, per repeat (`given` with --no-tune).
-    setting: String,
-}
-
-pub(crate) fn mean_std(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = if v.len() > 1 {
-        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)
-    } else {
-        0.0
-    };
-    (m, var.sqrt())
-}
-
 fn compare(a: CompareArgs) -> Result<()> {
-    let out = compare_value(&a)?;
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&out)?);
-    }
-    Ok(())
-}
-
-/// The comparison table as `fuel compare --json` prints it; with `a.json` false it also prints
-/// the Markdown table and per-model progress as it goes.
-pub fn compare_value(a: &CompareArgs) -> Result<serde_json::Value> {
     if a.repeats == 0 {
         bail!("--repeats must be at least 1");
     }
@@ -545,171 +488,64 @@ pub fn compare_value(a: &CompareArgs) -> Result<serde_json::Value> {
         .split(',')
         .map(|s| kind("--models", s))
         .collect::<Result<_>>()?;
+    let settings = CompareSettings {
+        models: kinds,
+        params: a.p.params(),
+        modes: a.p.modes()?,
+        tune: !a.no_tune,
+        repeats: a.repeats,
+        split: a.split,
+        export_split: a.export_split.clone(),
+    };
     let recs = read_records(&a.data)?;
-    let params = a.p.params();
-    let repeats = a.repeats;
-    let mut out = serde_json::Map::new();
-    let mut splits = Vec::new();
-    for r in 0..repeats {
-        let split: Split = split(&recs, a.split, a.p.seed + r as u64);
-        if split.train.is_empty() || split.valid.is_empty() || split.test.is_empty() {
-            bail!(
-                "{}: too few vessels or too short a span for the `{}` split (train {}, validation {}, test {} rows)",
-                a.data.display(),
-                a.split.name(),
-                split.train.len(),
-                split.valid.len(),
-                split.test.len()
+    let quiet = a.json;
+    let table = seaway_fuel::compare::compare(&recs, &a.data, &settings, &mut |s| {
+        if !quiet {
+            eprintln!(
+                "  repeat {} {:<5} {:?}: R² {:.4} with {} ({:.1} s)",
+                s.repeat + 1,
+                s.model.name(),
+                s.mode,
+                s.r2,
+                s.setting,
+                s.fit_s
             );
         }
-        splits.push(split);
+    })?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&table.to_json())?);
+    } else {
+        print_comparison(&table, a.split);
     }
-    for mode in a.p.modes()? {
-        let enc = FeatureEncoder::new(mode);
-        // Per kind: the scores of each repeat.
-        let mut runs: Vec<Vec<RepeatScore>> = vec![Vec::new(); kinds.len()];
-        for (r, split) in splits.iter().enumerate() {
-            let (x, y) = (
-                matrix(&enc, &recs, &split.train),
-                targets(&recs, &split.train),
-            );
-            let (vx, vy) = (
-                matrix(&enc, &recs, &split.valid),
-                targets(&recs, &split.valid),
-            );
-            let (tx, ty) = (
-                matrix(&enc, &recs, &split.test),
-                targets(&recs, &split.test),
-            );
-            if let (Some(dir), 0) = (&a.export_split, r) {
-                let sub = dir.join(match mode {
-                    FeatureMode::Paper => "paper",
-                    FeatureMode::Physics => "physics",
-                });
-                for (name, m, t) in [("train", &x, &y), ("valid", &vx, &vy), ("test", &tx, &ty)] {
-                    export_csv(&sub.join(format!("{name}.csv")), &enc, m, t)?;
-                }
-            }
-            for (ki, k) in kinds.iter().enumerate() {
-                let grid = if a.no_tune {
-                    vec![("given".to_string(), params.clone())]
-                } else {
-                    tuning_grid(*k, &params)
-                };
-                let mut best: Option<(f64, String, TrainedModel, f64)> = None;
-                for (setting, p) in grid {
-                    let t = Instant::now();
-                    let m = TrainedModel::fit(*k, enc, &p, &x, &y, Some((&vx, &vy)))?;
-                    let fit_s = t.elapsed().as_secs_f64();
-                    let v_rmse = if vy.is_empty() {
-                        0.0
-                    } else {
-                        metrics(&m.predict_matrix(&vx), &vy).rmse
-                    };
-                    if best.as_ref().is_none_or(|b| v_rmse < b.0) {
-                        best = Some((v_rmse, setting, m, fit_s));
-                    }
-                }
-                let (_, setting, m, fit_s) = best.expect("a grid has at least one setting");
-                let t = Instant::now();
-                let pred = m.predict_matrix(&tx);
-                let predict_s = t.elapsed().as_secs_f64();
-                let mt = metrics(&pred, &ty);
-                if !a.json {
-                    eprintln!(
-                        "  repeat {} {:<5} {:?}: R² {:.4} with {setting} ({:.1} s)",
-                        r + 1,
-                        k.name(),
-                        mode,
-                        mt.r2,
-                        fit_s
-                    );
-                }
-                runs[ki].push(RepeatScore {
-                    mae: mt.mae,
-                    rmse: mt.rmse,
-                    r2: mt.r2,
-                    fit_s,
-                    predict_s,
-                    setting,
-                });
-            }
-        }
-        let rows: Vec<CompareRow> = kinds
-            .iter()
-            .zip(&runs)
-            .map(|(k, v)| {
-                let col = |f: &dyn Fn(&RepeatScore) -> f64| {
-                    mean_std(&v.iter().map(f).collect::<Vec<_>>())
-                };
-                let (mae, mae_std) = col(&|r| r.mae);
-                let (rmse, rmse_std) = col(&|r| r.rmse);
-                let (r2, r2_std) = col(&|r| r.r2);
-                CompareRow {
-                    name: k.name().into(),
-                    mae,
-                    rmse,
-                    r2,
-                    fit_s: col(&|r| r.fit_s).0,
-                    predict_s: col(&|r| r.predict_s).0,
-                    mae_std,
-                    rmse_std,
-                    r2_std,
-                    setting: v
-                        .iter()
-                        .map(|r| r.setting.clone())
-                        .collect::<Vec<_>>()
-                        .join(" "),
-                }
-            })
-            .collect();
-        if !a.json {
-            let s0 = &splits[0];
-            println!(
-                "Fuel models, {:?} features ({}); test = {}: train {} rows, validation {}, test {}; {} repeat(s), mean ± sd",
-                mode, enc.dim(), a.split.describe(), s0.train.len(), s0.valid.len(), s0.test.len(), repeats
-            );
-            println!("| model | MAE (t/h) | RMSE (t/h) | R² | fit (s) | predict (s) | setting |");
-            println!("|---|---|---|---|---|---|---|");
-            for r in &rows {
-                println!(
-                    "| {} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.2} | {:.3} | {} |",
-                    r.name,
-                    r.mae,
-                    r.mae_std,
-                    r.rmse,
-                    r.rmse_std,
-                    r.r2,
-                    r.r2_std,
-                    r.fit_s,
-                    r.predict_s,
-                    r.setting
-                );
-            }
-        }
-        let key = match mode {
-            FeatureMode::Paper => "models",
-            FeatureMode::Physics => "models_physics",
-        };
-        out.insert(key.into(), serde_json::to_value(&rows)?);
-    }
-    let s0 = &splits[0];
-    out.insert("split".into(), serde_json::json!({"train": s0.train.len(), "valid": s0.valid.len(), "test": s0.test.len(), "by": a.split.name(), "repeats": repeats}));
-    out.insert("params".into(), serde_json::to_value(&params)?);
-    Ok(serde_json::Value::Object(out))
+    Ok(())
 }
 
-fn export_csv(path: &Path, enc: &FeatureEncoder, x: &[f32], y: &[f64]) -> Result<()> {
-    let mut s = enc.names().join(",");
-    s.push_str(",fcr_mt_per_h\n");
-    for (row, t) in x.chunks(enc.dim()).zip(y) {
-        for v in row {
-            s.push_str(&format!("{v},"));
+/// The comparison as Markdown tables, one per feature set.
+fn print_comparison(table: &Comparison, split: SplitKind) {
+    let s0 = &table.split;
+    for (mode, rows) in &table.tables {
+        println!(
+            "Fuel models, {:?} features ({}); test = {}: train {} rows, validation {}, test {}; {} repeat(s), mean ± sd",
+            mode, FeatureEncoder::new(*mode).dim(), split.describe(), s0.train, s0.valid, s0.test, s0.repeats
+        );
+        println!("| model | MAE (t/h) | RMSE (t/h) | R² | fit (s) | predict (s) | setting |");
+        println!("|---|---|---|---|---|---|---|");
+        for r in rows {
+            println!(
+                "| {} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.2} | {:.3} | {} |",
+                r.name,
+                r.mae,
+                r.mae_std,
+                r.rmse,
+                r.rmse_std,
+                r.r2,
+                r.r2_std,
+                r.fit_s,
+                r.predict_s,
+                r.setting
+            );
         }
-        s.push_str(&format!("{t}\n"));
     }
-    seaway_core::io::write_atomic(path, s.as_bytes())?;
-    Ok(())
 }
 
 fn bench(a: ModelDataArgs) -> Result<()> {

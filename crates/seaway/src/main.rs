@@ -4,13 +4,12 @@
 mod ais_cmd;
 mod demo;
 mod env_cmd;
-mod experiment;
+mod experiment_cmd;
 mod fuel_cmd;
-mod paper;
 mod traffic_cmd;
 mod train_cmd;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -43,9 +42,12 @@ enum Command {
     Bench(train_cmd::BenchCommand),
     /// The paper's experiments end to end from a plan (TOML): fuel models, diffusion model,
     /// every agent on every case with several seeds, reference policies, one report.
-    Experiment(experiment::ExperimentArgs),
-    /// The experiment pipeline on the embedded defaults with a small budget (about 10 minutes).
+    Experiment(experiment_cmd::ExperimentArgs),
+    /// The experiment pipeline on the embedded defaults with a small budget (about 4 minutes on 2 cores).
     Demo(demo::DemoArgs),
+    /// The command-line reference as Markdown (what docs/cli.md holds).
+    #[command(hide = true)]
+    MarkdownHelp,
 }
 
 /// Keep freed memory in the process for reuse instead of handing it back to the kernel.
@@ -89,8 +91,18 @@ fn main() -> ExitCode {
         Command::Eval(a) => env_cmd::eval(a),
         Command::Train(a) => train_cmd::run_train(a),
         Command::Bench(c) => train_cmd::run_bench(c),
-        Command::Experiment(a) => experiment::run(a),
+        Command::Experiment(a) => experiment_cmd::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::MarkdownHelp => {
+            let opts = clap_markdown::MarkdownOptions::new()
+                .title("seaway command-line reference".into())
+                .show_footer(false);
+            print!(
+                "{}",
+                clap_markdown::help_markdown_command_custom(&Cli::command(), &opts)
+            );
+            Ok(())
+        }
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,15 +2,13 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use seaway_ais::quality::{
-    assess, cut_windows, leave_one_vessel_out_nn_nm, nn_distance_nm, random_walk, replay,
-};
+use seaway_ais::quality::{mean_table, quality_tables};
 use seaway_ais::tracks::{read_tracks, write_tracks, TracksMeta};
-use seaway_core::land::Land;
 use seaway_core::track::Track;
-use seaway_learn::diffusion::DmConfig;
-use std::io::{IsTerminal, Read};
-use std::path::{Path, PathBuf};
+use seaway_traffic_model::diffusion::DmConfig;
+use seaway_traffic_model::sample::{generate, land_mask, Generated, Lanes, Sampling};
+use std::io::IsTerminal;
+use std::path::PathBuf;
 
 #[derive(Subcommand)]
 pub enum TrafficCommand {
@@ -165,7 +163,7 @@ fn train(a: TrainArgs) -> Result<()> {
     let dir = match (&a.resume, &a.out) {
         (Some(d), _) => {
             if let Some(n) = a.steps {
-                seaway_learn::traffic::extend(d, n)?;
+                seaway_traffic_model::model::extend(d, n)?;
             }
             d.clone()
         }
@@ -216,7 +214,7 @@ fn train(a: TrainArgs) -> Result<()> {
                 ema_decay: a.ema_decay,
                 ..DmConfig::default()
             };
-            seaway_learn::traffic::create(
+            seaway_traffic_model::model::create(
                 d,
                 tracks,
                 interval_ms,
@@ -230,10 +228,10 @@ fn train(a: TrainArgs) -> Result<()> {
         }
         _ => bail!("give --tracks and --out, or --resume DIR"),
     };
-    let cfg = seaway_learn::traffic::load_config(&dir)?;
+    let cfg = seaway_traffic_model::model::load_config(&dir)?;
     let tty = std::io::stderr().is_terminal() && !a.json;
     let total = cfg.train_steps;
-    let st = seaway_learn::traffic::train(&dir, &mut |s, loss, wall| {
+    let st = seaway_traffic_model::model::train(&dir, &mut |s, loss, wall| {
         if a.json {
             return;
         }
@@ -276,159 +274,6 @@ fn train(a: TrainArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// What [`generate`] made.
-pub struct Generated {
-    pub tracks: Vec<Track>,
-    pub cfg: seaway_learn::traffic::DmRunConfig,
-    pub start_ms: i64,
-    /// Time of the sampler alone, s.
-    pub sample_s: f64,
-    /// The lanes' margin the tracks were kept in (`None`: no lanes).
-    pub lane_margin_nm: Option<f64>,
-}
-
-/// The training tracks cut into windows of `len` points at an eighth of `len` apart: what
-/// generated tracks' nearest-neighbour distances are measured against.
-fn training_windows(train: &[Track], len: usize) -> Vec<Track> {
-    cut_windows(train, len, (len / 8).max(1))
-}
-
-/// Cell size of the lanes raster generated trajectories are kept in.
-const LANE_CELL_NM: f64 = 1.0;
-
-/// Whether and how far from the training traffic generated tracks may run
-/// (`traffic sample --lane-margin-nm`, the experiment's `traffic.lanes`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Lanes {
-    Off,
-    /// The training set's leave-one-vessel-out nearest-neighbour distance.
-    Auto,
-    Nm(f64),
-}
-
-impl Lanes {
-    pub fn parse(s: &str) -> std::result::Result<Lanes, String> {
-        match s {
-            "off" => Ok(Lanes::Off),
-            "auto" => Ok(Lanes::Auto),
-            _ => match s.parse::<f64>() {
-                Ok(v) if v.is_finite() && v >= 0.0 => Ok(Lanes::Nm(v)),
-                _ => Err(format!(
-                    "`{s}`: a distance in nm (0 or more), `auto` or `off`"
-                )),
-            },
-        }
-    }
-}
-
-/// How `traffic sample` (and the experiment's traffic stage) draws tracks.
-#[derive(Clone, Copy)]
-pub struct Sampling<'a> {
-    pub n: usize,
-    /// DDIM steps, or `None` for the ancestral DDPM sampler.
-    pub ddim: Option<usize>,
-    pub seed: u64,
-    /// First time (default: the training data's first time).
-    pub start: Option<i64>,
-    /// Land polygons (default: the embedded land).
-    pub land: Option<&'a Path>,
-    pub raw_weights: bool,
-    pub lanes: Lanes,
-}
-
-/// Tracks from the model folder `model` as `how` says, with static data drawn from the
-/// training tracks, off the land and (with lanes) near the training traffic.
-pub fn generate(model: &Path, how: &Sampling) -> Result<Generated> {
-    let Sampling {
-        n,
-        ddim,
-        seed,
-        start,
-        land,
-        raw_weights,
-        lanes,
-    } = *how;
-    let (cfg, mut dm, st) = seaway_learn::traffic::load(model)?;
-    dm.sample_raw_weights = raw_weights;
-    if st.steps == 0 {
-        bail!(
-            "{}: the model has no checkpoint yet (train it first)",
-            model.display()
-        );
-    }
-    let (train, _) = read_tracks(&model.join("train.parquet"))?;
-    let t0 = start.unwrap_or_else(|| {
-        train
-            .iter()
-            .filter_map(|t| t.points.first().map(|p| p.time_ms))
-            .min()
-            .unwrap_or(0)
-    });
-    let statics: Vec<_> = train.iter().map(|t| t.vessel.clone()).collect();
-    // The mask covers the training tracks with a margin of two degrees for the placements.
-    let mut bbox = seaway_core::geo::BBox::empty();
-    for p in train.iter().flat_map(|t| &t.points) {
-        bbox.extend(seaway_core::geo::LatLon::new(p.lat_deg, p.lon_deg));
-    }
-    let bbox = seaway_core::geo::BBox::new(
-        bbox.lat_min_deg - 2.0,
-        bbox.lat_max_deg + 2.0,
-        bbox.lon_min_deg - 2.0,
-        bbox.lon_max_deg + 2.0,
-    );
-    let mask = land_mask(land, bbox)?;
-    let lane_margin_nm = match lanes {
-        Lanes::Off => None,
-        Lanes::Nm(m) => Some(m),
-        Lanes::Auto => {
-            let len = cfg.model.len;
-            let train_w = training_windows(&train, len);
-            // At most 1,000 query windows (evenly spread): the cost is queries × windows.
-            let queries = cut_windows(&train, len, len);
-            let every = queries.len().div_ceil(1000).max(1);
-            let queries: Vec<Track> = queries.into_iter().step_by(every).collect();
-            let lovo = leave_one_vessel_out_nn_nm(&queries, &train_w);
-            Some(lovo.with_context(|| {
-                format!(
-                    "{}: --lane-margin-nm auto needs windows of {len} points from two vessels \
-                     or more (give a distance, or off)",
-                    model.display()
-                )
-            })?)
-        }
-    };
-    let lanes = match lane_margin_nm {
-        Some(m) => Some(
-            seaway_ais::support::LaneSupport::from_tracks(&train, LANE_CELL_NM, m).with_context(
-                || format!("{}: no training points for the lanes", model.display()),
-            )?,
-        ),
-        None => None,
-    };
-    let off_limits = |lat: f64, lon: f64| {
-        mask.as_ref()
-            .is_some_and(|m| m.is_land(seaway_core::geo::LatLon::new(lat, lon)))
-            || lanes.as_ref().is_some_and(|l| !l.contains(lat, lon))
-    };
-    let t = std::time::Instant::now();
-    let (x, places) = dm.generate(
-        n,
-        &cfg.centroids,
-        (mask.is_some() || lanes.is_some()).then_some(&off_limits as &dyn Fn(f64, f64) -> bool),
-        ddim,
-        seed,
-    );
-    let sample_s = t.elapsed().as_secs_f64();
-    let tracks = dm.to_tracks(&x, &places, t0, cfg.interval_ms, &statics, seed);
-    Ok(Generated {
-        tracks,
-        cfg,
-        start_ms: t0,
-        sample_s,
-        lane_margin_nm,
-    })
 }
 
 fn sample(a: SampleArgs) -> Result<()> {
@@ -499,35 +344,6 @@ fn sample(a: SampleArgs) -> Result<()> {
     Ok(())
 }
 
-/// The land over `bbox` from a GeoJSON file, or else the embedded land of the default region
-/// where `bbox` meets it (none elsewhere).
-fn land_mask(
-    file: Option<&Path>,
-    bbox: seaway_core::geo::BBox,
-) -> Result<Option<seaway_core::land::LandMask>> {
-    Ok(match file {
-        Some(p) => Some(load_land(p)?.mask(bbox, 0.01)),
-        None => {
-            let e = seaway_core::land::DEFAULT_REGION;
-            bbox.intersects(&e).then(|| Land::embedded().mask(e, 0.01))
-        }
-    })
-}
-
-fn load_land(p: &Path) -> Result<Land> {
-    let bytes = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
-    let text = if bytes.starts_with(&[0x1f, 0x8b]) {
-        let mut s = String::new();
-        flate2::read::MultiGzDecoder::new(&bytes[..])
-            .read_to_string(&mut s)
-            .with_context(|| format!("{}: not gzip-compressed text", p.display()))?;
-        s
-    } else {
-        String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8", p.display()))?
-    };
-    Ok(Land::from_geojson(&text, &p.display().to_string())?)
-}
-
 fn eval(a: EvalArgs) -> Result<()> {
     let (real, _) = read_tracks(&a.real)?;
     let gens = a
@@ -596,106 +412,4 @@ fn eval(a: EvalArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// One table from several: each source's measures as the mean over the tables, with their
-/// standard deviations under `sd` (only when there are several) and `samples`, the count.
-fn mean_table(
-    tables: &[serde_json::Map<String, serde_json::Value>],
-) -> serde_json::Map<String, serde_json::Value> {
-    use serde_json::Value;
-    let mut out = tables[0].clone();
-    if tables.len() < 2 {
-        return out;
-    }
-    for src in ["generated", "random_walk", "replay"] {
-        let Some(Value::Object(first)) = tables[0].get(src) else {
-            continue;
-        };
-        let mut mean = first.clone();
-        let mut sd = serde_json::Map::new();
-        for key in first.keys() {
-            if key == "tracks" {
-                continue;
-            }
-            let v: Vec<f64> = tables
-                .iter()
-                .filter_map(|t| t.get(src)?.get(key)?.as_f64())
-                .collect();
-            if v.len() == tables.len() {
-                let (m, s) = crate::fuel_cmd::mean_std(&v);
-                mean.insert(key.clone(), m.into());
-                sd.insert(key.clone(), s.into());
-            }
-        }
-        mean.insert("sd".into(), Value::Object(sd));
-        mean.insert("samples".into(), tables.len().into());
-        out.insert(src.into(), Value::Object(mean));
-    }
-    out.insert("samples".into(), tables.len().into());
-    out
-}
-
-/// The quality measures of each generated set (tracks, interval) against `real` (in windows of
-/// the generated length), and with training tracks the random-walk and replay baselines (seeds
-/// `seed`, `seed + 1`, … one per set) and the held-out and leave-one-vessel-out NN distances,
-/// which depend on the window length only and are measured once per length: the objects
-/// `traffic eval --json` prints (one per set, before [`mean_table`]).
-pub fn quality_tables(
-    real: &[Track],
-    gens: &[(&[Track], i64)],
-    train: Option<&[Track]>,
-    land: Option<&seaway_core::land::LandMask>,
-    seed: u64,
-) -> Result<Vec<serde_json::Map<String, serde_json::Value>>> {
-    use serde_json::Value;
-    // Per window length: the real windows, the training windows, and the two NN references.
-    let mut refs: std::collections::BTreeMap<usize, (Vec<Track>, Vec<Track>, Value, Value)> =
-        Default::default();
-    let mut tables = Vec::new();
-    for (i, &(gen, interval_ms)) in gens.iter().enumerate() {
-        let len = gen.iter().map(|t| t.points.len()).max().unwrap_or(2);
-        let (real_ref, train_w, heldout_nn, lovo_nn) = refs.entry(len).or_insert_with(|| {
-            // Judge real tracks in windows of the generated length, so step and turn
-            // statistics compare like with like.
-            let real_w = cut_windows(real, len, len);
-            let real_ref = if real_w.is_empty() {
-                real.to_vec()
-            } else {
-                real_w
-            };
-            let train_w = train.map(|t| training_windows(t, len)).unwrap_or_default();
-            let heldout = nn_distance_nm(&real_ref, &train_w).into();
-            // The same novelty measured inside the training set (each training vessel's
-            // windows against the other vessels'): a reference that does not hang on one split.
-            let lovo = train
-                .and_then(|t| leave_one_vessel_out_nn_nm(&cut_windows(t, len, len), &train_w))
-                .into();
-            (real_ref, train_w, heldout, lovo)
-        });
-        let seed = seed + i as u64;
-        let mut out = serde_json::Map::new();
-        out.insert(
-            "generated".into(),
-            serde_json::to_value(assess(real_ref, gen, train_w, land))?,
-        );
-        if let Some(tr) = train {
-            let rw = random_walk(tr, gen.len(), len, interval_ms, seed);
-            out.insert(
-                "random_walk".into(),
-                serde_json::to_value(assess(real_ref, &rw, train_w, land))?,
-            );
-            let rp = replay(train_w, gen.len(), seed);
-            out.insert(
-                "replay".into(),
-                serde_json::to_value(assess(real_ref, &rp, train_w, land))?,
-            );
-            out.insert("heldout_nn_dist_nm".into(), heldout_nn.clone());
-            out.insert("train_lovo_nn_dist_nm".into(), lovo_nn.clone());
-        }
-        out.insert("len".into(), len.into());
-        out.insert("real_windows".into(), real_ref.len().into());
-        tables.push(out);
-    }
-    Ok(tables)
 }

@@ -2,24 +2,30 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use seaway_learn::envs::{Envs, Finished};
-use seaway_learn::ppo::{update_rng, Ppo, PpoConfig};
-use seaway_learn::train::{default_nav_config, new_run_config, train, Progress, RunState};
+use seaway_agents::ppo::{update_rng, Ppo, PpoConfig};
+use seaway_agents::train::{
+    nav_config, new_run_config, train, AgentConfig, Algo, Overrides, Progress, RunState,
+};
 use seaway_sim::env::{NavEnv, World};
 use seaway_sim::gym::Env;
 use seaway_sim::scenario::Scenario;
+use seaway_sim::vec_env::{Envs, Finished};
 use std::collections::VecDeque;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
+
+fn parse_algo(s: &str) -> std::result::Result<Algo, String> {
+    Algo::parse(s).map_err(|e| e.to_string())
+}
 
 #[derive(Args)]
 pub struct TrainArgs {
     /// ppo (the paper's CRL with the curriculum on), a2c (CL-A2C), ddpg, or abddqn
     /// (CL-ABDDQN: action-branching dueling double DQN). For ddpg and abddqn, --n-steps is the
     /// number of vectorised steps between checkpoints.
-    #[arg(long, default_value = "ppo")]
-    pub algo: String,
+    #[arg(long, default_value = "ppo", value_parser = parse_algo)]
+    pub algo: Algo,
     /// Train with ω fixed at ω_f (the paper's "CRL w/o CL").
     #[arg(long)]
     pub no_curriculum: bool,
@@ -119,40 +125,6 @@ impl Progress for Bar {
     }
 }
 
-/// The command-line overrides shared by DDPG and the branching DQN (their settings differ, these
-/// five fields do not).
-fn off_policy_overrides(
-    a: &TrainArgs,
-    n_envs: &mut usize,
-    iteration_steps: &mut usize,
-    batch_size: &mut usize,
-    learning_rate: &mut f64,
-    gamma: &mut f64,
-) -> Result<()> {
-    if a.epochs.is_some() {
-        bail!("--epochs does not apply to --algo {}", a.algo);
-    }
-    if let Some(v) = a.envs {
-        *n_envs = v;
-    }
-    if let Some(v) = a.n_steps {
-        *iteration_steps = v;
-    }
-    if let Some(v) = a.batch_size {
-        *batch_size = v;
-    }
-    if let Some(v) = a.learning_rate {
-        *learning_rate = v;
-    }
-    if let Some(v) = a.gamma {
-        *gamma = v;
-    }
-    if *n_envs == 0 || *iteration_steps == 0 || *batch_size == 0 {
-        bail!("--envs, --n-steps and --batch-size must be at least 1");
-    }
-    Ok(())
-}
-
 /// `--gamma`, of `train` and `eval`: a discount factor in (0, 1].
 pub fn check_gamma(gamma: Option<f64>) -> Result<()> {
     match gamma {
@@ -163,62 +135,23 @@ pub fn check_gamma(gamma: Option<f64>) -> Result<()> {
     }
 }
 
+impl TrainArgs {
+    /// The flags that change the algorithm's navigation defaults.
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            envs: self.envs,
+            n_steps: self.n_steps,
+            batch_size: self.batch_size,
+            epochs: self.epochs,
+            learning_rate: self.learning_rate,
+            gamma: self.gamma,
+        }
+    }
+}
+
 /// The algorithm's navigation defaults with the command line's overrides.
-pub fn agent_config(a: &TrainArgs) -> Result<seaway_learn::train::AgentConfig> {
-    check_gamma(a.gamma)?;
-    // NaN would not even survive the run's config.json (JSON has no NaN), and 0 learns nothing.
-    if let Some(lr) = a.learning_rate {
-        if !(lr > 0.0 && lr.is_finite()) {
-            bail!("--learning-rate must be positive and finite, got {lr}");
-        }
-    }
-    let mut agent = default_nav_config(&a.algo)?;
-    use seaway_learn::train::AgentConfig;
-    match &mut agent {
-        AgentConfig::Ppo(c) | AgentConfig::A2c(c) => {
-            if let Some(v) = a.envs {
-                c.n_envs = v;
-            }
-            if let Some(v) = a.n_steps {
-                c.n_steps = v;
-            }
-            if let Some(v) = a.epochs {
-                c.epochs = v;
-            }
-            if let Some(v) = a.learning_rate {
-                c.learning_rate = v;
-            }
-            if let Some(v) = a.gamma {
-                c.gamma = v;
-            }
-            c.batch_size = match (a.batch_size, a.algo.as_str()) {
-                (Some(v), _) => v,
-                // A2C steps once on the whole rollout.
-                (None, "a2c") => c.n_steps * c.n_envs,
-                (None, _) => c.batch_size,
-            };
-            if c.n_envs == 0 || c.n_steps == 0 || c.batch_size == 0 || c.epochs == 0 {
-                bail!("--envs, --n-steps, --batch-size and --epochs must be at least 1");
-            }
-        }
-        AgentConfig::Ddpg(c) => off_policy_overrides(
-            a,
-            &mut c.n_envs,
-            &mut c.iteration_steps,
-            &mut c.batch_size,
-            &mut c.learning_rate,
-            &mut c.gamma,
-        )?,
-        AgentConfig::Abddqn(c) => off_policy_overrides(
-            a,
-            &mut c.n_envs,
-            &mut c.iteration_steps,
-            &mut c.batch_size,
-            &mut c.learning_rate,
-            &mut c.gamma,
-        )?,
-    }
-    Ok(agent)
+fn agent_config(a: &TrainArgs) -> Result<AgentConfig> {
+    Ok(nav_config(a.algo, &a.overrides())?)
 }
 
 pub fn run_train(a: TrainArgs) -> Result<()> {
@@ -234,7 +167,7 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
         let scenario = Scenario::load(&a.scenario)?;
         let agent = agent_config(&a)?;
         let mut cfg = new_run_config(
-            &a.algo,
+            a.algo,
             scenario,
             !a.no_curriculum,
             a.episodes.unwrap_or(1000),
@@ -249,7 +182,7 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
         }
         seaway_core::io::create_folder(&dir)?;
         if let Some(m) = &a.fuel_model {
-            cfg.fuel_model = Some(seaway_learn::train::attach_fuel_model(&dir, m)?);
+            cfg.fuel_model = Some(seaway_agents::train::attach_fuel_model(&dir, m)?);
         }
         seaway_core::io::write_atomic(dir.join("config.json"), &serde_json::to_vec_pretty(&cfg)?)
             .with_context(|| format!("writing {}", dir.join("config.json").display()))?;
@@ -368,7 +301,7 @@ pub fn run_bench(c: BenchCommand) -> Result<()> {
 }
 
 fn bench_dm(a: DmBenchArgs) -> Result<()> {
-    use seaway_learn::diffusion::{Ddpm, DmConfig, Norm};
+    use seaway_traffic_model::diffusion::{Ddpm, DmConfig, Norm};
     if a.len < 2 || a.batch_size == 0 || a.steps == 0 || a.n == 0 || a.ddim_steps == 0 {
         bail!("--len must be at least 2, --batch-size, --steps, --n and --ddim-steps at least 1");
     }
@@ -394,7 +327,7 @@ fn bench_dm(a: DmBenchArgs) -> Result<()> {
     let data: Vec<f32> = (0..a.batch_size * a.len * 3)
         .map(|i| ((i as f32) * 0.013).sin() * 0.8)
         .collect();
-    let mut rng = seaway_learn::ppo::update_rng(0, 0);
+    let mut rng = seaway_agents::ppo::update_rng(0, 0);
     dm.train_step(&data, &mut rng);
     let t = Instant::now();
     for _ in 0..a.steps {
@@ -441,7 +374,7 @@ fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
         epochs: a.epochs,
         ..PpoConfig::default()
     };
-    let mut ppo = Ppo::new(cfg, seaway_learn::train::net_for(&world.scenario), 2, 0);
+    let mut ppo = Ppo::new(cfg, seaway_agents::train::net_for(&world.scenario), 2, 0);
     let w = world.clone();
     let mut envs = Envs::new(
         a.envs,
@@ -504,7 +437,6 @@ fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
 mod tests {
     use super::*;
     use clap::Parser;
-    use seaway_learn::train::AgentConfig;
 
     #[derive(Parser)]
     struct Cli {

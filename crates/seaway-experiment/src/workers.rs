@@ -1,0 +1,152 @@
+//! Training runs in worker processes, `jobs` at a time: each a `seaway experiment --worker` of
+//! the running binary, so every run keeps its own seeded generators and the results do not
+//! depend on `jobs`.
+
+use crate::methods::method;
+use crate::plan::cores;
+use crate::plan::ExperimentConfig;
+use crate::progress::Overall;
+use crate::runs::case_scenario;
+use crate::runs::episodes_done;
+use crate::runs::eval_seeds;
+use crate::runs::evaluate_run;
+use crate::runs::planned_runs;
+use crate::runs::train_agent;
+use crate::stages::env_fuel_model;
+use anyhow::bail;
+use anyhow::Context;
+use anyhow::Result;
+use std::path::Path;
+use std::path::PathBuf;
+
+/// Trains the plan's runs in `jobs` worker processes at a time (each a `seaway experiment
+/// --worker` of this binary, so every run keeps its own seeded generators and gives the same
+/// result as in one process); evaluation and the report follow in this process.
+pub(crate) fn train_in_workers(
+    cfg: &ExperimentConfig,
+    out: &Path,
+    jobs: usize,
+    bar: &mut Overall,
+) -> Result<()> {
+    let exe = std::env::current_exe().context("cannot find the seaway binary for the workers")?;
+    let plan = out.join("config.json");
+    let runs = planned_runs(cfg, out)?;
+    let total = (runs.len() as u64 * cfg.agents.episodes).max(1);
+    let threads = (cores() / jobs).max(1).to_string();
+    let mut pending: std::collections::VecDeque<usize> = (0..runs.len()).collect();
+    let mut running: Vec<(usize, std::process::Child, PathBuf)> = Vec::new();
+    let mut failed: Option<(String, PathBuf, std::process::ExitStatus)> = None;
+    // Finished episodes per run, counted once, then again only while a worker writes them.
+    let mut done: Vec<u64> = runs
+        .iter()
+        .map(|r| episodes_done(&r.dir).min(cfg.agents.episodes))
+        .collect();
+    loop {
+        while failed.is_none() && running.len() < jobs {
+            let Some(k) = pending.pop_front() else { break };
+            let r = &runs[k];
+            let log = r.dir.with_extension("log");
+            std::fs::create_dir_all(log.parent().unwrap_or(out))?;
+            // Appended to: a resumed run's log keeps what came before.
+            let file = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&log)
+                .with_context(|| format!("cannot write {}", log.display()))?;
+            let mut cmd = std::process::Command::new(&exe);
+            cmd.arg("experiment")
+                .arg("--config")
+                .arg(&plan)
+                .arg("--out")
+                .arg(out)
+                .arg("--worker")
+                .arg(r.key())
+                .stdin(std::process::Stdio::null())
+                .stdout(file.try_clone()?)
+                .stderr(file);
+            if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+                cmd.env("RAYON_NUM_THREADS", &threads);
+            }
+            let child = cmd
+                .spawn()
+                .with_context(|| format!("cannot start a worker for {}", r.key()))?;
+            running.push((k, child, log));
+        }
+        if running.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let mut still = Vec::new();
+        for (k, mut child, log) in running {
+            let status = child.try_wait()?;
+            // Counted after the check, so a run's last count follows its last episode.
+            done[k] = episodes_done(&runs[k].dir).min(cfg.agents.episodes);
+            match status {
+                None => still.push((k, child, log)),
+                Some(st) if st.success() => {}
+                Some(st) => failed = failed.or(Some((runs[k].key(), log, st))),
+            }
+        }
+        running = still;
+        let episodes: u64 = done.iter().sum();
+        let names: Vec<String> = running.iter().map(|(k, ..)| runs[*k].key()).collect();
+        bar.show(
+            0.20 + 0.78 * episodes as f64 / total as f64,
+            &format!(
+                "training {} runs, {jobs} at a time; {} waiting; now {}",
+                runs.len(),
+                pending.len(),
+                names.join(", ")
+            ),
+        );
+    }
+    if let Some((key, log, st)) = failed {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let tail: Vec<&str> = text.lines().rev().take(8).collect();
+        bail!(
+            "training run {key} failed ({st}); its log {}:\n{}",
+            log.display(),
+            tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+        );
+    }
+    Ok(())
+}
+
+/// `--worker case/method-sN`: trains that one run of the plan, nothing else.
+pub fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
+    let runs = planned_runs(cfg, out)?;
+    let r = runs
+        .iter()
+        .find(|r| r.key() == key)
+        .with_context(|| format!("--worker: `{key}` is not a run of the plan"))?;
+    let me = method(&r.method)?;
+    let scenario = case_scenario(cfg, out, &r.case)?;
+    let fuel_model = env_fuel_model(cfg, out);
+    let mut bar = Overall::new();
+    // A worker whose experiment process is gone stops (checkpoints are atomic, so a rerun
+    // resumes it) rather than train on beside a rerun's own worker.
+    #[cfg(unix)]
+    let parent = std::os::unix::process::parent_id();
+    train_agent(
+        cfg,
+        &r.dir,
+        me,
+        &scenario,
+        r.seed,
+        fuel_model.as_deref(),
+        &mut |f, msg| {
+            #[cfg(unix)]
+            if std::os::unix::process::parent_id() != parent {
+                eprintln!("{key}: the experiment process is gone; stopping");
+                std::process::exit(130);
+            }
+            bar.show(f, &format!("{} {key}: {msg}", me.label))
+        },
+    )?;
+    // The evaluation too, so the main process only reads it back.
+    let seeds = eval_seeds(cfg);
+    bar.show(1.0, &format!("{key}: evaluating on {} seeds", seeds.len()));
+    evaluate_run(&r.dir, &seeds)?;
+    bar.done(&format!("{key} trained and evaluated"));
+    Ok(())
+}

@@ -1,0 +1,315 @@
+//! The image branch's pointwise (1×1) convolution with its bias and ReLU as one burn operation
+//! with its own backward, on burn's backend-extension API (as [`crate::depthwise`]).
+//!
+//! Why: as a burn matrix product, a bias add and a ReLU, each of the three operations wrote
+//! and re-read the first pointwise layer's output (3 → 16 channels on 32×32 maps, the branch's
+//! largest activation), forward and backward. Here the forward is one pass over the rows (bias,
+//! products and ReLU in registers) and the backward one more (the ReLU's mask, the input's, the
+//! weights' and the bias's gradients together), in fixed chunks of rows whose partial sums are
+//! added in order.
+//!
+//! With the `cuda` feature [`pointwise_relu`] is the composition of tensor operations.
+
+use burn::tensor::Tensor;
+
+/// `y = relu(x · w + bias)` on `x: [N, C]`, `w: [C, O]`, `bias: [O]`: `[N, O]`.
+pub fn pointwise_relu(x: Tensor<2>, w: Tensor<2>, bias: Tensor<1>) -> Tensor<2> {
+    #[cfg(not(feature = "cuda"))]
+    {
+        use burn::backend::Dispatch;
+        use ext::PointwiseOps;
+        Tensor::from_dispatch(<Dispatch as PointwiseOps>::pointwise_relu(
+            x.into_dispatch(),
+            w.into_dispatch(),
+            bias.into_dispatch(),
+        ))
+    }
+    #[cfg(feature = "cuda")]
+    {
+        composed(x, w, bias)
+    }
+}
+
+/// The same from burn tensor operations: the tested reference and the GPU path.
+pub fn composed(x: Tensor<2>, w: Tensor<2>, bias: Tensor<1>) -> Tensor<2> {
+    burn::tensor::activation::relu(x.matmul(w) + bias.unsqueeze_dim(0))
+}
+
+/// The kernels on row-major slices.
+pub mod kernel {
+    use crate::temporal_conv::kernel::gemm_acc;
+    use rayon::prelude::*;
+
+    /// Rows per task: a fixed split, so the gradients' sums do not depend on the thread count.
+    const ROWS: usize = 1024;
+
+    /// One task's rows of the forward: the product by one matrix multiplication, then the
+    /// bias and the ReLU in one pass.
+    fn forward_rows(xc: &[f32], c: usize, w: &[f32], bias: &[f32], yc: &mut [f32]) {
+        let o = bias.len();
+        let r = xc.len() / c;
+        // SAFETY: x is [r, c] and w is [c, o], both row-major, and yc ([r, o]) is neither.
+        unsafe {
+            gemm_acc(
+                yc,
+                [r, o, c],
+                false,
+                xc.as_ptr(),
+                (1, c as isize),
+                w.as_ptr(),
+                (1, o as isize),
+            );
+        }
+        for yr in yc.chunks_exact_mut(o) {
+            for (a, &b) in yr.iter_mut().zip(bias) {
+                *a = (*a + b).max(0.0);
+            }
+        }
+    }
+
+    /// `y = relu(x · w + bias)`, `x: [n, c]`, `w: [c, o]`.
+    pub fn forward(x: &[f32], c: usize, w: &[f32], bias: &[f32]) -> Vec<f32> {
+        let o = bias.len();
+        let n = x.len() / c.max(1);
+        let mut y = vec![0.0f32; n * o];
+        if y.is_empty() {
+            return y;
+        }
+        y.par_chunks_mut(ROWS * o)
+            .zip(x.par_chunks(ROWS * c))
+            .for_each(|(yc, xc)| forward_rows(xc, c, w, bias, yc));
+        y
+    }
+
+    /// One task's rows of the backward: their input gradient into `gxc` and their weight and
+    /// bias gradients added into `acc` (`[c + 1, o]`). The ReLU's mask is applied once, into
+    /// `gz`; the two products are then matrix multiplications (`gz · wᵀ` and `xᵀ · gz`).
+    fn backward_rows(
+        xc: &[f32],
+        c: usize,
+        w: &[f32],
+        yc: &[f32],
+        gc: &[f32],
+        gxc: &mut [f32],
+        acc: &mut [f32],
+    ) {
+        let o = w.len() / c;
+        let r = xc.len() / c;
+        let gz: Vec<f32> = yc
+            .iter()
+            .zip(gc)
+            .map(|(&yv, &gv)| if yv > 0.0 { gv } else { 0.0 })
+            .collect();
+        // SAFETY: gz is [r, o], w is [c, o] (read as wᵀ, [o, c]), x is [r, c], all row-major;
+        // the destinations gxc ([r, c]) and acc ([c, o] then the bias row) alias none of them.
+        unsafe {
+            gemm_acc(
+                gxc,
+                [r, c, o],
+                false,
+                gz.as_ptr(),
+                (1, o as isize),
+                w.as_ptr(),
+                (o as isize, 1),
+            );
+            gemm_acc(
+                &mut acc[..c * o],
+                [c, o, r],
+                true,
+                xc.as_ptr(),
+                (c as isize, 1),
+                gz.as_ptr(),
+                (1, o as isize),
+            );
+        }
+        for zr in gz.chunks_exact(o) {
+            for (a, &z) in acc[c * o..].iter_mut().zip(zr) {
+                *a += z;
+            }
+        }
+    }
+
+    /// From the input `x`, the output `y` (its positive entries are the ReLU's mask) and the
+    /// output's gradient `g`: the input's gradient `[n, c]` and the weights' (rows `0..c`) and
+    /// bias's (row `c`) gradients `[c + 1, o]`.
+    pub fn backward(x: &[f32], c: usize, w: &[f32], y: &[f32], g: &[f32]) -> (Vec<f32>, Vec<f32>) {
+        let o = w.len() / c.max(1);
+        let n = x.len() / c.max(1);
+        let mut gx = vec![0.0f32; n * c];
+        if n == 0 || o == 0 {
+            return (gx, vec![0.0; (c + 1) * o]);
+        }
+        let partial: Vec<Vec<f32>> = gx
+            .par_chunks_mut(ROWS * c)
+            .zip(x.par_chunks(ROWS * c))
+            .zip(y.par_chunks(ROWS * o).zip(g.par_chunks(ROWS * o)))
+            .map(|((gxc, xc), (yc, gc))| {
+                let mut acc = vec![0.0f32; (c + 1) * o];
+                backward_rows(xc, c, w, yc, gc, gxc, &mut acc);
+                acc
+            })
+            .collect();
+        let mut gw = vec![0.0f32; (c + 1) * o];
+        for p in &partial {
+            for (a, v) in gw.iter_mut().zip(p) {
+                *a += v;
+            }
+        }
+        (gx, gw)
+    }
+}
+
+#[cfg(not(feature = "cuda"))]
+mod ext {
+    use super::kernel;
+    use crate::depthwise::{f32s, flex, register_rows};
+    use burn::backend::autodiff::checkpoint::base::Checkpointer;
+    use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+    use burn::backend::autodiff::grads::Gradients;
+    use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+    use burn::backend::tensor::FloatTensor;
+    use burn::backend::{backend_extension, Autodiff, Backend, Flex, TensorMetadata};
+    use burn_flex::FlexTensor;
+
+    /// The fused layer and its backward.
+    #[backend_extension(Flex, Autodiff)]
+    pub trait PointwiseOps: Backend {
+        fn pointwise_relu(
+            x: FloatTensor<Self>,
+            w: FloatTensor<Self>,
+            bias: FloatTensor<Self>,
+        ) -> FloatTensor<Self>;
+        /// The input's gradient `[N, C]` and the weights' (rows `0..C`) and bias's (row `C`)
+        /// gradients, from the input, the output and the output's gradient.
+        fn pointwise_relu_backward(
+            x: FloatTensor<Self>,
+            w: FloatTensor<Self>,
+            y: FloatTensor<Self>,
+            grad: FloatTensor<Self>,
+        ) -> (FloatTensor<Self>, FloatTensor<Self>);
+    }
+
+    impl PointwiseOps for Flex {
+        fn pointwise_relu(x: FlexTensor, w: FlexTensor, bias: FlexTensor) -> FlexTensor {
+            let (n, c, o) = (x.shape()[0], x.shape()[1], w.shape()[1]);
+            let y = kernel::forward(&f32s(&x), c, &f32s(&w), &f32s(&bias));
+            flex(y, vec![n, o])
+        }
+        fn pointwise_relu_backward(
+            x: FlexTensor,
+            w: FlexTensor,
+            y: FlexTensor,
+            g: FlexTensor,
+        ) -> (FlexTensor, FlexTensor) {
+            let (n, c, o) = (x.shape()[0], x.shape()[1], w.shape()[1]);
+            let (gx, gw) = kernel::backward(&f32s(&x), c, &f32s(&w), &f32s(&y), &f32s(&g));
+            (flex(gx, vec![n, c]), flex(gw, vec![c + 1, o]))
+        }
+    }
+
+    #[derive(Debug)]
+    struct PointwiseBackward;
+
+    impl<B: Backend + PointwiseOps> Backward<B, 3> for PointwiseBackward {
+        /// The input, the weights and the output.
+        type State = (FloatTensor<B>, FloatTensor<B>, FloatTensor<B>);
+
+        fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
+            let [node_x, node_w, node_b] = ops.parents;
+            let grad = grads.consume::<B>(&ops.node);
+            let (x, w, y) = ops.state;
+            let (c, o) = (x.shape()[1], w.shape()[1]);
+            let (gx, gwb) = B::pointwise_relu_backward(x, w, y, grad);
+            register_rows::<B>(grads, node_w.map(|n| n.id), &gwb, 0..c, &[c, o]);
+            register_rows::<B>(grads, node_b.map(|n| n.id), &gwb, c..c + 1, &[o]);
+            if let Some(n) = node_x {
+                grads.register::<B>(n.id, gx);
+            }
+        }
+    }
+
+    impl<B: Backend + PointwiseOps, C: CheckpointStrategy> PointwiseOps for Autodiff<B, C> {
+        fn pointwise_relu(
+            x: FloatTensor<Self>,
+            w: FloatTensor<Self>,
+            bias: FloatTensor<Self>,
+        ) -> FloatTensor<Self> {
+            let nodes = [x.node(), w.node(), bias.node()];
+            let (xp, wp, bp) = (
+                x.into_primitive(),
+                w.into_primitive(),
+                bias.into_primitive(),
+            );
+            match PointwiseBackward
+                .prepare::<C>(nodes)
+                .compute_bound()
+                .stateful()
+            {
+                OpsKind::Tracked(prep) => {
+                    let y = B::pointwise_relu(xp.clone(), wp.clone(), bp);
+                    prep.finish((xp, wp, y.clone()), y)
+                }
+                OpsKind::UnTracked(prep) => prep.finish(B::pointwise_relu(xp, wp, bp)),
+            }
+        }
+        fn pointwise_relu_backward(
+            _: FloatTensor<Self>,
+            _: FloatTensor<Self>,
+            _: FloatTensor<Self>,
+            _: FloatTensor<Self>,
+        ) -> (FloatTensor<Self>, FloatTensor<Self>) {
+            unreachable!("the backward calls the inner backend's kernels")
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::{assert_close, values};
+    use burn::tensor::TensorData;
+
+    /// The kernels' output and all three gradients agree with burn's autodiff through the
+    /// composed product, bias and ReLU, over more rows than one task and with some outputs
+    /// below zero (the ReLU's mask matters).
+    #[test]
+    fn kernels_match_autodiff_of_the_composed_layer() {
+        let dev = crate::device().autodiff();
+        let (n, c, o) = (2_500usize, 3usize, 5usize);
+        let (xv, wv, bv, r) = (
+            values(n * c, 1),
+            values(c * o, 2),
+            values(o, 3),
+            values(n * o, 4),
+        );
+        let run = |f: fn(Tensor<2>, Tensor<2>, Tensor<1>) -> Tensor<2>| {
+            let x =
+                Tensor::<2>::from_data(TensorData::new(xv.clone(), [n, c]), &dev).require_grad();
+            let w =
+                Tensor::<2>::from_data(TensorData::new(wv.clone(), [c, o]), &dev).require_grad();
+            let b = Tensor::<1>::from_data(TensorData::new(bv.clone(), [o]), &dev).require_grad();
+            let rt = Tensor::<2>::from_data(TensorData::new(r.clone(), [n, o]), &dev);
+            let y = f(x.clone(), w.clone(), b.clone());
+            let yv = crate::tensor::to_vec(y.clone());
+            let grads = (y * rt).sum().backward();
+            (
+                yv,
+                crate::tensor::to_vec(x.grad(&grads).expect("x grad")),
+                crate::tensor::to_vec(w.grad(&grads).expect("w grad")),
+                crate::tensor::to_vec(b.grad(&grads).expect("b grad")),
+            )
+        };
+        let (fast, slow) = (run(pointwise_relu), run(composed));
+        assert!(fast.0.contains(&0.0) && fast.0.iter().any(|&v| v > 0.0));
+        assert_close(
+            "pointwise",
+            &[
+                ("output", &fast.0, &slow.0),
+                ("input grad", &fast.1, &slow.1),
+                ("weight grad", &fast.2, &slow.2),
+                ("bias grad", &fast.3, &slow.3),
+            ],
+            1e-3,
+        );
+    }
+}
