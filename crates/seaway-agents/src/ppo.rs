@@ -345,99 +345,22 @@ impl Ppo {
     /// Epochs of minibatch updates on a rollout.
     pub fn update(&mut self, r: &Rollout, rng: &mut rand::rngs::StdRng) -> UpdateStats {
         let total = r.log_probs.len();
-        let (sd, il, a) = (
-            self.net.state_dim,
-            self.net.image.map_or(0, |[c, h, w]| c * h * w),
-            self.action_dim,
-        );
         let bs = self.cfg.batch_size.clamp(1, total.max(1));
         let mut idx: Vec<usize> = (0..total).collect();
         let mut st = UpdateStats::default();
         let mut batches = 0usize;
-        let (mut s, mut im, mut act) = (Vec::new(), Vec::new(), Vec::new());
-        let (mut old_lp, mut adv, mut ret) = (Vec::new(), Vec::new(), Vec::new());
+        let mut mb = Minibatch::default();
         for _ in 0..self.cfg.epochs {
             idx.shuffle(rng);
             for chunk in idx.chunks(bs) {
-                s.clear();
-                im.clear();
-                act.clear();
-                old_lp.clear();
-                adv.clear();
-                ret.clear();
-                for &k in chunk {
-                    s.extend_from_slice(&r.states[k * sd..(k + 1) * sd]);
-                    im.extend_from_slice(&r.images[k * il..(k + 1) * il]);
-                    act.extend_from_slice(&r.actions[k * a..(k + 1) * a]);
-                    old_lp.push(r.log_probs[k]);
-                    adv.push(r.advantages[k]);
-                    ret.push(r.returns[k]);
-                }
+                mb.gather(r, chunk, self.dims());
                 // Advantages normalised per minibatch, as SB3 does.
-                if self.cfg.normalize_advantage && adv.len() > 1 {
-                    let m = adv.iter().sum::<f32>() / adv.len() as f32;
-                    let var =
-                        adv.iter().map(|x| (x - m) * (x - m)).sum::<f32>() / (adv.len() - 1) as f32;
-                    let sdv = var.sqrt() + 1e-8;
-                    adv.iter_mut().for_each(|x| *x = (*x - m) / sdv);
+                if self.cfg.normalize_advantage {
+                    mb.normalise_advantages();
                 }
-                let b = chunk.len();
-                let dev = &self.device;
-                let (ts, ti) = batch_tensors(&self.net, s.clone(), im.clone(), dev);
-                let t_act = Tensor::<2>::from_data(TensorData::new(act.clone(), [b, a]), dev);
-                let t_old = Tensor::<1>::from_data(TensorData::new(old_lp.clone(), [b]), dev);
-                let t_adv = Tensor::<1>::from_data(TensorData::new(adv.clone(), [b]), dev);
-                let t_ret = Tensor::<1>::from_data(TensorData::new(ret.clone(), [b]), dev);
-
-                let mean = self.model.actor.forward(ts.clone(), ti.clone());
-                let log_std = self.model.actor.log_std.val();
-                let log_std_b: Tensor<2> = log_std.clone().unsqueeze_dim(0);
-                let z = (t_act - mean).div(log_std_b.clone().exp());
-                let logp: Tensor<1> = (z.square().mul_scalar(-0.5) - log_std_b)
-                    .sum_dim(1)
-                    .flatten(0, 1)
-                    .sub_scalar(0.5 * LN_2PI * a as f32);
-                let ratio = (logp.clone() - t_old.clone()).exp();
-                let clip = self.cfg.clip_range as f32;
-                let s1 = ratio.clone() * t_adv.clone();
-                let s2 = ratio.clone().clamp(1.0 - clip, 1.0 + clip) * t_adv;
-                let policy_loss = s1.min_pair(s2).mean().neg();
-                let entropy = log_std.add_scalar(0.5 * (1.0 + LN_2PI)).sum();
-                let v = self.model.critic.forward(ts, ti);
-                let value_loss = (v - t_ret).square().mean();
-                let loss = policy_loss.clone()
-                    + value_loss.clone().mul_scalar(self.cfg.vf_coef as f32)
-                    - entropy.clone().mul_scalar(self.cfg.ent_coef as f32);
-
-                // Diagnostics.
-                let log_ratio = to_vec(logp.detach() - t_old);
-                let n = log_ratio.len() as f32;
-                st.approx_kl += log_ratio
-                    .iter()
-                    .map(|lr| (lr.exp() - 1.0) - lr)
-                    .sum::<f32>()
-                    / n;
-                st.clip_fraction += log_ratio
-                    .iter()
-                    .filter(|lr| (lr.exp() - 1.0).abs() > clip)
-                    .count() as f32
-                    / n;
-                st.policy_loss += to_vec(policy_loss.detach())[0];
-                st.value_loss += to_vec(value_loss.detach())[0];
-                st.entropy += to_vec(entropy.detach())[0];
+                self.minibatch_step(&mb, &mut st);
                 batches += 1;
-                st.samples += b;
-
-                let grads = GradientsParams::from_grads(loss.backward(), &self.model);
-                // The optimiser takes the model by value; hand it over without a second
-                // reference to its weights, so burn can update them in place.
-                let spare = self
-                    .spare
-                    .take()
-                    .expect("spare model present between steps");
-                let model = std::mem::replace(&mut self.model, spare);
-                let model = self.optim.step(self.cfg.learning_rate, model, grads);
-                self.spare = Some(std::mem::replace(&mut self.model, model));
+                st.samples += chunk.len();
             }
         }
         let k = batches.max(1) as f32;
@@ -447,6 +370,74 @@ impl Ppo {
         st.approx_kl /= k;
         st.clip_fraction /= k;
         st
+    }
+
+    /// (state values, image values, action values) per sample.
+    fn dims(&self) -> [usize; 3] {
+        [
+            self.net.state_dim,
+            self.net.image.map_or(0, |[c, h, w]| c * h * w),
+            self.action_dim,
+        ]
+    }
+
+    /// One gradient step on a minibatch: the clipped surrogate, the value loss and the entropy
+    /// bonus, with the diagnostics added to `st`.
+    fn minibatch_step(&mut self, mb: &Minibatch, st: &mut UpdateStats) {
+        let a = self.action_dim;
+        let b = mb.returns.len();
+        let dev = &self.device;
+        let (ts, ti) = batch_tensors(&self.net, mb.states.clone(), mb.images.clone(), dev);
+        let t_act = Tensor::<2>::from_data(TensorData::new(mb.actions.clone(), [b, a]), dev);
+        let t_old = Tensor::<1>::from_data(TensorData::new(mb.log_probs.clone(), [b]), dev);
+        let t_adv = Tensor::<1>::from_data(TensorData::new(mb.advantages.clone(), [b]), dev);
+        let t_ret = Tensor::<1>::from_data(TensorData::new(mb.returns.clone(), [b]), dev);
+
+        let mean = self.model.actor.forward(ts.clone(), ti.clone());
+        let log_std = self.model.actor.log_std.val();
+        let log_std_b: Tensor<2> = log_std.clone().unsqueeze_dim(0);
+        let z = (t_act - mean).div(log_std_b.clone().exp());
+        let logp: Tensor<1> = (z.square().mul_scalar(-0.5) - log_std_b)
+            .sum_dim(1)
+            .flatten(0, 1)
+            .sub_scalar(0.5 * LN_2PI * a as f32);
+        let ratio = (logp.clone() - t_old.clone()).exp();
+        let clip = self.cfg.clip_range as f32;
+        let s1 = ratio.clone() * t_adv.clone();
+        let s2 = ratio.clone().clamp(1.0 - clip, 1.0 + clip) * t_adv;
+        let policy_loss = s1.min_pair(s2).mean().neg();
+        let entropy = log_std.add_scalar(0.5 * (1.0 + LN_2PI)).sum();
+        let v = self.model.critic.forward(ts, ti);
+        let value_loss = (v - t_ret).square().mean();
+        let loss = policy_loss.clone() + value_loss.clone().mul_scalar(self.cfg.vf_coef as f32)
+            - entropy.clone().mul_scalar(self.cfg.ent_coef as f32);
+
+        // Diagnostics.
+        let log_ratio = to_vec(logp.detach() - t_old);
+        let n = log_ratio.len() as f32;
+        st.approx_kl += log_ratio
+            .iter()
+            .map(|lr| (lr.exp() - 1.0) - lr)
+            .sum::<f32>()
+            / n;
+        st.clip_fraction += log_ratio
+            .iter()
+            .filter(|lr| (lr.exp() - 1.0).abs() > clip)
+            .count() as f32
+            / n;
+        st.policy_loss += to_vec(policy_loss.detach())[0];
+        st.value_loss += to_vec(value_loss.detach())[0];
+        st.entropy += to_vec(entropy.detach())[0];
+        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        // The optimiser takes the model by value; hand it over without a second
+        // reference to its weights, so burn can update them in place.
+        let spare = self
+            .spare
+            .take()
+            .expect("spare model present between steps");
+        let model = std::mem::replace(&mut self.model, spare);
+        let model = self.optim.step(self.cfg.learning_rate, model, grads);
+        self.spare = Some(std::mem::replace(&mut self.model, model));
     }
 }
 
@@ -482,6 +473,51 @@ fn tiny_model(device: &Device) -> ActorCritic {
 /// numbers as an uninterrupted run would.
 pub fn update_rng(seed: u64, k: u64) -> rand::rngs::StdRng {
     rand::rngs::StdRng::seed_from_u64(seed ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+/// One minibatch of a rollout, gathered into buffers reused from one minibatch to the next.
+#[derive(Default)]
+struct Minibatch {
+    states: Vec<f32>,
+    images: Vec<f32>,
+    actions: Vec<f32>,
+    log_probs: Vec<f32>,
+    advantages: Vec<f32>,
+    returns: Vec<f32>,
+}
+
+impl Minibatch {
+    /// The samples `chunk` of `r`; `[sd, il, a]` values of state, image and action each.
+    fn gather(&mut self, r: &Rollout, chunk: &[usize], [sd, il, a]: [usize; 3]) {
+        self.states.clear();
+        self.images.clear();
+        self.actions.clear();
+        self.log_probs.clear();
+        self.advantages.clear();
+        self.returns.clear();
+        for &k in chunk {
+            self.states
+                .extend_from_slice(&r.states[k * sd..(k + 1) * sd]);
+            self.images
+                .extend_from_slice(&r.images[k * il..(k + 1) * il]);
+            self.actions
+                .extend_from_slice(&r.actions[k * a..(k + 1) * a]);
+            self.log_probs.push(r.log_probs[k]);
+            self.advantages.push(r.advantages[k]);
+            self.returns.push(r.returns[k]);
+        }
+    }
+
+    /// Advantages to zero mean and unit sample standard deviation (two samples or more).
+    fn normalise_advantages(&mut self) {
+        let adv = &mut self.advantages;
+        if adv.len() > 1 {
+            let m = adv.iter().sum::<f32>() / adv.len() as f32;
+            let var = adv.iter().map(|x| (x - m) * (x - m)).sum::<f32>() / (adv.len() - 1) as f32;
+            let sdv = var.sqrt() + 1e-8;
+            adv.iter_mut().for_each(|x| *x = (*x - m) / sdv);
+        }
+    }
 }
 
 #[cfg(test)]

@@ -279,9 +279,6 @@ pub fn read_csv<R: Read>(
     };
     let mut rec = csv::ByteRecord::new();
     let mut last_static: Option<(u32, VesselStatic)> = None;
-    fn field<'a>(r: &Resolved, rec: &'a csv::ByteRecord, i: usize) -> &'a [u8] {
-        r.idx[i].and_then(|j| rec.get(j)).unwrap_or(b"")
-    }
     loop {
         match rdr.read_byte_record(&mut rec) {
             Ok(false) => break,
@@ -301,58 +298,16 @@ pub fn read_csv<R: Read>(
             *out.rejected.entry(CSV_MALFORMED).or_default() += 1;
             continue;
         }
-        let Some(time_ms) = std::str::from_utf8(field(&r, &rec, 0))
-            .ok()
-            .and_then(parse_utc_ms)
-        else {
-            *out.rejected.entry(CSV_BAD_TIME).or_default() += 1;
-            continue;
+        let fix = match row_fix(&r, &rec) {
+            Ok(f) => f,
+            Err(reason) => {
+                *out.rejected.entry(reason).or_default() += 1;
+                continue;
+            }
         };
-        let Some(mmsi) = num(field(&r, &rec, 1))
-            .filter(|m| *m >= 1.0 && *m < 1e9 && m.fract() == 0.0)
-            .map(|m| m as u32)
-        else {
-            *out.rejected.entry(CSV_BAD_MMSI).or_default() += 1;
-            continue;
-        };
-        let (Some(lat), Some(lon)) = (num(field(&r, &rec, 2)), num(field(&r, &rec, 3))) else {
-            *out.rejected.entry(CSV_BAD_POSITION).or_default() += 1;
-            continue;
-        };
-        let heading = num(field(&r, &rec, 6));
-        on_fix(RawFix::new(
-            mmsi,
-            time_ms,
-            lat,
-            lon,
-            num(field(&r, &rec, 4)),
-            num(field(&r, &rec, 5)),
-            heading,
-            std::str::from_utf8(field(&r, &rec, 7))
-                .ok()
-                .and_then(status_code),
-        ));
-        let text = |i: usize| {
-            std::str::from_utf8(field(&r, &rec, i))
-                .ok()
-                .map(|s| s.trim().to_string())
-                .filter(|s| !s.is_empty())
-        };
-        let ship_type = text(9).map(|t| match t.parse::<u32>() {
-            Ok(code) => code,
-            Err(_) => ShipClass::from_label(&t).ais_code(),
-        });
-        let st = VesselStatic {
-            name: text(8),
-            ship_type: ship_type.filter(|t| *t > 0),
-            length_m: num(field(&r, &rec, 10)).filter(|v| *v > 0.0 && *v < 600.0),
-            beam_m: num(field(&r, &rec, 11)).filter(|v| *v > 0.0 && *v < 100.0),
-            draught_m: num(field(&r, &rec, 12)).filter(|v| *v > 0.0 && *v < 30.0),
-            imo: text(13)
-                .and_then(|s| s.trim_start_matches("IMO").parse::<u32>().ok())
-                .filter(|v| *v > 0),
-            callsign: text(14),
-        };
+        let mmsi = fix.mmsi;
+        on_fix(fix);
+        let st = row_static(&r, &rec);
         // Exports repeat the static columns on every row: hand them on only when they change.
         if st != VesselStatic::default()
             && last_static
@@ -364,6 +319,68 @@ pub fn read_csv<R: Read>(
         }
     }
     Ok(out)
+}
+
+/// Field `i` of the column map in a row ("" where the file has no such column).
+fn field<'a>(r: &Resolved, rec: &'a csv::ByteRecord, i: usize) -> &'a [u8] {
+    r.idx[i].and_then(|j| rec.get(j)).unwrap_or(b"")
+}
+
+/// The row's position fix, or the reason it has none (a rejection counter's name).
+fn row_fix(r: &Resolved, rec: &csv::ByteRecord) -> Result<RawFix, &'static str> {
+    let Some(time_ms) = std::str::from_utf8(field(r, rec, 0))
+        .ok()
+        .and_then(parse_utc_ms)
+    else {
+        return Err(CSV_BAD_TIME);
+    };
+    let Some(mmsi) = num(field(r, rec, 1))
+        .filter(|m| *m >= 1.0 && *m < 1e9 && m.fract() == 0.0)
+        .map(|m| m as u32)
+    else {
+        return Err(CSV_BAD_MMSI);
+    };
+    let (Some(lat), Some(lon)) = (num(field(r, rec, 2)), num(field(r, rec, 3))) else {
+        return Err(CSV_BAD_POSITION);
+    };
+    let heading = num(field(r, rec, 6));
+    Ok(RawFix::new(
+        mmsi,
+        time_ms,
+        lat,
+        lon,
+        num(field(r, rec, 4)),
+        num(field(r, rec, 5)),
+        heading,
+        std::str::from_utf8(field(r, rec, 7))
+            .ok()
+            .and_then(status_code),
+    ))
+}
+
+/// The row's static columns (name, type, dimensions, IMO, call sign), implausible values out.
+fn row_static(r: &Resolved, rec: &csv::ByteRecord) -> VesselStatic {
+    let text = |i: usize| {
+        std::str::from_utf8(field(r, rec, i))
+            .ok()
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+    };
+    let ship_type = text(9).map(|t| match t.parse::<u32>() {
+        Ok(code) => code,
+        Err(_) => ShipClass::from_label(&t).ais_code(),
+    });
+    VesselStatic {
+        name: text(8),
+        ship_type: ship_type.filter(|t| *t > 0),
+        length_m: num(field(r, rec, 10)).filter(|v| *v > 0.0 && *v < 600.0),
+        beam_m: num(field(r, rec, 11)).filter(|v| *v > 0.0 && *v < 100.0),
+        draught_m: num(field(r, rec, 12)).filter(|v| *v > 0.0 && *v < 30.0),
+        imo: text(13)
+            .and_then(|s| s.trim_start_matches("IMO").parse::<u32>().ok())
+            .filter(|v| *v > 0),
+        callsign: text(14),
+    }
 }
 
 #[cfg(test)]

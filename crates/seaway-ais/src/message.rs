@@ -288,227 +288,253 @@ pub fn decode(b: &BitBuf) -> Result<AisMessage, DecodeError> {
         mmsi: b.u(8, 30) as u32,
     };
     Ok(match msg_type {
-        1..=3 => {
-            let (lon, lat) = lonlat(b, 61, 28, 89, 27, 600_000.0);
-            AisMessage::Position(PositionReport {
-                header,
-                status: Some(b.u(38, 4) as u8),
-                turn: Some(b.i(42, 8) as i8),
-                speed_kn: b.u(50, 10) as f64 / 10.0,
-                accuracy: b.bool(60),
-                lon_deg: lon,
-                lat_deg: lat,
-                course_deg: b.u(116, 12) as f64 / 10.0,
-                heading_deg: Some(b.u(128, 9) as u16),
-                second: Some(b.u(137, 6) as u8),
-                maneuver: Some(b.u(143, 2) as u8),
-                raim: b.bool(148),
-                radio: Some(b.u(149, 19) as u32),
-                extra: PositionExtra::ClassA,
-            })
+        1..=3 => class_a(b, header),
+        4 | 11 => base_station(b, header),
+        5 => static_voyage(b, header),
+        9 => sar_aircraft(b, header),
+        18 | 19 => class_b(b, header, msg_type),
+        21 => aid_to_navigation(b, header),
+        24 => class_b_static(b, header)?,
+        27 => long_range(b, header),
+        _ => AisMessage::Other { header },
+    })
+}
+
+/// Types 1–3: a class A position report.
+fn class_a(b: &BitBuf, header: Header) -> AisMessage {
+    let (lon, lat) = lonlat(b, 61, 28, 89, 27, 600_000.0);
+    AisMessage::Position(PositionReport {
+        header,
+        status: Some(b.u(38, 4) as u8),
+        turn: Some(b.i(42, 8) as i8),
+        speed_kn: b.u(50, 10) as f64 / 10.0,
+        accuracy: b.bool(60),
+        lon_deg: lon,
+        lat_deg: lat,
+        course_deg: b.u(116, 12) as f64 / 10.0,
+        heading_deg: Some(b.u(128, 9) as u16),
+        second: Some(b.u(137, 6) as u8),
+        maneuver: Some(b.u(143, 2) as u8),
+        raim: b.bool(148),
+        radio: Some(b.u(149, 19) as u32),
+        extra: PositionExtra::ClassA,
+    })
+}
+
+/// Types 4 and 11: a base station report (UTC and date response).
+fn base_station(b: &BitBuf, header: Header) -> AisMessage {
+    let (lon, lat) = lonlat(b, 79, 28, 107, 27, 600_000.0);
+    AisMessage::BaseStation(BaseStation {
+        header,
+        year: b.u(38, 14) as u16,
+        month: b.u(52, 4) as u8,
+        day: b.u(56, 5) as u8,
+        hour: b.u(61, 5) as u8,
+        minute: b.u(66, 6) as u8,
+        second: b.u(72, 6) as u8,
+        accuracy: b.bool(78),
+        lon_deg: lon,
+        lat_deg: lat,
+        epfd: b.u(134, 4) as u8,
+        raim: b.bool(148),
+        radio: b.u(149, 19) as u32,
+    })
+}
+
+/// Type 5: class A static and voyage data.
+fn static_voyage(b: &BitBuf, header: Header) -> AisMessage {
+    AisMessage::Static {
+        header,
+        report: StaticReport {
+            ais_version: Some(b.u(38, 2) as u8),
+            imo: Some(b.u(40, 30) as u32),
+            callsign: Some(b.text(70, 7)),
+            shipname: Some(b.text(112, 20)),
+            shiptype: Some(b.u(232, 8) as u8),
+            to_bow: Some(b.u(240, 9) as u16),
+            to_stern: Some(b.u(249, 9) as u16),
+            to_port: Some(b.u(258, 6) as u8),
+            to_starboard: Some(b.u(264, 6) as u8),
+            epfd: Some(b.u(270, 4) as u8),
+            eta: Some((
+                b.u(274, 4) as u8,
+                b.u(278, 5) as u8,
+                b.u(283, 5) as u8,
+                b.u(288, 6) as u8,
+            )),
+            draught_m: Some(b.u(294, 8) as f64 / 10.0),
+            destination: Some(b.text(302, 20)),
+            dte: Some(b.bool(422)),
+            ..Default::default()
+        },
+    }
+}
+
+/// Type 9: a search-and-rescue aircraft position report.
+fn sar_aircraft(b: &BitBuf, header: Header) -> AisMessage {
+    let (lon, lat) = lonlat(b, 61, 28, 89, 27, 600_000.0);
+    AisMessage::Position(PositionReport {
+        header,
+        status: None,
+        turn: None,
+        speed_kn: b.u(50, 10) as f64,
+        accuracy: b.bool(60),
+        lon_deg: lon,
+        lat_deg: lat,
+        course_deg: b.u(116, 12) as f64 / 10.0,
+        heading_deg: None,
+        second: Some(b.u(128, 6) as u8),
+        maneuver: None,
+        raim: b.bool(147),
+        radio: Some(b.u(148, 20) as u32),
+        extra: PositionExtra::Sar {
+            alt_m: b.u(38, 12) as u16,
+            regional: b.u(134, 8) as u8,
+            dte: b.bool(142),
+            assigned: b.bool(146),
+        },
+    })
+}
+
+/// Types 18 and 19: a class B position report, standard or extended.
+fn class_b(b: &BitBuf, header: Header, msg_type: u8) -> AisMessage {
+    let (lon, lat) = lonlat(b, 57, 28, 85, 27, 600_000.0);
+    let reserved = b.u(38, 8) as u8;
+    let extra = if msg_type == 18 {
+        PositionExtra::ClassB {
+            reserved,
+            regional: b.u(139, 2) as u8,
+            cs: b.bool(141),
+            display: b.bool(142),
+            dsc: b.bool(143),
+            band: b.bool(144),
+            msg22: b.bool(145),
+            assigned: b.bool(146),
         }
-        4 | 11 => {
-            let (lon, lat) = lonlat(b, 79, 28, 107, 27, 600_000.0);
-            AisMessage::BaseStation(BaseStation {
-                header,
-                year: b.u(38, 14) as u16,
-                month: b.u(52, 4) as u8,
-                day: b.u(56, 5) as u8,
-                hour: b.u(61, 5) as u8,
-                minute: b.u(66, 6) as u8,
-                second: b.u(72, 6) as u8,
-                accuracy: b.bool(78),
-                lon_deg: lon,
-                lat_deg: lat,
-                epfd: b.u(134, 4) as u8,
-                raim: b.bool(148),
-                radio: b.u(149, 19) as u32,
-            })
-        }
-        5 => AisMessage::Static {
-            header,
-            report: StaticReport {
-                ais_version: Some(b.u(38, 2) as u8),
-                imo: Some(b.u(40, 30) as u32),
-                callsign: Some(b.text(70, 7)),
-                shipname: Some(b.text(112, 20)),
-                shiptype: Some(b.u(232, 8) as u8),
-                to_bow: Some(b.u(240, 9) as u16),
-                to_stern: Some(b.u(249, 9) as u16),
-                to_port: Some(b.u(258, 6) as u8),
-                to_starboard: Some(b.u(264, 6) as u8),
-                epfd: Some(b.u(270, 4) as u8),
-                eta: Some((
-                    b.u(274, 4) as u8,
-                    b.u(278, 5) as u8,
-                    b.u(283, 5) as u8,
-                    b.u(288, 6) as u8,
-                )),
-                draught_m: Some(b.u(294, 8) as f64 / 10.0),
-                destination: Some(b.text(302, 20)),
-                dte: Some(b.bool(422)),
+    } else {
+        PositionExtra::ClassBExtended {
+            reserved,
+            regional: b.u(139, 4) as u8,
+            statics: StaticReport {
+                shipname: Some(b.text(143, 20)),
+                shiptype: Some(b.u(263, 8) as u8),
+                to_bow: Some(b.u(271, 9) as u16),
+                to_stern: Some(b.u(280, 9) as u16),
+                to_port: Some(b.u(289, 6) as u8),
+                to_starboard: Some(b.u(295, 6) as u8),
+                epfd: Some(b.u(301, 4) as u8),
+                dte: Some(b.bool(306)),
                 ..Default::default()
             },
+            epfd: b.u(301, 4) as u8,
+            dte: b.bool(306),
+            assigned: b.bool(307),
+        }
+    };
+    AisMessage::Position(PositionReport {
+        header,
+        status: None,
+        turn: None,
+        speed_kn: b.u(46, 10) as f64 / 10.0,
+        accuracy: b.bool(56),
+        lon_deg: lon,
+        lat_deg: lat,
+        course_deg: b.u(112, 12) as f64 / 10.0,
+        heading_deg: Some(b.u(124, 9) as u16),
+        second: Some(b.u(133, 6) as u8),
+        maneuver: None,
+        raim: if msg_type == 18 {
+            b.bool(147)
+        } else {
+            b.bool(305)
         },
-        9 => {
-            let (lon, lat) = lonlat(b, 61, 28, 89, 27, 600_000.0);
-            AisMessage::Position(PositionReport {
-                header,
-                status: None,
-                turn: None,
-                speed_kn: b.u(50, 10) as f64,
-                accuracy: b.bool(60),
-                lon_deg: lon,
-                lat_deg: lat,
-                course_deg: b.u(116, 12) as f64 / 10.0,
-                heading_deg: None,
-                second: Some(b.u(128, 6) as u8),
-                maneuver: None,
-                raim: b.bool(147),
-                radio: Some(b.u(148, 20) as u32),
-                extra: PositionExtra::Sar {
-                    alt_m: b.u(38, 12) as u16,
-                    regional: b.u(134, 8) as u8,
-                    dte: b.bool(142),
-                    assigned: b.bool(146),
-                },
-            })
+        radio: (msg_type == 18).then(|| b.u(148, 20) as u32),
+        extra,
+    })
+}
+
+/// Type 21: an aid-to-navigation report.
+fn aid_to_navigation(b: &BitBuf, header: Header) -> AisMessage {
+    let (lon, lat) = lonlat(b, 164, 28, 192, 27, 600_000.0);
+    let mut name = b.text(43, 20);
+    if name.len() == 20 && b.len() > 272 {
+        let ext_chars = (b.len() - 272) / 6;
+        name.push_str(&b.text(272, ext_chars.min(14)));
+    }
+    AisMessage::AidToNavigation(AidToNavigation {
+        header,
+        aid_type: b.u(38, 5) as u8,
+        name,
+        accuracy: b.bool(163),
+        lon_deg: lon,
+        lat_deg: lat,
+        to_bow: b.u(219, 9) as u16,
+        to_stern: b.u(228, 9) as u16,
+        to_port: b.u(237, 6) as u8,
+        to_starboard: b.u(243, 6) as u8,
+        epfd: b.u(249, 4) as u8,
+        second: b.u(253, 6) as u8,
+        off_position: b.bool(259),
+        regional: b.u(260, 8) as u8,
+        raim: b.bool(268),
+        virtual_aid: b.bool(269),
+        assigned: b.bool(270),
+    })
+}
+
+/// Type 24: class B static data, part A or B.
+fn class_b_static(b: &BitBuf, header: Header) -> Result<AisMessage, DecodeError> {
+    let partno = b.u(38, 2) as u8;
+    let report = if partno == 0 {
+        StaticReport {
+            partno: Some(0),
+            shipname: text_opt(b, 40, 20),
+            ..Default::default()
         }
-        18 | 19 => {
-            let (lon, lat) = lonlat(b, 57, 28, 85, 27, 600_000.0);
-            let reserved = b.u(38, 8) as u8;
-            let extra = if msg_type == 18 {
-                PositionExtra::ClassB {
-                    reserved,
-                    regional: b.u(139, 2) as u8,
-                    cs: b.bool(141),
-                    display: b.bool(142),
-                    dsc: b.bool(143),
-                    band: b.bool(144),
-                    msg22: b.bool(145),
-                    assigned: b.bool(146),
-                }
-            } else {
-                PositionExtra::ClassBExtended {
-                    reserved,
-                    regional: b.u(139, 4) as u8,
-                    statics: StaticReport {
-                        shipname: Some(b.text(143, 20)),
-                        shiptype: Some(b.u(263, 8) as u8),
-                        to_bow: Some(b.u(271, 9) as u16),
-                        to_stern: Some(b.u(280, 9) as u16),
-                        to_port: Some(b.u(289, 6) as u8),
-                        to_starboard: Some(b.u(295, 6) as u8),
-                        epfd: Some(b.u(301, 4) as u8),
-                        dte: Some(b.bool(306)),
-                        ..Default::default()
-                    },
-                    epfd: b.u(301, 4) as u8,
-                    dte: b.bool(306),
-                    assigned: b.bool(307),
-                }
-            };
-            AisMessage::Position(PositionReport {
-                header,
-                status: None,
-                turn: None,
-                speed_kn: b.u(46, 10) as f64 / 10.0,
-                accuracy: b.bool(56),
-                lon_deg: lon,
-                lat_deg: lat,
-                course_deg: b.u(112, 12) as f64 / 10.0,
-                heading_deg: Some(b.u(124, 9) as u16),
-                second: Some(b.u(133, 6) as u8),
-                maneuver: None,
-                raim: if msg_type == 18 {
-                    b.bool(147)
-                } else {
-                    b.bool(305)
-                },
-                radio: (msg_type == 18).then(|| b.u(148, 20) as u32),
-                extra,
-            })
+    } else {
+        if b.len() < 162 {
+            return Err(DecodeError::TooShort);
         }
-        21 => {
-            let (lon, lat) = lonlat(b, 164, 28, 192, 27, 600_000.0);
-            let mut name = b.text(43, 20);
-            if name.len() == 20 && b.len() > 272 {
-                let ext_chars = (b.len() - 272) / 6;
-                name.push_str(&b.text(272, ext_chars.min(14)));
-            }
-            AisMessage::AidToNavigation(AidToNavigation {
-                header,
-                aid_type: b.u(38, 5) as u8,
-                name,
-                accuracy: b.bool(163),
-                lon_deg: lon,
-                lat_deg: lat,
-                to_bow: b.u(219, 9) as u16,
-                to_stern: b.u(228, 9) as u16,
-                to_port: b.u(237, 6) as u8,
-                to_starboard: b.u(243, 6) as u8,
-                epfd: b.u(249, 4) as u8,
-                second: b.u(253, 6) as u8,
-                off_position: b.bool(259),
-                regional: b.u(260, 8) as u8,
-                raim: b.bool(268),
-                virtual_aid: b.bool(269),
-                assigned: b.bool(270),
-            })
+        let auxiliary = header.mmsi / 10_000_000 == 98;
+        let mut r = StaticReport {
+            partno: Some(partno),
+            shiptype: Some(b.u(40, 8) as u8),
+            vendorid: Some(b.text(48, 7)),
+            model: Some(b.u(66, 4) as u8),
+            serial: Some(b.u(70, 20) as u32),
+            callsign: Some(b.text(90, 7)),
+            ..Default::default()
+        };
+        if auxiliary {
+            r.mothership_mmsi = Some(b.u(132, 30) as u32);
+        } else {
+            r.to_bow = Some(b.u(132, 9) as u16);
+            r.to_stern = Some(b.u(141, 9) as u16);
+            r.to_port = Some(b.u(150, 6) as u8);
+            r.to_starboard = Some(b.u(156, 6) as u8);
         }
-        24 => {
-            let partno = b.u(38, 2) as u8;
-            let report = if partno == 0 {
-                StaticReport {
-                    partno: Some(0),
-                    shipname: text_opt(b, 40, 20),
-                    ..Default::default()
-                }
-            } else {
-                if b.len() < 162 {
-                    return Err(DecodeError::TooShort);
-                }
-                let auxiliary = header.mmsi / 10_000_000 == 98;
-                let mut r = StaticReport {
-                    partno: Some(partno),
-                    shiptype: Some(b.u(40, 8) as u8),
-                    vendorid: Some(b.text(48, 7)),
-                    model: Some(b.u(66, 4) as u8),
-                    serial: Some(b.u(70, 20) as u32),
-                    callsign: Some(b.text(90, 7)),
-                    ..Default::default()
-                };
-                if auxiliary {
-                    r.mothership_mmsi = Some(b.u(132, 30) as u32);
-                } else {
-                    r.to_bow = Some(b.u(132, 9) as u16);
-                    r.to_stern = Some(b.u(141, 9) as u16);
-                    r.to_port = Some(b.u(150, 6) as u8);
-                    r.to_starboard = Some(b.u(156, 6) as u8);
-                }
-                r
-            };
-            AisMessage::Static { header, report }
-        }
-        27 => {
-            let (lon, lat) = lonlat(b, 44, 18, 62, 17, 600.0);
-            AisMessage::Position(PositionReport {
-                header,
-                status: Some(b.u(40, 4) as u8),
-                turn: None,
-                speed_kn: b.u(79, 6) as f64,
-                accuracy: b.bool(38),
-                lon_deg: lon,
-                lat_deg: lat,
-                course_deg: b.u(85, 9) as f64,
-                heading_deg: None,
-                second: None,
-                maneuver: None,
-                raim: b.bool(39),
-                radio: None,
-                extra: PositionExtra::LongRange { gnss: b.bool(94) },
-            })
-        }
-        _ => AisMessage::Other { header },
+        r
+    };
+    Ok(AisMessage::Static { header, report })
+}
+
+/// Type 27: a long-range broadcast position report.
+fn long_range(b: &BitBuf, header: Header) -> AisMessage {
+    let (lon, lat) = lonlat(b, 44, 18, 62, 17, 600.0);
+    AisMessage::Position(PositionReport {
+        header,
+        status: Some(b.u(40, 4) as u8),
+        turn: None,
+        speed_kn: b.u(79, 6) as f64,
+        accuracy: b.bool(38),
+        lon_deg: lon,
+        lat_deg: lat,
+        course_deg: b.u(85, 9) as f64,
+        heading_deg: None,
+        second: None,
+        maneuver: None,
+        raim: b.bool(39),
+        radio: None,
+        extra: PositionExtra::LongRange { gnss: b.bool(94) },
     })
 }

@@ -23,7 +23,7 @@ use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int32Type, Int64T
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::file::reader::{FileReader, SerializedFileReader};
-use parquet::file::writer::SerializedFileWriter;
+use parquet::file::writer::{SerializedColumnWriter, SerializedFileWriter};
 use parquet::record::Field;
 use parquet::schema::parser::parse_message_type;
 use seaway_core::io::AtomicFile;
@@ -139,117 +139,128 @@ fn write_group<W: std::io::Write + Send>(
     let mut rg = w.next_row_group()?;
     let mut col = 0;
     while let Some(mut c) = rg.next_column()? {
-        let req_i64 = |f: &dyn Fn(&Track, &TrackPoint) -> i64| {
-            rows.iter().map(|(t, p)| f(t, p)).collect::<Vec<i64>>()
-        };
-        let req_f64 =
-            |f: &dyn Fn(&TrackPoint) -> f64| rows.iter().map(|(_, p)| f(p)).collect::<Vec<f64>>();
-        // Optional columns: values for present rows, definition level 1/0 per row.
-        fn opt<T: Copy>(
-            rows: &[(&Track, &TrackPoint)],
-            f: impl Fn(&Track, &TrackPoint) -> Option<T>,
-        ) -> (Vec<T>, Vec<i16>) {
-            let mut vals = Vec::new();
-            let defs = rows
+        write_column(&mut c, col, rows)?;
+        c.close()?;
+        col += 1;
+    }
+    rg.close()?;
+    Ok(())
+}
+
+// Optional columns: values for present rows, definition level 1/0 per row.
+fn opt<T: Copy>(
+    rows: &[(&Track, &TrackPoint)],
+    f: impl Fn(&Track, &TrackPoint) -> Option<T>,
+) -> (Vec<T>, Vec<i16>) {
+    let mut vals = Vec::new();
+    let defs = rows
+        .iter()
+        .map(|(t, p)| match f(t, p) {
+            Some(v) => {
+                vals.push(v);
+                1
+            }
+            None => 0,
+        })
+        .collect();
+    (vals, defs)
+}
+
+/// Column `col` of the tracks schema for `rows`.
+fn write_column(
+    c: &mut SerializedColumnWriter<'_>,
+    col: usize,
+    rows: &[(&Track, &TrackPoint)],
+) -> parquet::errors::Result<()> {
+    let req_i64 = |f: &dyn Fn(&Track, &TrackPoint) -> i64| {
+        rows.iter().map(|(t, p)| f(t, p)).collect::<Vec<i64>>()
+    };
+    let req_f64 =
+        |f: &dyn Fn(&TrackPoint) -> f64| rows.iter().map(|(_, p)| f(p)).collect::<Vec<f64>>();
+    match col {
+        0 => c
+            .typed::<Int64Type>()
+            .write_batch(&req_i64(&|t, _| t.track_id as i64), None, None)
+            .map(|_| ())?,
+        1 => c
+            .typed::<Int64Type>()
+            .write_batch(&req_i64(&|t, _| i64::from(t.mmsi)), None, None)
+            .map(|_| ())?,
+        2 => c
+            .typed::<Int64Type>()
+            .write_batch(&req_i64(&|_, p| p.time_ms), None, None)
+            .map(|_| ())?,
+        3 => c
+            .typed::<DoubleType>()
+            .write_batch(&req_f64(&|p| p.lat_deg), None, None)
+            .map(|_| ())?,
+        4 => c
+            .typed::<DoubleType>()
+            .write_batch(&req_f64(&|p| p.lon_deg), None, None)
+            .map(|_| ())?,
+        5 => c
+            .typed::<DoubleType>()
+            .write_batch(&req_f64(&|p| p.sog_kn), None, None)
+            .map(|_| ())?,
+        6 => c
+            .typed::<DoubleType>()
+            .write_batch(&req_f64(&|p| p.cog_deg), None, None)
+            .map(|_| ())?,
+        7 => {
+            let (v, d) = opt(rows, |_, p| p.heading_deg);
+            c.typed::<DoubleType>()
+                .write_batch(&v, Some(&d), None)
+                .map(|_| ())?
+        }
+        8 => {
+            let (v, d) = opt(rows, |t, _| t.vessel.ship_type.map(|x| x as i32));
+            c.typed::<Int32Type>()
+                .write_batch(&v, Some(&d), None)
+                .map(|_| ())?
+        }
+        9 => {
+            let v: Vec<ByteArray> = rows
                 .iter()
-                .map(|(t, p)| match f(t, p) {
-                    Some(v) => {
-                        vals.push(v);
+                .map(|(t, _)| ByteArray::from(t.vessel.ship_class().name()))
+                .collect();
+            c.typed::<ByteArrayType>()
+                .write_batch(&v, None, None)
+                .map(|_| ())?
+        }
+        10..=12 => {
+            let (v, d) = opt(rows, |t, _| match col {
+                10 => t.vessel.length_m,
+                11 => t.vessel.beam_m,
+                _ => t.vessel.draught_m,
+            });
+            c.typed::<DoubleType>()
+                .write_batch(&v, Some(&d), None)
+                .map(|_| ())?
+        }
+        13 => {
+            let mut vals = Vec::new();
+            let defs: Vec<i16> = rows
+                .iter()
+                .map(|(t, _)| match &t.vessel.name {
+                    Some(n) => {
+                        vals.push(ByteArray::from(n.as_str()));
                         1
                     }
                     None => 0,
                 })
                 .collect();
-            (vals, defs)
+            c.typed::<ByteArrayType>()
+                .write_batch(&vals, Some(&defs), None)
+                .map(|_| ())?
         }
-        match col {
-            0 => c
-                .typed::<Int64Type>()
-                .write_batch(&req_i64(&|t, _| t.track_id as i64), None, None)
-                .map(|_| ())?,
-            1 => c
-                .typed::<Int64Type>()
-                .write_batch(&req_i64(&|t, _| i64::from(t.mmsi)), None, None)
-                .map(|_| ())?,
-            2 => c
-                .typed::<Int64Type>()
-                .write_batch(&req_i64(&|_, p| p.time_ms), None, None)
-                .map(|_| ())?,
-            3 => c
-                .typed::<DoubleType>()
-                .write_batch(&req_f64(&|p| p.lat_deg), None, None)
-                .map(|_| ())?,
-            4 => c
-                .typed::<DoubleType>()
-                .write_batch(&req_f64(&|p| p.lon_deg), None, None)
-                .map(|_| ())?,
-            5 => c
-                .typed::<DoubleType>()
-                .write_batch(&req_f64(&|p| p.sog_kn), None, None)
-                .map(|_| ())?,
-            6 => c
-                .typed::<DoubleType>()
-                .write_batch(&req_f64(&|p| p.cog_deg), None, None)
-                .map(|_| ())?,
-            7 => {
-                let (v, d) = opt(rows, |_, p| p.heading_deg);
-                c.typed::<DoubleType>()
-                    .write_batch(&v, Some(&d), None)
-                    .map(|_| ())?
-            }
-            8 => {
-                let (v, d) = opt(rows, |t, _| t.vessel.ship_type.map(|x| x as i32));
-                c.typed::<Int32Type>()
-                    .write_batch(&v, Some(&d), None)
-                    .map(|_| ())?
-            }
-            9 => {
-                let v: Vec<ByteArray> = rows
-                    .iter()
-                    .map(|(t, _)| ByteArray::from(t.vessel.ship_class().name()))
-                    .collect();
-                c.typed::<ByteArrayType>()
-                    .write_batch(&v, None, None)
-                    .map(|_| ())?
-            }
-            10..=12 => {
-                let (v, d) = opt(rows, |t, _| match col {
-                    10 => t.vessel.length_m,
-                    11 => t.vessel.beam_m,
-                    _ => t.vessel.draught_m,
-                });
-                c.typed::<DoubleType>()
-                    .write_batch(&v, Some(&d), None)
-                    .map(|_| ())?
-            }
-            13 => {
-                let mut vals = Vec::new();
-                let defs: Vec<i16> = rows
-                    .iter()
-                    .map(|(t, _)| match &t.vessel.name {
-                        Some(n) => {
-                            vals.push(ByteArray::from(n.as_str()));
-                            1
-                        }
-                        None => 0,
-                    })
-                    .collect();
-                c.typed::<ByteArrayType>()
-                    .write_batch(&vals, Some(&defs), None)
-                    .map(|_| ())?
-            }
-            14 => {
-                let (v, d) = opt(rows, |t, _| t.vessel.imo.map(i64::from));
-                c.typed::<Int64Type>()
-                    .write_batch(&v, Some(&d), None)
-                    .map(|_| ())?
-            }
-            _ => unreachable!("schema has 15 columns"),
+        14 => {
+            let (v, d) = opt(rows, |t, _| t.vessel.imo.map(i64::from));
+            c.typed::<Int64Type>()
+                .write_batch(&v, Some(&d), None)
+                .map(|_| ())?
         }
-        c.close()?;
-        col += 1;
+        _ => unreachable!("schema has 15 columns"),
     }
-    rg.close()?;
     Ok(())
 }
 
@@ -264,6 +275,37 @@ pub fn read_tracks(path: &Path) -> Result<(Vec<Track>, TracksMeta), TracksError>
         source,
     };
     let reader = SerializedFileReader::new(file).map_err(pq)?;
+    let meta = tracks_meta(&reader);
+    let mut tracks: Vec<Track> = Vec::new();
+    for (row_no, row) in reader.get_row_iter(None).map_err(pq)?.enumerate() {
+        let row = row.map_err(pq)?;
+        let bad = |msg: String| TracksError::Row {
+            path: path.to_path_buf(),
+            row: row_no + 1,
+            msg,
+        };
+        let TrackRow {
+            track_id,
+            mmsi,
+            point,
+            vessel,
+        } = track_row(&row, &bad)?;
+        let id = track_id.ok_or_else(|| bad("column `track_id` missing or null".into()))? as u64;
+        match tracks.last_mut() {
+            Some(t) if t.track_id == id => t.points.push(point),
+            _ => tracks.push(Track {
+                track_id: id,
+                mmsi: mmsi.ok_or_else(|| bad("column `mmsi` missing or null".into()))? as u32,
+                vessel,
+                points: vec![point],
+            }),
+        }
+    }
+    Ok((tracks, meta))
+}
+
+/// The file's `seaway.*` metadata.
+fn tracks_meta(reader: &SerializedFileReader<std::fs::File>) -> TracksMeta {
     let mut meta = TracksMeta::default();
     if let Some(kv) = reader.metadata().file_metadata().key_value_metadata() {
         for e in kv {
@@ -278,91 +320,93 @@ pub fn read_tracks(path: &Path) -> Result<(Vec<Track>, TracksMeta), TracksError>
             }
         }
     }
-    let mut tracks: Vec<Track> = Vec::new();
-    for (row_no, row) in reader.get_row_iter(None).map_err(pq)?.enumerate() {
-        let row = row.map_err(pq)?;
-        let bad = |msg: String| TracksError::Row {
-            path: path.to_path_buf(),
-            row: row_no + 1,
-            msg,
+    meta
+}
+
+/// One row's point, its vessel's static data, and the ids that place it in a track.
+struct TrackRow {
+    track_id: Option<i64>,
+    mmsi: Option<i64>,
+    point: TrackPoint,
+    vessel: VesselStatic,
+}
+
+/// One Parquet row as a track point, by column name; `bad` names the row in errors.
+fn track_row(
+    row: &parquet::record::Row,
+    bad: &dyn Fn(String) -> TracksError,
+) -> Result<TrackRow, TracksError> {
+    let mut track_id = None;
+    let mut mmsi = None;
+    let mut time = None;
+    let (mut lat, mut lon, mut sog, mut cog) = (None, None, None, None);
+    let mut st = VesselStatic::default();
+    let mut heading = None;
+    let mut class = None;
+    for (name, f) in row.get_column_iter() {
+        let as_i64 = match f {
+            Field::Long(v) | Field::TimestampMillis(v) => Some(*v),
+            Field::Int(v) => Some(i64::from(*v)),
+            Field::TimestampMicros(v) => Some(*v / 1000),
+            _ => None,
         };
-        let mut track_id = None;
-        let mut mmsi = None;
-        let mut time = None;
-        let (mut lat, mut lon, mut sog, mut cog) = (None, None, None, None);
-        let mut st = VesselStatic::default();
-        let mut heading = None;
-        let mut class = None;
-        for (name, f) in row.get_column_iter() {
-            let as_i64 = match f {
-                Field::Long(v) | Field::TimestampMillis(v) => Some(*v),
-                Field::Int(v) => Some(i64::from(*v)),
-                Field::TimestampMicros(v) => Some(*v / 1000),
-                _ => None,
-            };
-            let as_f64 = match f {
-                Field::Double(v) => Some(*v),
-                Field::Float(v) => Some(f64::from(*v)),
-                _ => as_i64.map(|v| v as f64),
-            };
-            match name.as_str() {
-                "track_id" => track_id = as_i64,
-                "mmsi" => mmsi = as_i64,
-                "time" => time = as_i64,
-                "lat_deg" => lat = as_f64,
-                "lon_deg" => lon = as_f64,
-                "sog_kn" => sog = as_f64,
-                "cog_deg" => cog = as_f64,
-                "heading_deg" => heading = as_f64,
-                "ship_type" => st.ship_type = as_i64.map(|v| v as u32),
-                "length_m" => st.length_m = as_f64,
-                "beam_m" => st.beam_m = as_f64,
-                "draught_m" => st.draught_m = as_f64,
-                "imo" => st.imo = as_i64.map(|v| v as u32),
-                "name" => {
-                    st.name = if let Field::Str(s) = f {
-                        Some(s.clone())
-                    } else {
-                        None
-                    }
+        let as_f64 = match f {
+            Field::Double(v) => Some(*v),
+            Field::Float(v) => Some(f64::from(*v)),
+            _ => as_i64.map(|v| v as f64),
+        };
+        match name.as_str() {
+            "track_id" => track_id = as_i64,
+            "mmsi" => mmsi = as_i64,
+            "time" => time = as_i64,
+            "lat_deg" => lat = as_f64,
+            "lon_deg" => lon = as_f64,
+            "sog_kn" => sog = as_f64,
+            "cog_deg" => cog = as_f64,
+            "heading_deg" => heading = as_f64,
+            "ship_type" => st.ship_type = as_i64.map(|v| v as u32),
+            "length_m" => st.length_m = as_f64,
+            "beam_m" => st.beam_m = as_f64,
+            "draught_m" => st.draught_m = as_f64,
+            "imo" => st.imo = as_i64.map(|v| v as u32),
+            "name" => {
+                st.name = if let Field::Str(s) = f {
+                    Some(s.clone())
+                } else {
+                    None
                 }
-                "ship_class" => {
-                    class = if let Field::Str(s) = f {
-                        ShipClass::from_name(s)
-                    } else {
-                        None
-                    }
-                }
-                _ => {}
             }
-        }
-        let need =
-            |v: Option<f64>, n: &str| v.ok_or_else(|| bad(format!("column `{n}` missing or null")));
-        let point = TrackPoint {
-            time_ms: time.ok_or_else(|| bad("column `time` missing or null".into()))?,
-            lat_deg: need(lat, "lat_deg")?,
-            lon_deg: need(lon, "lon_deg")?,
-            sog_kn: need(sog, "sog_kn")?,
-            cog_deg: need(cog, "cog_deg")?,
-            heading_deg: heading,
-        };
-        if st.ship_type.is_none() {
-            st.ship_type = class
-                .filter(|c| *c != ShipClass::Unknown)
-                .map(|c| c.ais_code());
-        }
-        let id = track_id.ok_or_else(|| bad("column `track_id` missing or null".into()))? as u64;
-        match tracks.last_mut() {
-            Some(t) if t.track_id == id => t.points.push(point),
-            _ => tracks.push(Track {
-                track_id: id,
-                mmsi: mmsi.ok_or_else(|| bad("column `mmsi` missing or null".into()))? as u32,
-                vessel: st,
-                points: vec![point],
-            }),
+            "ship_class" => {
+                class = if let Field::Str(s) = f {
+                    ShipClass::from_name(s)
+                } else {
+                    None
+                }
+            }
+            _ => {}
         }
     }
-    Ok((tracks, meta))
+    let need =
+        |v: Option<f64>, n: &str| v.ok_or_else(|| bad(format!("column `{n}` missing or null")));
+    let point = TrackPoint {
+        time_ms: time.ok_or_else(|| bad("column `time` missing or null".into()))?,
+        lat_deg: need(lat, "lat_deg")?,
+        lon_deg: need(lon, "lon_deg")?,
+        sog_kn: need(sog, "sog_kn")?,
+        cog_deg: need(cog, "cog_deg")?,
+        heading_deg: heading,
+    };
+    if st.ship_type.is_none() {
+        st.ship_type = class
+            .filter(|c| *c != ShipClass::Unknown)
+            .map(|c| c.ais_code());
+    }
+    Ok(TrackRow {
+        track_id,
+        mmsi,
+        point,
+        vessel: st,
+    })
 }
 
 #[cfg(test)]

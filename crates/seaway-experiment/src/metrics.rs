@@ -30,9 +30,11 @@ pub struct Metrics {
     pub fuel: BTreeMap<String, FuelScores>,
     /// How, where and how long the plan ran.
     pub meta: Meta,
-    /// The paper's findings from its Tables 1–5 checked against this run: `findings` (each
-    /// with `id`, `table`, `text`, the paper's and this run's values, `agrees` and `clear`) and
-    /// `summary` ([`crate::paper::findings`]).
+    /// The paper's 23 findings from its Tables 1–5 and its training-reward figure checked
+    /// against this run ([`crate::paper::findings`]): `findings`, each with `id`, `finding`,
+    /// `paper` and `here` (the values that decide it), `agrees` (`null` where the run lacks a
+    /// method or case it needs) and `clear` (the decisive gap exceeds its standard error over
+    /// evaluation episodes); `judged` and `agree` count them.
     pub paper: Value,
     /// The traffic diffusion model's quality against held-out tracks.
     pub traffic: TrafficQuality,

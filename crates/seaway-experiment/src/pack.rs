@@ -45,74 +45,109 @@ pub fn pack(cfg: &ExperimentConfig, out: &Path, into: &Path) -> Result<Packed> {
             out.display()
         );
     }
-    let mut p = Packed {
-        runs: 0,
-        planned: 0,
+    let mut rec = Recorder {
+        out,
+        into,
         files: 0,
         bytes: 0,
     };
-    let mut put = |rel: &Path, bytes: &[u8]| -> Result<()> {
-        let dst = into.join(rel);
+    rec.copy(Path::new("config.json"))?;
+    rec.fuel_stage()?;
+    rec.traffic_stage()?;
+    // The runs trained to the plan's budget and evaluated.
+    let runs = planned_runs(cfg, out)?;
+    let mut finished = 0;
+    for r in &runs {
+        if trained_to(&r.dir, cfg.agents.episodes) && r.dir.join("evaluation.json").is_file() {
+            rec.run(&r.dir)?;
+            finished += 1;
+        }
+    }
+    Ok(Packed {
+        runs: finished,
+        planned: runs.len(),
+        files: rec.files,
+        bytes: rec.bytes,
+    })
+}
+
+/// Copies files of a results folder `out` into the record `into`, counting what it wrote.
+struct Recorder<'a> {
+    out: &'a Path,
+    into: &'a Path,
+    files: usize,
+    bytes: u64,
+}
+
+impl Recorder<'_> {
+    /// Writes `bytes` as `rel` in the record (atomically).
+    fn put(&mut self, rel: &Path, bytes: &[u8]) -> Result<()> {
+        let dst = self.into.join(rel);
         if let Some(d) = dst.parent() {
             seaway_core::io::create_folder(d)?;
         }
         write_atomic(&dst, bytes).with_context(|| format!("writing {}", dst.display()))?;
-        p.files += 1;
-        p.bytes += bytes.len() as u64;
+        self.files += 1;
+        self.bytes += bytes.len() as u64;
         Ok(())
-    };
-    let copy = |rel: &Path, put: &mut dyn FnMut(&Path, &[u8]) -> Result<()>| -> Result<()> {
-        let src = out.join(rel);
+    }
+
+    /// Copies `rel` of the results folder into the record, when it is there.
+    fn copy(&mut self, rel: &Path) -> Result<()> {
+        let src = self.out.join(rel);
         if src.is_file() {
             let b = std::fs::read(&src).with_context(|| format!("reading {}", src.display()))?;
-            put(rel, &b)?;
+            self.put(rel, &b)?;
         }
         Ok(())
-    };
-    copy(Path::new("config.json"), &mut put)?;
-    // The fuel stage: each model's comparison (kept as it finishes) and the stage's result.
-    let fuel = Path::new("fuel");
-    let mut names: Vec<String> = std::fs::read_dir(out.join(fuel))
-        .map(|rd| {
-            rd.flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with("model-") && n.ends_with(".json"))
-                .collect()
-        })
-        .unwrap_or_default();
-    names.extend(["stage.json".into(), "result.json".into()]);
-    for n in &names {
-        copy(&fuel.join(n), &mut put)?;
     }
-    // The traffic stage: once finished, its result and what the agents and the report read;
-    // before that, the diffusion model's folder (its checkpoints resume the training).
-    let traffic = Path::new("traffic");
-    if out.join(traffic).join("result.json").is_file() {
-        for n in [
-            "plan.json",
-            "stage.json",
-            "result.json",
-            "generated.parquet",
-        ] {
-            copy(&traffic.join(n), &mut put)?;
+
+    /// The fuel stage: each model's comparison (kept as it finishes) and the stage's result.
+    fn fuel_stage(&mut self) -> Result<()> {
+        let fuel = Path::new("fuel");
+        let mut names: Vec<String> = std::fs::read_dir(self.out.join(fuel))
+            .map(|rd| {
+                rd.flatten()
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .filter(|n| n.starts_with("model-") && n.ends_with(".json"))
+                    .collect()
+            })
+            .unwrap_or_default();
+        names.extend(["stage.json".into(), "result.json".into()]);
+        for n in &names {
+            self.copy(&fuel.join(n))?;
         }
-        copy(&traffic.join("dm").join("heldout.parquet"), &mut put)?;
-    } else if out.join(traffic).join("dm").join("config.json").is_file() {
-        copy(&traffic.join("plan.json"), &mut put)?;
-        for e in walk(&out.join(traffic).join("dm"))? {
-            copy(e.strip_prefix(out)?, &mut put)?;
-        }
+        Ok(())
     }
-    // The runs trained to the plan's budget and evaluated.
-    let runs = planned_runs(cfg, out)?;
-    p.planned = runs.len();
-    let mut finished = 0;
-    for r in &runs {
-        if !trained_to(&r.dir, cfg.agents.episodes) || !r.dir.join("evaluation.json").is_file() {
-            continue;
+
+    /// The traffic stage: once finished, its result and what the agents and the report read;
+    /// before that, the diffusion model's folder (its checkpoints resume the training).
+    fn traffic_stage(&mut self) -> Result<()> {
+        let traffic = Path::new("traffic");
+        let out = self.out;
+        if out.join(traffic).join("result.json").is_file() {
+            for n in [
+                "plan.json",
+                "stage.json",
+                "result.json",
+                "generated.parquet",
+            ] {
+                self.copy(&traffic.join(n))?;
+            }
+            self.copy(&traffic.join("dm").join("heldout.parquet"))?;
+        } else if out.join(traffic).join("dm").join("config.json").is_file() {
+            self.copy(&traffic.join("plan.json"))?;
+            for e in walk(&out.join(traffic).join("dm"))? {
+                self.copy(e.strip_prefix(out)?)?;
+            }
         }
-        let rel = r.dir.strip_prefix(out)?;
-        let ck = std::fs::read_to_string(r.dir.join("checkpoint"))?;
+        Ok(())
+    }
+
+    /// A finished run: its config, episodes, evaluation, latest state and log, and stamps.
+    fn run(&mut self, dir: &Path) -> Result<()> {
+        let rel = dir.strip_prefix(self.out)?;
+        let ck = std::fs::read_to_string(dir.join("checkpoint"))?;
         for n in [
             "config.json",
             "episodes.csv",
@@ -120,20 +155,17 @@ pub fn pack(cfg: &ExperimentConfig, out: &Path, into: &Path) -> Result<Packed> {
             "checkpoint",
             TRAFFIC_STAMP,
         ] {
-            copy(&rel.join(n), &mut put)?;
+            self.copy(&rel.join(n))?;
         }
-        copy(&rel.join(ck.trim()).join("state.json"), &mut put)?;
-        copy(&rel.with_extension("log"), &mut put)?;
+        self.copy(&rel.join(ck.trim()).join("state.json"))?;
+        self.copy(&rel.with_extension("log"))?;
         // The fuel model's stamp: made from the run's copy, or (a run restored from a record)
         // the stamp it already has.
-        match std::fs::read(r.dir.join("fuel_model.json")) {
-            Ok(b) => put(&rel.join(FUEL_STAMP), checksum(&b).as_bytes())?,
-            Err(_) => copy(&rel.join(FUEL_STAMP), &mut put)?,
+        match std::fs::read(dir.join("fuel_model.json")) {
+            Ok(b) => self.put(&rel.join(FUEL_STAMP), checksum(&b).as_bytes()),
+            Err(_) => self.copy(&rel.join(FUEL_STAMP)),
         }
-        finished += 1;
     }
-    p.runs = finished;
-    Ok(p)
 }
 
 /// Every file under `dir`, depth first, in name order.

@@ -226,10 +226,51 @@ pub fn read_records(path: &Path) -> Result<Vec<Record>, RecordsError> {
 }
 
 pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, RecordsError> {
-    let p = || path.to_path_buf();
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .from_reader(reader);
+    let cols = column_indices(&mut rdr, path)?;
+    let mut out = Vec::new();
+    let mut rec = csv::StringRecord::new();
+    let mut line = 1u64;
+    loop {
+        match rdr.read_record(&mut rec) {
+            Ok(false) => break,
+            Ok(true) => line += 1,
+            Err(e) => {
+                let l = e.position().map(|p| p.line()).unwrap_or(line + 1);
+                return Err(RecordsError::Line {
+                    path: path.to_path_buf(),
+                    line: l,
+                    msg: e.to_string(),
+                });
+            }
+        }
+        let row = Row {
+            rec: &rec,
+            cols: &cols,
+            path,
+            line,
+        };
+        let r = row.record()?;
+        row.check(&r)?;
+        out.push(r);
+    }
+    if out.is_empty() {
+        return Err(RecordsError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(out)
+}
+
+/// Where each of [`COLUMNS`] stands in the file's header (the optional ones may be absent);
+/// a header without every required column is refused, naming what is missing.
+fn column_indices<R: Read>(
+    rdr: &mut csv::Reader<R>,
+    path: &Path,
+) -> Result<Vec<Option<usize>>, RecordsError> {
+    let p = || path.to_path_buf();
     let header: Vec<String> = match rdr.headers() {
         Ok(h) => h.iter().map(|s| s.trim().to_string()).collect(),
         Err(e) => {
@@ -260,56 +301,64 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
         });
     }
     let idx = |c: &str| header.iter().position(|h| h == c);
-    let cols: Vec<Option<usize>> = COLUMNS.iter().map(|c| idx(c)).collect();
-    let mut out = Vec::new();
-    let mut rec = csv::StringRecord::new();
-    let mut line = 1u64;
-    loop {
-        match rdr.read_record(&mut rec) {
-            Ok(false) => break,
-            Ok(true) => line += 1,
-            Err(e) => {
-                let l = e.position().map(|p| p.line()).unwrap_or(line + 1);
-                return Err(RecordsError::Line {
-                    path: p(),
-                    line: l,
-                    msg: e.to_string(),
-                });
-            }
-        }
-        let cell = |i: usize| {
-            cols[i]
-                .and_then(|j| rec.get(j))
-                .map(str::trim)
-                .unwrap_or("")
-        };
-        let bad = |i: usize, msg: String| RecordsError::Cell {
-            path: p(),
-            line,
+    Ok(COLUMNS.iter().map(|c| idx(c)).collect())
+}
+
+/// One data row of a records file, read cell by cell with errors that name the file, the line
+/// and the column.
+struct Row<'a> {
+    rec: &'a csv::StringRecord,
+    cols: &'a [Option<usize>],
+    path: &'a Path,
+    line: u64,
+}
+
+impl Row<'_> {
+    /// The text of column `i` of [`COLUMNS`] ("" where the file has no such column).
+    fn cell(&self, i: usize) -> &str {
+        self.cols[i]
+            .and_then(|j| self.rec.get(j))
+            .map(str::trim)
+            .unwrap_or("")
+    }
+
+    fn bad(&self, i: usize, msg: String) -> RecordsError {
+        RecordsError::Cell {
+            path: self.path.to_path_buf(),
+            line: self.line,
             column: COLUMNS[i].to_string(),
             msg,
-        };
-        let num = |i: usize| -> Result<f64, RecordsError> {
-            let s = cell(i);
-            let v: f64 = s
-                .parse()
-                .map_err(|_| bad(i, format!("`{s}` is not a number")))?;
-            if !v.is_finite() {
-                return Err(bad(i, format!("`{s}` is not a finite number")));
-            }
-            // Features are f32: a larger value would reach the models as infinity.
-            if v.abs() > f32::MAX as f64 {
-                return Err(bad(i, format!("`{s}` is out of range")));
-            }
-            Ok(v)
-        };
-        let onum = |i: usize| -> Result<Option<f64>, RecordsError> {
-            if cell(i).is_empty() {
-                Ok(None)
-            } else {
-                num(i).map(Some)
-            }
-        };
+        }
+    }
+
+    /// A finite number that fits the models' f32 features.
+    fn num(&self, i: usize) -> Result<f64, RecordsError> {
+        let s = self.cell(i);
+        let v: f64 = s
+            .parse()
+            .map_err(|_| self.bad(i, format!("`{s}` is not a number")))?;
+        if !v.is_finite() {
+            return Err(self.bad(i, format!("`{s}` is not a finite number")));
+        }
+        // Features are f32: a larger value would reach the models as infinity.
+        if v.abs() > f32::MAX as f64 {
+            return Err(self.bad(i, format!("`{s}` is out of range")));
+        }
+        Ok(v)
+    }
+
+    /// A number, or nothing for an empty cell.
+    fn onum(&self, i: usize) -> Result<Option<f64>, RecordsError> {
+        if self.cell(i).is_empty() {
+            Ok(None)
+        } else {
+            self.num(i).map(Some)
+        }
+    }
+
+    /// The row as a record, each cell parsed.
+    fn record(&self) -> Result<Record, RecordsError> {
+        let (cell, bad) = (|i| self.cell(i), |i, m| self.bad(i, m));
         let vessel_id = cell(0)
             .parse::<u32>()
             .map_err(|_| bad(0, format!("`{}` is not a vessel id (an integer)", cell(0))))?;
@@ -332,7 +381,8 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
                     .ok_or_else(|| bad(12, format!("`{s}` is not sea, port or anchor")))?,
             ),
         };
-        let r = Record {
+        let (num, onum) = (|i| self.num(i), |i| self.onum(i));
+        Ok(Record {
             vessel_id,
             time_ms,
             lat_deg: num(2)?,
@@ -354,7 +404,13 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
             do_t: onum(18)?,
             lsgo_t: onum(19)?,
             fcr_mt_per_h: num(20)?,
-        };
+        })
+    }
+
+    /// The record's values in their ranges: a position on the globe, a load fraction in
+    /// [0, 1], no negative distance, speed or fuel, positive ship sizes.
+    fn check(&self, r: &Record) -> Result<(), RecordsError> {
+        let bad = |i, m| self.bad(i, m);
         if !(-90.0..=90.0).contains(&r.lat_deg) {
             return Err(bad(
                 2,
@@ -389,12 +445,8 @@ pub fn read_records_from(reader: impl Read, path: &Path) -> Result<Vec<Record>, 
         if r.fcr_mt_per_h < 0.0 {
             return Err(bad(20, format!("negative fuel rate {}", r.fcr_mt_per_h)));
         }
-        out.push(r);
+        Ok(())
     }
-    if out.is_empty() {
-        return Err(RecordsError::Empty { path: p() });
-    }
-    Ok(out)
 }
 
 /// The records' interval, hours: the median time between consecutive records of one vessel

@@ -254,11 +254,70 @@ pub fn generate_vessel(
     cfg: &FleetConfig,
     rng: &mut StdRng,
 ) -> Vec<Record> {
+    let v = draw_vessel(ty, id, rng);
+    let hours = (cfg.days * 24.0).round() as i64;
+    let short_sea = matches!(ty, FuelShipType::RoPax | FuelShipType::Passenger);
+    let mut port = rng.random_range(0..PORTS.len());
+    let mut run = VesselRun {
+        v: &v,
+        ty,
+        cfg,
+        hours,
+        out: Vec::with_capacity(hours as usize),
+        h: 0,
+        months_since_clean: rng.random_range(0.0..24.0),
+        hs_noise: 0.0,
+        current: 0.0,
+        // The load on arrival at the first port: a tramp ship has as likely come in laden as not.
+        load_frac: 0.0,
+    };
+    run.load_frac = next_load_frac(ty, f64::from(u8::from(rng.random_bool(0.5))), rng);
+    let mean_disp_power = mean_displacement_power(ty);
+    // Start part-way through a port stay, so fleets do not all sail at hour 0.
+    let mut port_hours_left = rng.random_range(0.0..48.0) as i64;
+    while run.h < hours {
+        // In port (and perhaps waiting at anchor first).
+        let (lat, lon) = (PORTS[port].1, PORTS[port].2);
+        run.idle(port_hours_left, (lat, lon), Mode::Port, rng);
+        if run.h >= hours {
+            break;
+        }
+        let here = LatLon::new(lat, lon);
+        let next = next_port(short_sea, port, rng);
+        let dest = LatLon::new(PORTS[next].1, PORTS[next].2);
+        let n01: Normal<f64> = Normal::new(0.0, 1.0).unwrap();
+        let leg_speed = v.v_ref * (1.0 + 0.07 * n01.sample(rng));
+        run.load_frac = next_load_frac(ty, run.load_frac, rng);
+        let disp_power = displacement_power(ty, run.load_frac) / mean_disp_power;
+        run.sail(here, dest, leg_speed, disp_power, rng);
+        // Cleaning at dry dock every 1–2.5 years.
+        if run.months_since_clean > rng.random_range(12.0..30.0) {
+            run.months_since_clean = 0.5;
+        }
+        port = next;
+        // Ferries and cruise ships keep schedules; cargo ships often wait for a berth.
+        if !short_sea && rng.random_bool(ANCHOR_P) {
+            let wait = rng.random_range(ANCHOR_H.0..ANCHOR_H.1);
+            let anchorage = (dest.lat_deg - 0.05, dest.lon_deg + 0.05);
+            run.idle(wait, anchorage, Mode::Anchor, rng);
+        }
+        let days = if short_sea {
+            rng.random_range(0.2..0.8)
+        } else {
+            rng.random_range(PORT_DAYS.0..PORT_DAYS.1)
+        };
+        port_hours_left = (days * 24.0) as i64;
+    }
+    run.out
+}
+
+/// A vessel of type `ty`: its size, operating speed and fittings drawn around the type's figures.
+fn draw_vessel(ty: FuelShipType, id: u32, rng: &mut StdRng) -> Vessel {
     let fig = ty.figures();
     let n01: Normal<f64> = Normal::new(0.0, 1.0).unwrap();
     let size = (0.45 * n01.sample(rng)).exp();
     let gt = (fig.gt * size).round().max(500.0);
-    let v = Vessel {
+    Vessel {
         id,
         fig,
         gt,
@@ -272,74 +331,92 @@ pub fn generate_vessel(
         scrubber: rng.random_bool(0.3),
         shaft_generator: rng.random_bool(0.4),
         fouling_rate: rng.random_range(0.3..1.0),
-    };
-    let hours = (cfg.days * 24.0).round() as i64;
-    let mut out = Vec::with_capacity(hours as usize);
-    let short_sea = matches!(ty, FuelShipType::RoPax | FuelShipType::Passenger);
-    let mut port = rng.random_range(0..PORTS.len());
-    let mut h = 0i64;
-    let mut months_since_clean = rng.random_range(0.0..24.0);
-    let mut hs_noise = 0.0f64;
-    let mut current = 0.0f64;
-    // The load on arrival at the first port: a tramp ship has as likely come in laden as not.
-    let mut load_frac = next_load_frac(ty, f64::from(u8::from(rng.random_bool(0.5))), rng);
-    let mean_disp_power = mean_displacement_power(ty);
-    // Start part-way through a port stay, so fleets do not all sail at hour 0.
-    let mut port_hours_left = rng.random_range(0.0..48.0) as i64;
-    while h < hours {
-        // In port (and perhaps waiting at anchor first).
-        while port_hours_left > 0 && h < hours {
-            out.push(idle_record(
-                &v,
-                cfg,
-                h,
-                PORTS[port].1,
-                PORTS[port].2,
-                Mode::Port,
-                months_since_clean,
-                load_frac,
+    }
+}
+
+/// The port after `port`: ferries and cruise ships shuttle between near neighbours, others go
+/// anywhere.
+fn next_port(short_sea: bool, port: usize, rng: &mut StdRng) -> usize {
+    let here = LatLon::new(PORTS[port].1, PORTS[port].2);
+    if short_sea {
+        let mut near: Vec<(f64, usize)> = (0..PORTS.len())
+            .filter(|&j| j != port)
+            .map(|j| (here.distance_nm(LatLon::new(PORTS[j].1, PORTS[j].2)), j))
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        near[rng.random_range(0..3)].1
+    } else {
+        loop {
+            let j = rng.random_range(0..PORTS.len());
+            if j != port {
+                break j;
+            }
+        }
+    }
+}
+
+/// One vessel's record-keeping over the span: the hour reached, its records, and the slowly
+/// varying state (hull fouling, the weather's and the current's AR(1) noise, the load).
+struct VesselRun<'a> {
+    v: &'a Vessel,
+    ty: FuelShipType,
+    cfg: &'a FleetConfig,
+    hours: i64,
+    out: Vec<Record>,
+    h: i64,
+    months_since_clean: f64,
+    hs_noise: f64,
+    current: f64,
+    load_frac: f64,
+}
+
+impl VesselRun<'_> {
+    /// Up to `hours` hours in port or at anchor at `(lat, lon)`, ending at the span's end.
+    fn idle(&mut self, hours: i64, (lat, lon): (f64, f64), mode: Mode, rng: &mut StdRng) {
+        for _ in 0..hours.max(0) {
+            if self.h >= self.hours {
+                break;
+            }
+            self.out.push(idle_record(
+                self.v,
+                self.cfg,
+                self.h,
+                lat,
+                lon,
+                mode,
+                self.months_since_clean,
+                self.load_frac,
                 rng,
             ));
-            h += 1;
-            port_hours_left -= 1;
+            self.h += 1;
         }
-        if h >= hours {
-            break;
-        }
-        // Next port: ferries and cruise ships shuttle between near neighbours.
-        let here = LatLon::new(PORTS[port].1, PORTS[port].2);
-        let next = if short_sea {
-            let mut near: Vec<(f64, usize)> = (0..PORTS.len())
-                .filter(|&j| j != port)
-                .map(|j| (here.distance_nm(LatLon::new(PORTS[j].1, PORTS[j].2)), j))
-                .collect();
-            near.sort_by(|a, b| a.0.total_cmp(&b.0));
-            near[rng.random_range(0..3)].1
-        } else {
-            loop {
-                let j = rng.random_range(0..PORTS.len());
-                if j != port {
-                    break j;
-                }
-            }
-        };
-        let dest = LatLon::new(PORTS[next].1, PORTS[next].2);
+    }
+
+    /// The leg from `here` to `dest` at about `leg_speed` kn through water, an hourly sea
+    /// record each, ending at the span's end.
+    fn sail(
+        &mut self,
+        here: LatLon,
+        dest: LatLon,
+        leg_speed: f64,
+        disp_power: f64,
+        rng: &mut StdRng,
+    ) {
+        let (v, ty, cfg, hours) = (self.v, self.ty, self.cfg, self.hours);
+        let n01: Normal<f64> = Normal::new(0.0, 1.0).unwrap();
         let leg_nm = here.distance_nm(dest);
-        let leg_speed = v.v_ref * (1.0 + 0.07 * n01.sample(rng));
-        load_frac = next_load_frac(ty, load_frac, rng);
-        let disp_power = displacement_power(ty, load_frac) / mean_disp_power;
         let mut done_nm = 0.0;
         let mut leg_hour = 0;
-        while done_nm < leg_nm && h < hours {
+        while done_nm < leg_nm && self.h < hours {
             let pos = here.interpolate(dest, done_nm / leg_nm);
-            let t = cfg.start_ms + h * MS_PER_H;
+            let t = cfg.start_ms + self.h * MS_PER_H;
             let month = month_of(t);
             // Log wave height wanders: AR(1), stationary σ 0.3.
-            hs_noise = 0.9 * hs_noise + 0.3 * (1.0f64 - 0.81).sqrt() * n01.sample(rng);
-            let hs = (mean_wave_height_m(month, pos.lat_deg, pos.lon_deg) * hs_noise.exp())
+            self.hs_noise = 0.9 * self.hs_noise + 0.3 * (1.0f64 - 0.81).sqrt() * n01.sample(rng);
+            let hs = (mean_wave_height_m(month, pos.lat_deg, pos.lon_deg) * self.hs_noise.exp())
                 .clamp(0.2, 12.0);
             // Along-track current: AR(1), stationary σ 0.4 kn.
-            current = 0.95 * current + 0.4 * (1.0f64 - 0.9025).sqrt() * n01.sample(rng);
+            self.current = 0.95 * self.current + 0.4 * (1.0f64 - 0.9025).sqrt() * n01.sample(rng);
             // Voluntary speed loss in heavy weather.
             let mut stw =
                 (leg_speed + 0.15 * n01.sample(rng) - 0.35 * (hs - 3.0).max(0.0)).max(3.0);
@@ -348,12 +425,12 @@ pub fn generate_vessel(
                 stw *= 0.5;
             }
             leg_hour += 1;
-            let sog = (stw + current).max(0.5);
+            let sog = (stw + self.current).max(0.5);
             let step_nm = sog.min(leg_nm - done_nm);
-            let fouling = months_since_clean * v.fouling_rate / 100.0;
+            let fouling = self.months_since_clean * v.fouling_rate / 100.0;
             let added = 0.015 * hs * hs + fouling;
-            let fcr_true = sea_fcr(&v, stw, added, disp_power);
-            let aux = aux_fcr(&v);
+            let fcr_true = sea_fcr(v, stw, added, disp_power);
+            let aux = aux_fcr(v);
             let main = (fcr_true - aux).max(0.0);
             let noise = 1.0 + 0.05 * n01.sample(rng);
             let (hfo, lsfo) = if v.scrubber {
@@ -361,7 +438,7 @@ pub fn generate_vessel(
             } else {
                 (0.0, main * noise)
             };
-            out.push(Record {
+            self.out.push(Record {
                 vessel_id: v.id,
                 time_ms: t,
                 lat_deg: pos.lat_deg,
@@ -369,7 +446,7 @@ pub fn generate_vessel(
                 distance_nm: step_nm,
                 sog_kn: sog + 0.1 * n01.sample(rng),
                 stw_kn: Some(stw + 0.1 * n01.sample(rng)),
-                current_kn: Some(current),
+                current_kn: Some(self.current),
                 loa_m: v.loa,
                 beam_m: v.beam,
                 gt: v.gt,
@@ -377,7 +454,7 @@ pub fn generate_vessel(
                 mode: Some(Mode::Sea),
                 wave_height_m: Some(hs),
                 fouling_pct: Some(fouling * 100.0),
-                load_frac: Some(load_frac),
+                load_frac: Some(self.load_frac),
                 hfo_t: Some(hfo),
                 lsfo_t: Some(lsfo),
                 do_t: Some(aux * noise),
@@ -385,43 +462,10 @@ pub fn generate_vessel(
                 fcr_mt_per_h: fcr_true * noise,
             });
             done_nm += step_nm;
-            h += 1;
-            months_since_clean += 1.0 / 730.0;
+            self.h += 1;
+            self.months_since_clean += 1.0 / 730.0;
         }
-        // Cleaning at dry dock every 1–2.5 years.
-        if months_since_clean > rng.random_range(12.0..30.0) {
-            months_since_clean = 0.5;
-        }
-        port = next;
-        // Ferries and cruise ships keep schedules; cargo ships often wait for a berth.
-        if !short_sea && rng.random_bool(ANCHOR_P) {
-            let wait = rng.random_range(ANCHOR_H.0..ANCHOR_H.1);
-            for _ in 0..wait {
-                if h >= hours {
-                    break;
-                }
-                out.push(idle_record(
-                    &v,
-                    cfg,
-                    h,
-                    dest.lat_deg - 0.05,
-                    dest.lon_deg + 0.05,
-                    Mode::Anchor,
-                    months_since_clean,
-                    load_frac,
-                    rng,
-                ));
-                h += 1;
-            }
-        }
-        let days = if short_sea {
-            rng.random_range(0.2..0.8)
-        } else {
-            rng.random_range(PORT_DAYS.0..PORT_DAYS.1)
-        };
-        port_hours_left = (days * 24.0) as i64;
     }
-    out
 }
 
 fn month_of(t: UnixMs) -> u32 {

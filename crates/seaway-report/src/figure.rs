@@ -391,57 +391,7 @@ impl Figure {
             plot.line(0, y as i64, pw as i64, y as i64, [216, 216, 216]);
         }
         for it in &self.items {
-            match it {
-                Item::Line {
-                    pts, color, width, ..
-                } => {
-                    for w in pts.windows(2) {
-                        let (a, b) = (to_plot(w[0]), to_plot(w[1]));
-                        thick_line(&mut plot, a, b, *width, color.rgb());
-                    }
-                }
-                Item::Band { x, lo, hi, color } => {
-                    let ring: Vec<(f64, f64)> = x
-                        .iter()
-                        .zip(hi)
-                        .map(|(&a, &b)| to_plot([a, b]))
-                        .chain(x.iter().zip(lo).rev().map(|(&a, &b)| to_plot([a, b])))
-                        .collect();
-                    fill_polygon(&mut plot, &ring, color.rgb(), 0.22);
-                }
-                Item::Points {
-                    pts, color, radius, ..
-                } => {
-                    for &p in pts {
-                        let (x, y) = to_plot(p);
-                        plot.dot(x as i64, y as i64, radius.round() as i64, color.rgb());
-                    }
-                }
-                Item::Polygon { ring, fill } => {
-                    let r: Vec<(f64, f64)> = ring.iter().map(|&p| to_plot(p)).collect();
-                    fill_polygon(&mut plot, &r, fill.rgb(), 1.0);
-                }
-                Item::Arrow { from, to, color } => {
-                    let (a, b) = (to_plot(*from), to_plot(*to));
-                    let (hx, hy) = arrow_head(a.0, a.1, b.0, b.1);
-                    plot.line(a.0 as i64, a.1 as i64, b.0 as i64, b.1 as i64, color.rgb());
-                    for h in [hx, hy] {
-                        plot.line(
-                            h[0] as i64,
-                            h[1] as i64,
-                            b.0 as i64,
-                            b.1 as i64,
-                            color.rgb(),
-                        );
-                    }
-                }
-                Item::Marker { at, color, label } => {
-                    let (x, y) = to_plot(*at);
-                    plot.dot(x as i64, y as i64, 6, BLACK.rgb());
-                    plot.dot(x as i64, y as i64, 5, color.rgb());
-                    text(&mut plot, x + 9.0, y - 14.0, label, BLACK.rgb(), 1);
-                }
-            }
+            draw_item(&mut plot, it, &to_plot);
         }
         c.blit(&plot, LEFT as usize, TOP as usize);
         c.frame(
@@ -451,11 +401,19 @@ impl Figure {
             (TOP + ph) as i64,
             BLACK.rgb(),
         );
-        for &t in &xt {
+        self.draw_labels(&mut c, &xt, &yt);
+        c
+    }
+
+    /// Tick labels, axis labels, the title and the legend around the plot area.
+    fn draw_labels(&self, c: &mut Canvas, xt: &[f64], yt: &[f64]) {
+        let ph = self.plot_h();
+        let pw = self.plot_w();
+        for &t in xt {
             let (x, _) = self.px([t, self.y_range[0]]);
-            let l = tick_label(t, &xt);
+            let l = tick_label(t, xt);
             text(
-                &mut c,
+                c,
                 x - text_w(&l, 1) / 2.0,
                 TOP + ph + 8.0,
                 &l,
@@ -463,27 +421,20 @@ impl Figure {
                 1,
             );
         }
-        for &t in &yt {
+        for &t in yt {
             let (_, y) = self.px([self.x_range[0], t]);
-            let l = tick_label(t, &yt);
-            text(
-                &mut c,
-                LEFT - 6.0 - text_w(&l, 1),
-                y - 3.0,
-                &l,
-                BLACK.rgb(),
-                1,
-            );
+            let l = tick_label(t, yt);
+            text(c, LEFT - 6.0 - text_w(&l, 1), y - 3.0, &l, BLACK.rgb(), 1);
         }
         text(
-            &mut c,
+            c,
             LEFT + pw / 2.0 - text_w(&self.x_label, 1) / 2.0,
             self.height as f64 - 16.0,
             &self.x_label,
             BLACK.rgb(),
             1,
         );
-        text(&mut c, LEFT, TOP - 14.0, &self.y_label, BLACK.rgb(), 1);
+        text(c, LEFT, TOP - 14.0, &self.y_label, BLACK.rgb(), 1);
         // Large title where it fits, small otherwise.
         let ts = if text_w(&self.title, 2) <= self.width as f64 - 16.0 {
             2
@@ -491,7 +442,7 @@ impl Figure {
             1
         };
         text(
-            &mut c,
+            c,
             (self.width as f64 / 2.0 - text_w(&self.title, ts) / 2.0).max(4.0),
             if ts == 2 { 6.0 } else { 12.0 },
             &self.title,
@@ -506,9 +457,63 @@ impl Figure {
                 (y + 1.0) as i64,
                 col.rgb(),
             );
-            text(&mut c, x + 23.0, y - 3.0, &l, BLACK.rgb(), 1);
+            text(c, x + 23.0, y - 3.0, &l, BLACK.rgb(), 1);
         }
-        c
+    }
+}
+
+/// One item drawn onto the plot area's canvas, `to_plot` mapping data to its pixels.
+fn draw_item(plot: &mut Canvas, it: &Item, to_plot: &dyn Fn([f64; 2]) -> (f64, f64)) {
+    match it {
+        Item::Line {
+            pts, color, width, ..
+        } => {
+            for w in pts.windows(2) {
+                let (a, b) = (to_plot(w[0]), to_plot(w[1]));
+                thick_line(plot, a, b, *width, color.rgb());
+            }
+        }
+        Item::Band { x, lo, hi, color } => {
+            let ring: Vec<(f64, f64)> = x
+                .iter()
+                .zip(hi)
+                .map(|(&a, &b)| to_plot([a, b]))
+                .chain(x.iter().zip(lo).rev().map(|(&a, &b)| to_plot([a, b])))
+                .collect();
+            fill_polygon(plot, &ring, color.rgb(), 0.22);
+        }
+        Item::Points {
+            pts, color, radius, ..
+        } => {
+            for &p in pts {
+                let (x, y) = to_plot(p);
+                plot.dot(x as i64, y as i64, radius.round() as i64, color.rgb());
+            }
+        }
+        Item::Polygon { ring, fill } => {
+            let r: Vec<(f64, f64)> = ring.iter().map(|&p| to_plot(p)).collect();
+            fill_polygon(plot, &r, fill.rgb(), 1.0);
+        }
+        Item::Arrow { from, to, color } => {
+            let (a, b) = (to_plot(*from), to_plot(*to));
+            let (hx, hy) = arrow_head(a.0, a.1, b.0, b.1);
+            plot.line(a.0 as i64, a.1 as i64, b.0 as i64, b.1 as i64, color.rgb());
+            for h in [hx, hy] {
+                plot.line(
+                    h[0] as i64,
+                    h[1] as i64,
+                    b.0 as i64,
+                    b.1 as i64,
+                    color.rgb(),
+                );
+            }
+        }
+        Item::Marker { at, color, label } => {
+            let (x, y) = to_plot(*at);
+            plot.dot(x as i64, y as i64, 6, BLACK.rgb());
+            plot.dot(x as i64, y as i64, 5, color.rgb());
+            text(plot, x + 9.0, y - 14.0, label, BLACK.rgb(), 1);
+        }
     }
 }
 

@@ -123,117 +123,12 @@ impl MonthlyGrid {
     /// leaves out are still water.
     pub fn from_csv(path: &Path) -> Result<MonthlyGrid, CurrentsError> {
         let p = path.display().to_string();
-        let io = |source| CurrentsError::Io {
-            path: p.clone(),
-            source,
-        };
-        let mut bytes = Vec::new();
-        std::fs::File::open(path)
-            .map_err(io)?
-            .read_to_end(&mut bytes)
-            .map_err(io)?;
-        if bytes.starts_with(&[0x1f, 0x8b]) {
-            let mut out = Vec::new();
-            flate2::read::MultiGzDecoder::new(&bytes[..])
-                .read_to_end(&mut out)
-                .map_err(io)?;
-            bytes = out;
-        }
-        let mut rdr = csv::Reader::from_reader(&bytes[..]);
-        let header: Vec<String> = rdr
-            .headers()
-            .map_err(|e| CurrentsError::Line {
-                path: p.clone(),
-                line: 1,
-                msg: e.to_string(),
-            })?
-            .iter()
-            .map(|h| h.trim().to_ascii_lowercase())
-            .collect();
-        let col = |n: &str| {
-            header
-                .iter()
-                .position(|h| h == n)
-                .ok_or_else(|| CurrentsError::Line {
-                    path: p.clone(),
-                    line: 1,
-                    msg: format!("missing column `{n}` (need month, lat, lon, u, v)"),
-                })
-        };
-        let (cm, cla, clo, cu, cv) = (
-            col("month")?,
-            col("lat")?,
-            col("lon")?,
-            col("u")?,
-            col("v")?,
-        );
-        let mut rows = Vec::new();
-        for (k, r) in rdr.records().enumerate() {
-            let line = k as u64 + 2;
-            let r = r.map_err(|e| CurrentsError::Line {
-                path: p.clone(),
-                line,
-                msg: e.to_string(),
-            })?;
-            let num = |c: usize, name: &str| -> Result<f64, CurrentsError> {
-                r.get(c)
-                    .and_then(|s| s.trim().parse::<f64>().ok())
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| CurrentsError::Line {
-                        path: p.clone(),
-                        line,
-                        msg: format!(
-                            "column `{name}`: `{}` is not a number",
-                            r.get(c).unwrap_or("")
-                        ),
-                    })
-            };
-            let m = num(cm, "month")?;
-            if !(1.0..=12.0).contains(&m) || m.fract() != 0.0 {
-                return Err(CurrentsError::Line {
-                    path: p.clone(),
-                    line,
-                    msg: format!("column `month`: {m} is not 1–12"),
-                });
-            }
-            rows.push((
-                m as usize - 1,
-                num(cla, "lat")?,
-                num(clo, "lon")?,
-                num(cu, "u")?,
-                num(cv, "v")?,
-            ));
-        }
+        let rows = csv_rows(&read_file(path)?, &p)?;
         let grid_err = |msg: String| CurrentsError::Grid {
             path: p.clone(),
             msg,
         };
-        let axis = |vals: Vec<f64>| -> Result<(f64, f64, usize), CurrentsError> {
-            let mut v = vals;
-            v.sort_by(f64::total_cmp);
-            v.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
-            if v.len() < 2 {
-                return Err(grid_err(
-                    "needs at least two latitudes and two longitudes".into(),
-                ));
-            }
-            let step = v[1] - v[0];
-            // A regular axis may miss whole rows (land): steps must be multiples of the first.
-            for w in v.windows(2) {
-                let k = (w[1] - w[0]) / step;
-                if (k - k.round()).abs() > 1e-6 {
-                    return Err(grid_err(format!(
-                        "not a regular grid: spacing {step} then {}",
-                        w[1] - w[0]
-                    )));
-                }
-            }
-            Ok((
-                v[0],
-                step,
-                ((v[v.len() - 1] - v[0]) / step).round() as usize + 1,
-            ))
-        };
+        let axis = |vals: Vec<f64>| grid_axis(vals, &p);
         if rows.is_empty() {
             return Err(grid_err("no rows".into()));
         }
@@ -380,6 +275,135 @@ impl MonthlyGrid {
 
 /// The default region, for callers that want to check coverage.
 pub const REGION: BBox = DEFAULT_REGION;
+
+/// A file's bytes, gunzipped when it is gzip-compressed.
+fn read_file(path: &Path) -> Result<Vec<u8>, CurrentsError> {
+    let p = path.display().to_string();
+    let io = |source| CurrentsError::Io {
+        path: p.clone(),
+        source,
+    };
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .map_err(io)?
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.starts_with(&[0x1f, 0x8b]) {
+        let mut out = Vec::new();
+        flate2::read::MultiGzDecoder::new(&bytes[..])
+            .read_to_end(&mut out)
+            .map_err(io)?;
+        bytes = out;
+    }
+    Ok(bytes)
+}
+
+/// One row of a currents CSV: month index (0–11), lat, lon (degrees), u, v (m/s).
+type GridRow = (usize, f64, f64, f64, f64);
+
+/// The rows of a currents CSV (`p` names it in errors).
+fn csv_rows(bytes: &[u8], p: &str) -> Result<Vec<GridRow>, CurrentsError> {
+    let p = p.to_string();
+    let mut rdr = csv::Reader::from_reader(bytes);
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| CurrentsError::Line {
+            path: p.clone(),
+            line: 1,
+            msg: e.to_string(),
+        })?
+        .iter()
+        .map(|h| h.trim().to_ascii_lowercase())
+        .collect();
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| h == n)
+            .ok_or_else(|| CurrentsError::Line {
+                path: p.clone(),
+                line: 1,
+                msg: format!("missing column `{n}` (need month, lat, lon, u, v)"),
+            })
+    };
+    let (cm, cla, clo, cu, cv) = (
+        col("month")?,
+        col("lat")?,
+        col("lon")?,
+        col("u")?,
+        col("v")?,
+    );
+    let mut rows = Vec::new();
+    for (k, r) in rdr.records().enumerate() {
+        let line = k as u64 + 2;
+        let r = r.map_err(|e| CurrentsError::Line {
+            path: p.clone(),
+            line,
+            msg: e.to_string(),
+        })?;
+        let num = |c: usize, name: &str| -> Result<f64, CurrentsError> {
+            r.get(c)
+                .and_then(|s| s.trim().parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| CurrentsError::Line {
+                    path: p.clone(),
+                    line,
+                    msg: format!(
+                        "column `{name}`: `{}` is not a number",
+                        r.get(c).unwrap_or("")
+                    ),
+                })
+        };
+        let m = num(cm, "month")?;
+        if !(1.0..=12.0).contains(&m) || m.fract() != 0.0 {
+            return Err(CurrentsError::Line {
+                path: p.clone(),
+                line,
+                msg: format!("column `month`: {m} is not 1–12"),
+            });
+        }
+        rows.push((
+            m as usize - 1,
+            num(cla, "lat")?,
+            num(clo, "lon")?,
+            num(cu, "u")?,
+            num(cv, "v")?,
+        ));
+    }
+    Ok(rows)
+}
+
+/// One axis of a regular grid from its coordinates: (first, step, count); a grid may miss whole
+/// rows (land), so every step must be a multiple of the first.
+fn grid_axis(vals: Vec<f64>, p: &str) -> Result<(f64, f64, usize), CurrentsError> {
+    let grid_err = |msg: String| CurrentsError::Grid {
+        path: p.to_string(),
+        msg,
+    };
+    let mut v = vals;
+    v.sort_by(f64::total_cmp);
+    v.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    if v.len() < 2 {
+        return Err(grid_err(
+            "needs at least two latitudes and two longitudes".into(),
+        ));
+    }
+    let step = v[1] - v[0];
+    // A regular axis may miss whole rows (land): steps must be multiples of the first.
+    for w in v.windows(2) {
+        let k = (w[1] - w[0]) / step;
+        if (k - k.round()).abs() > 1e-6 {
+            return Err(grid_err(format!(
+                "not a regular grid: spacing {step} then {}",
+                w[1] - w[0]
+            )));
+        }
+    }
+    Ok((
+        v[0],
+        step,
+        ((v[v.len() - 1] - v[0]) / step).round() as usize + 1,
+    ))
+}
 
 #[cfg(test)]
 mod tests {

@@ -30,110 +30,158 @@ pub fn plan_route(
     cell_deg: f64,
     clearance_cells: i64,
 ) -> Option<Vec<LatLon>> {
-    let b = s.region.bbox();
-    let n_lat = ((b.lat_max_deg - b.lat_min_deg) / cell_deg).ceil() as i64;
-    let n_lon = ((b.lon_max_deg - b.lon_min_deg) / cell_deg).ceil() as i64;
-    let center = |i: i64, j: i64| {
-        LatLon::new(
-            b.lat_min_deg + (i as f64 + 0.5) * cell_deg,
-            b.lon_min_deg + (j as f64 + 0.5) * cell_deg,
-        )
-    };
-    // Land cells: any of nine sample points on land.
-    let mut land = vec![false; (n_lat * n_lon) as usize];
-    for i in 0..n_lat {
-        for j in 0..n_lon {
-            let c = center(i, j);
-            land[(i * n_lon + j) as usize] = (-1..=1).any(|a| {
-                (-1..=1).any(|bb| {
-                    mask.is_land(LatLon::new(
-                        c.lat_deg + a as f64 * cell_deg / 2.0,
-                        c.lon_deg + bb as f64 * cell_deg / 2.0,
-                    ))
-                })
-            });
+    let grid = Grid::new(s, cell_deg);
+    let mut blocked = grid.blocked(mask, clearance_cells);
+    let (start, goal) = (grid.cell_of(s.from()), grid.cell_of(s.to()));
+    // Start and goal are at sea (the scenario says so) even if the clearance covers them.
+    blocked[start] = false;
+    blocked[goal] = false;
+    let cells = grid.a_star(&blocked, start, goal)?;
+    let mut pts: Vec<LatLon> = vec![s.from()];
+    pts.extend(
+        cells[1..cells.len().saturating_sub(1)]
+            .iter()
+            .map(|&c| grid.pos(c)),
+    );
+    pts.push(s.to());
+    Some(string_pull(mask, &pts, cell_deg))
+}
+
+/// The planning grid over a scenario's region: `cell_deg` cells, row-major from the south-west.
+struct Grid {
+    lat0: f64,
+    lon0: f64,
+    cell_deg: f64,
+    n_lat: i64,
+    n_lon: i64,
+}
+
+impl Grid {
+    fn new(s: &Scenario, cell_deg: f64) -> Grid {
+        let b = s.region.bbox();
+        Grid {
+            lat0: b.lat_min_deg,
+            lon0: b.lon_min_deg,
+            cell_deg,
+            n_lat: ((b.lat_max_deg - b.lat_min_deg) / cell_deg).ceil() as i64,
+            n_lon: ((b.lon_max_deg - b.lon_min_deg) / cell_deg).ceil() as i64,
         }
     }
-    let mut blocked = land.clone();
-    for i in 0..n_lat {
-        for j in 0..n_lon {
-            if land[(i * n_lon + j) as usize] {
-                for a in -clearance_cells..=clearance_cells {
-                    for bb in -clearance_cells..=clearance_cells {
-                        let (ii, jj) = (i + a, j + bb);
-                        if ii >= 0 && jj >= 0 && ii < n_lat && jj < n_lon {
-                            blocked[(ii * n_lon + jj) as usize] = true;
+
+    fn center(&self, i: i64, j: i64) -> LatLon {
+        LatLon::new(
+            self.lat0 + (i as f64 + 0.5) * self.cell_deg,
+            self.lon0 + (j as f64 + 0.5) * self.cell_deg,
+        )
+    }
+
+    /// The centre of cell `c`.
+    fn pos(&self, c: usize) -> LatLon {
+        self.center(c as i64 / self.n_lon, c as i64 % self.n_lon)
+    }
+
+    /// The cell holding `p` (clamped to the grid).
+    fn cell_of(&self, p: LatLon) -> usize {
+        let i = (((p.lat_deg - self.lat0) / self.cell_deg).floor() as i64).clamp(0, self.n_lat - 1);
+        let j = (((p.lon_deg - self.lon0) / self.cell_deg).floor() as i64).clamp(0, self.n_lon - 1);
+        (i * self.n_lon + j) as usize
+    }
+
+    /// Cells a route may not enter: land (any of nine sample points on land) and every cell
+    /// within `clearance` cells of it.
+    fn blocked(&self, mask: &LandMask, clearance: i64) -> Vec<bool> {
+        let (n_lat, n_lon, cell_deg) = (self.n_lat, self.n_lon, self.cell_deg);
+        let mut land = vec![false; (n_lat * n_lon) as usize];
+        for i in 0..n_lat {
+            for j in 0..n_lon {
+                let c = self.center(i, j);
+                land[(i * n_lon + j) as usize] = (-1..=1).any(|a| {
+                    (-1..=1).any(|bb| {
+                        mask.is_land(LatLon::new(
+                            c.lat_deg + a as f64 * cell_deg / 2.0,
+                            c.lon_deg + bb as f64 * cell_deg / 2.0,
+                        ))
+                    })
+                });
+            }
+        }
+        let mut blocked = land.clone();
+        for i in 0..n_lat {
+            for j in 0..n_lon {
+                if land[(i * n_lon + j) as usize] {
+                    for a in -clearance..=clearance {
+                        for bb in -clearance..=clearance {
+                            let (ii, jj) = (i + a, j + bb);
+                            if ii >= 0 && jj >= 0 && ii < n_lat && jj < n_lon {
+                                blocked[(ii * n_lon + jj) as usize] = true;
+                            }
                         }
                     }
                 }
             }
         }
+        blocked
     }
-    let cell_of = |p: LatLon| {
-        (((p.lat_deg - b.lat_min_deg) / cell_deg).floor() as i64).clamp(0, n_lat - 1) * n_lon
-            + (((p.lon_deg - b.lon_min_deg) / cell_deg).floor() as i64).clamp(0, n_lon - 1)
-    };
-    let (start, goal) = (cell_of(s.from()) as usize, cell_of(s.to()) as usize);
-    // Start and goal are at sea (the scenario says so) even if the clearance covers them.
-    blocked[start] = false;
-    blocked[goal] = false;
-    let pos = |c: usize| center(c as i64 / n_lon, c as i64 % n_lon);
-    let goal_p = pos(goal);
-    let mut g = vec![f64::INFINITY; blocked.len()];
-    let mut prev = vec![usize::MAX; blocked.len()];
-    let mut heap = BinaryHeap::new();
-    g[start] = 0.0;
-    heap.push(Node(pos(start).distance_nm(goal_p), start));
-    while let Some(Node(_, c)) = heap.pop() {
-        if c == goal {
-            break;
-        }
-        let (i, j) = (c as i64 / n_lon, c as i64 % n_lon);
-        for (di, dj) in [
-            (-1, -1),
-            (-1, 0),
-            (-1, 1),
-            (0, -1),
-            (0, 1),
-            (1, -1),
-            (1, 0),
-            (1, 1),
-        ] {
-            let (ii, jj) = (i + di, j + dj);
-            if ii < 0 || jj < 0 || ii >= n_lat || jj >= n_lon {
-                continue;
+
+    /// The shortest path of cells from `start` to `goal` through open cells (A* with the
+    /// great-circle distance to the goal), or `None` when there is none.
+    fn a_star(&self, blocked: &[bool], start: usize, goal: usize) -> Option<Vec<usize>> {
+        let (n_lat, n_lon) = (self.n_lat, self.n_lon);
+        let goal_p = self.pos(goal);
+        let mut g = vec![f64::INFINITY; blocked.len()];
+        let mut prev = vec![usize::MAX; blocked.len()];
+        let mut heap = BinaryHeap::new();
+        g[start] = 0.0;
+        heap.push(Node(self.pos(start).distance_nm(goal_p), start));
+        while let Some(Node(_, c)) = heap.pop() {
+            if c == goal {
+                break;
             }
-            let nc = (ii * n_lon + jj) as usize;
-            if blocked[nc] {
-                continue;
-            }
-            let cost = g[c] + pos(c).distance_nm(pos(nc));
-            if cost < g[nc] {
-                g[nc] = cost;
-                prev[nc] = c;
-                heap.push(Node(cost + pos(nc).distance_nm(goal_p), nc));
+            let (i, j) = (c as i64 / n_lon, c as i64 % n_lon);
+            for (di, dj) in [
+                (-1, -1),
+                (-1, 0),
+                (-1, 1),
+                (0, -1),
+                (0, 1),
+                (1, -1),
+                (1, 0),
+                (1, 1),
+            ] {
+                let (ii, jj) = (i + di, j + dj);
+                if ii < 0 || jj < 0 || ii >= n_lat || jj >= n_lon {
+                    continue;
+                }
+                let nc = (ii * n_lon + jj) as usize;
+                if blocked[nc] {
+                    continue;
+                }
+                let cost = g[c] + self.pos(c).distance_nm(self.pos(nc));
+                if cost < g[nc] {
+                    g[nc] = cost;
+                    prev[nc] = c;
+                    heap.push(Node(cost + self.pos(nc).distance_nm(goal_p), nc));
+                }
             }
         }
-    }
-    if !g[goal].is_finite() {
-        return None;
-    }
-    let mut cells = vec![goal];
-    while let Some(&c) = cells.last() {
-        if c == start {
-            break;
+        if !g[goal].is_finite() {
+            return None;
         }
-        cells.push(prev[c]);
+        let mut cells = vec![goal];
+        while let Some(&c) = cells.last() {
+            if c == start {
+                break;
+            }
+            cells.push(prev[c]);
+        }
+        cells.reverse();
+        Some(cells)
     }
-    cells.reverse();
-    let mut pts: Vec<LatLon> = vec![s.from()];
-    pts.extend(
-        cells[1..cells.len().saturating_sub(1)]
-            .iter()
-            .map(|&c| pos(c)),
-    );
-    pts.push(s.to());
-    // String pulling: from each kept point, jump to the furthest point whose leg stays clear.
+}
+
+/// String pulling: from each kept point, jump to the furthest point whose leg stays clear of
+/// land, so legs run straight wherever the sea allows.
+fn string_pull(mask: &LandMask, pts: &[LatLon], cell_deg: f64) -> Vec<LatLon> {
     let clear = |a: LatLon, b: LatLon| {
         !mask.leg_touches_land(a, b, 0.25) && !leg_near_land(mask, a, b, cell_deg * 60.0 * 0.6)
     };
@@ -147,7 +195,7 @@ pub fn plan_route(
         out.push(pts[j]);
         i = j;
     }
-    Some(out)
+    out
 }
 
 /// Does a leg pass within `margin_nm` of land (checked on both sides at a few offsets)?

@@ -24,7 +24,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let mut cfg = ExperimentConfig::parse(DEMO_TOML, "experiments/demo.toml (embedded)")?;
     cfg.seed = a.seed;
     println!(
-        "seaway demo: fuel models, traffic diffusion model, {} agents on {} with {} episodes each, reference policies; one report (about 10 minutes on 2 cores)",
+        "seaway demo: fuel models, traffic diffusion model, {} agents on {} with {} episodes each, reference policies; one report (about 4 minutes on 2 cores; docs/guide.md has the measured time)",
         cfg.agents.methods.len(),
         cfg.agents.cases.join(", "),
         cfg.agents.episodes

@@ -330,42 +330,14 @@ fn bench(a: BenchArgs) -> Result<()> {
     // their course (arrivals and groundings reset copies as training would).
     let dest = world.scenario.to();
     let mut actions = vec![0f32; 2 * a.envs];
-    let mut run = |v: &mut Envs<NavEnv>, steps: usize| -> Result<usize> {
-        let mut finished = 0usize;
-        for k in 0..steps {
-            for (act, e) in actions.chunks_mut(2).zip(v.copies()) {
-                let want = e.state.pos.bearing_deg(dest);
-                let dpsi = seaway_core::geo::angle_diff_deg(e.state.heading_deg, want)
-                    + if k % 7 == 0 { 10.0 } else { 0.0 };
-                act.copy_from_slice(&[dpsi as f32, 12.0]);
-            }
-            v.step(&actions)?;
-            finished += v.finished.len();
-        }
-        Ok(finished)
-    };
     let t = Instant::now();
-    let finished = run(&mut v, a.steps)?;
+    let finished = drive(&mut v, dest, &mut actions, a.steps)?;
     let secs = t.elapsed().as_secs_f64();
     let steps = a.envs * a.steps;
 
     // The same run again with each part of the step timed (the timers cost a little, so the
     // figure above is taken without them).
-    for e in v.copies_mut() {
-        e.set_profiling(true);
-    }
-    run(&mut v, a.steps)?;
-    let mut p = seaway_sim::env::StepProfile::default();
-    for e in v.copies() {
-        let q = e.profile().unwrap_or_default();
-        p.steps += q.steps;
-        p.motion_ns += q.motion_ns;
-        p.fuel_ns += q.fuel_ns;
-        p.safety_ns += q.safety_ns;
-        p.land_ns += q.land_ns;
-        p.reward_ns += q.reward_ns;
-        p.observation_ns += q.observation_ns;
-    }
+    let p = step_profile(&mut v, dest, &mut actions, a.steps)?;
     let us = |ns: u64| ns as f64 / 1e3 / p.steps.max(1) as f64;
     let parts = serde_json::json!({
         "motion_and_currents": us(p.motion_ns),
@@ -376,24 +348,7 @@ fn bench(a: BenchArgs) -> Result<()> {
         "observation": us(p.observation_ns),
     });
 
-    // The floor set by the observation itself: clearing one copy's image and copying it into
-    // the batch buffer, on every thread, as a step must at least do.
-    let img_len = v.images.len() / a.envs;
-    let mut scratch: Vec<Vec<f32>> = (0..a.envs).map(|_| vec![0f32; img_len]).collect();
-    let reps = (200_000 / a.envs).max(1);
-    let t = Instant::now();
-    for _ in 0..reps {
-        use rayon::prelude::*;
-        scratch
-            .par_iter_mut()
-            .zip(v.images.par_chunks_mut(img_len))
-            .for_each(|(s, out)| {
-                s.fill(0.0);
-                s[7] = 1.0;
-                out.copy_from_slice(s);
-            });
-    }
-    let floor_steps_per_s = (reps * a.envs) as f64 / t.elapsed().as_secs_f64();
+    let floor_steps_per_s = observation_floor(&mut v.images, a.envs);
 
     let per_copy = v.copies().iter().map(|e| e.own_bytes()).sum::<usize>() / a.envs;
     let shared = world.shared_bytes();
@@ -421,29 +376,109 @@ fn bench(a: BenchArgs) -> Result<()> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
-        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-        println!(
-            "{} copies × {} steps of {} ({} traffic vessels, fuel: {}): {:.0} steps/s on {} threads",
-            a.envs, a.steps, r["scenario"], r["traffic_vessels"], r["fuel_model"], f("steps_per_s"), r["threads"]
-        );
-        println!(
-            "one step on one thread: {:.2} µs, of which",
-            f("step_us_one_thread")
-        );
-        for (k, val) in parts.as_object().into_iter().flatten() {
-            println!("  {k:<22} {:.2} µs", val.as_f64().unwrap_or(f64::NAN));
-        }
-        println!(
-            "floor (clear and copy the observation only): {:.0} steps/s",
-            f("observation_floor_steps_per_s")
-        );
-        println!(
-            "memory: {:.2} MiB per copy, {:.1} MiB shared (land, {} traffic realisations); 64 copies {:.0} MiB; peak RSS {:.0} MiB",
-            f("copy_mib"), f("shared_mib"), r["traffic_realisations"], f("memory_64_copies_mib"), f("peak_rss_mib")
-        );
-        println!("setup (land, traffic) {setup_s:.2} s");
+        print_bench(&r, &parts, &a, setup_s);
     }
     Ok(())
+}
+
+/// `steps` vectorised steps, every copy steering straight for `dest` with a little weave so
+/// that episodes run their course (arrivals and groundings reset copies as training would);
+/// the episodes finished.
+fn drive(
+    v: &mut Envs<NavEnv>,
+    dest: seaway_core::geo::LatLon,
+    actions: &mut [f32],
+    steps: usize,
+) -> Result<usize> {
+    let mut finished = 0usize;
+    for k in 0..steps {
+        for (act, e) in actions.chunks_mut(2).zip(v.copies()) {
+            let want = e.state.pos.bearing_deg(dest);
+            let dpsi = seaway_core::geo::angle_diff_deg(e.state.heading_deg, want)
+                + if k % 7 == 0 { 10.0 } else { 0.0 };
+            act.copy_from_slice(&[dpsi as f32, 12.0]);
+        }
+        v.step(actions)?;
+        finished += v.finished.len();
+    }
+    Ok(finished)
+}
+
+/// Where a step's time goes on one thread: the copies' own timers over `steps` more steps.
+fn step_profile(
+    v: &mut Envs<NavEnv>,
+    dest: seaway_core::geo::LatLon,
+    actions: &mut [f32],
+    steps: usize,
+) -> Result<seaway_sim::env::StepProfile> {
+    for e in v.copies_mut() {
+        e.set_profiling(true);
+    }
+    drive(v, dest, actions, steps)?;
+    let mut p = seaway_sim::env::StepProfile::default();
+    for e in v.copies() {
+        let q = e.profile().unwrap_or_default();
+        p.steps += q.steps;
+        p.motion_ns += q.motion_ns;
+        p.fuel_ns += q.fuel_ns;
+        p.safety_ns += q.safety_ns;
+        p.land_ns += q.land_ns;
+        p.reward_ns += q.reward_ns;
+        p.observation_ns += q.observation_ns;
+    }
+    Ok(p)
+}
+
+/// The floor set by the observation itself: clearing one copy's image and copying it into the
+/// batch buffer `images`, on every thread, as a step must at least do; steps per second.
+fn observation_floor(images: &mut [f32], envs: usize) -> f64 {
+    let img_len = images.len() / envs;
+    let mut scratch: Vec<Vec<f32>> = (0..envs).map(|_| vec![0f32; img_len]).collect();
+    let reps = (200_000 / envs).max(1);
+    let t = Instant::now();
+    for _ in 0..reps {
+        use rayon::prelude::*;
+        scratch
+            .par_iter_mut()
+            .zip(images.par_chunks_mut(img_len))
+            .for_each(|(s, out)| {
+                s.fill(0.0);
+                s[7] = 1.0;
+                out.copy_from_slice(s);
+            });
+    }
+    (reps * envs) as f64 / t.elapsed().as_secs_f64()
+}
+
+/// `env bench`'s figures as text.
+fn print_bench(r: &serde_json::Value, parts: &serde_json::Value, a: &BenchArgs, setup_s: f64) {
+    let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+    println!(
+        "{} copies × {} steps of {} ({} traffic vessels, fuel: {}): {:.0} steps/s on {} threads",
+        a.envs,
+        a.steps,
+        r["scenario"],
+        r["traffic_vessels"],
+        r["fuel_model"],
+        f("steps_per_s"),
+        r["threads"]
+    );
+    println!(
+        "one step on one thread: {:.2} µs, of which",
+        f("step_us_one_thread")
+    );
+    for (k, val) in parts.as_object().into_iter().flatten() {
+        println!("  {k:<22} {:.2} µs", val.as_f64().unwrap_or(f64::NAN));
+    }
+    println!(
+        "floor (clear and copy the observation only): {:.0} steps/s",
+        f("observation_floor_steps_per_s")
+    );
+    println!(
+        "memory: {:.2} MiB per copy, {:.1} MiB shared (land, {} traffic realisations); 64 copies {:.0} MiB; peak RSS {:.0} MiB",
+        f("copy_mib"), f("shared_mib"), r["traffic_realisations"], f("memory_64_copies_mib"), f("peak_rss_mib")
+    );
+    println!("setup (land, traffic) {setup_s:.2} s");
 }
 
 #[derive(Serialize)]
@@ -456,6 +491,82 @@ struct Mean {
     min_cpa_nm: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     discounted_ar: Option<f64>,
+}
+
+impl Mean {
+    /// The means over `eps` (the closest approach over the episodes that met a vessel; the
+    /// discounted return when it was asked for).
+    fn of(eps: &[EpisodeMetrics], discounted: bool) -> Mean {
+        let n = eps.len().max(1) as f64;
+        let cpas: Vec<f64> = eps.iter().filter_map(|e| e.min_cpa_nm).collect();
+        Mean {
+            ar: eps.iter().map(|e| e.ar).sum::<f64>() / n,
+            afc: eps.iter().map(|e| e.afc).sum::<f64>() / n,
+            ass: eps.iter().map(|e| e.ass).sum::<f64>() / n,
+            arrival_rate: eps.iter().filter(|e| e.arrived).count() as f64 / n,
+            co2_t: eps.iter().map(|e| e.co2_t).sum::<f64>() / n,
+            min_cpa_nm: (!cpas.is_empty()).then(|| cpas.iter().sum::<f64>() / cpas.len() as f64),
+            discounted_ar: discounted
+                .then(|| eps.iter().filter_map(|e| e.discounted_ar).sum::<f64>() / n),
+        }
+    }
+}
+
+/// `eval`'s table: one row per episode, then the means.
+fn print_eval(
+    a: &EvalArgs,
+    world: &World,
+    episode: u64,
+    label: &str,
+    eps: &[EpisodeMetrics],
+    mean: &Mean,
+) {
+    println!(
+        "{} on {} ({} traffic seeds from {}, ω = {:.1} nm)",
+        label,
+        world.scenario.name,
+        a.seeds,
+        a.first_seed,
+        world.scenario.curriculum.omega_nm(episode)
+    );
+    // The discounted return, a column of its own only when asked for.
+    let (dh, dl) = match a.gamma {
+        Some(g) => (format!(" discounted (γ = {g}) |"), "---|"),
+        None => (String::new(), ""),
+    };
+    let disc = |d: Option<f64>| d.map(|v| format!(" {v:.2} |")).unwrap_or_default();
+    println!("| seed | outcome | AR |{dh} AFC (t) | ASS | arrival vs deadline (min) | CO2 (t) | closest (nm) |");
+    println!("|---|---|---|{dl}---|---|---|---|---|");
+    for e in eps {
+        println!(
+            "| {} | {:?} | {:.2} |{} {:.2} | {:.2} | {} | {:.1} | {} |",
+            e.seed,
+            e.outcome,
+            e.ar,
+            disc(e.discounted_ar),
+            e.afc,
+            e.ass,
+            e.arrival_vs_deadline_min
+                .map(|v| format!("{v:.0}"))
+                .unwrap_or_else(|| "–".into()),
+            e.co2_t,
+            e.min_cpa_nm
+                .map(|v| format!("{v:.2}"))
+                .unwrap_or_else(|| "–".into())
+        );
+    }
+    println!(
+        "| mean | arrival {:.0} % | {:.2} |{} {:.2} | {:.2} | | {:.1} | {} |",
+        mean.arrival_rate * 100.0,
+        mean.ar,
+        disc(mean.discounted_ar),
+        mean.afc,
+        mean.ass,
+        mean.co2_t,
+        mean.min_cpa_nm
+            .map(|v| format!("{v:.2}"))
+            .unwrap_or_else(|| "–".into())
+    );
 }
 
 pub fn eval(a: EvalArgs) -> Result<()> {
@@ -506,19 +617,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         }
         (None, None) => bail!("give --policy straight|planner or --run runs/NAME"),
     };
-    let n = eps.len().max(1) as f64;
-    let cpas: Vec<f64> = eps.iter().filter_map(|e| e.min_cpa_nm).collect();
-    let mean = Mean {
-        ar: eps.iter().map(|e| e.ar).sum::<f64>() / n,
-        afc: eps.iter().map(|e| e.afc).sum::<f64>() / n,
-        ass: eps.iter().map(|e| e.ass).sum::<f64>() / n,
-        arrival_rate: eps.iter().filter(|e| e.arrived).count() as f64 / n,
-        co2_t: eps.iter().map(|e| e.co2_t).sum::<f64>() / n,
-        min_cpa_nm: (!cpas.is_empty()).then(|| cpas.iter().sum::<f64>() / cpas.len() as f64),
-        discounted_ar: a
-            .gamma
-            .map(|_| eps.iter().filter_map(|e| e.discounted_ar).sum::<f64>() / n),
-    };
+    let mean = Mean::of(&eps, a.gamma.is_some());
     if a.json {
         println!(
             "{}",
@@ -527,52 +626,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
             )?
         );
     } else {
-        println!(
-            "{} on {} ({} traffic seeds from {}, ω = {:.1} nm)",
-            label,
-            world.scenario.name,
-            a.seeds,
-            a.first_seed,
-            world.scenario.curriculum.omega_nm(episode)
-        );
-        // The discounted return, a column of its own only when asked for.
-        let (dh, dl) = match a.gamma {
-            Some(g) => (format!(" discounted (γ = {g}) |"), "---|"),
-            None => (String::new(), ""),
-        };
-        let disc = |d: Option<f64>| d.map(|v| format!(" {v:.2} |")).unwrap_or_default();
-        println!("| seed | outcome | AR |{dh} AFC (t) | ASS | arrival vs deadline (min) | CO2 (t) | closest (nm) |");
-        println!("|---|---|---|{dl}---|---|---|---|---|");
-        for e in &eps {
-            println!(
-                "| {} | {:?} | {:.2} |{} {:.2} | {:.2} | {} | {:.1} | {} |",
-                e.seed,
-                e.outcome,
-                e.ar,
-                disc(e.discounted_ar),
-                e.afc,
-                e.ass,
-                e.arrival_vs_deadline_min
-                    .map(|v| format!("{v:.0}"))
-                    .unwrap_or_else(|| "–".into()),
-                e.co2_t,
-                e.min_cpa_nm
-                    .map(|v| format!("{v:.2}"))
-                    .unwrap_or_else(|| "–".into())
-            );
-        }
-        println!(
-            "| mean | arrival {:.0} % | {:.2} |{} {:.2} | {:.2} | | {:.1} | {} |",
-            mean.arrival_rate * 100.0,
-            mean.ar,
-            disc(mean.discounted_ar),
-            mean.afc,
-            mean.ass,
-            mean.co2_t,
-            mean.min_cpa_nm
-                .map(|v| format!("{v:.2}"))
-                .unwrap_or_else(|| "–".into())
-        );
+        print_eval(&a, &world, episode, &label, &eps, &mean);
     }
     Ok(())
 }

@@ -8,7 +8,7 @@ use seaway_core::track::Track;
 use seaway_traffic_model::diffusion::DmConfig;
 use seaway_traffic_model::sample::{generate, land_mask, Generated, Lanes, Sampling};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Subcommand)]
 pub enum TrafficCommand {
@@ -156,6 +156,72 @@ fn median_interval_ms(tracks: &[Track]) -> Option<i64> {
     d.get(d.len() / 2).copied()
 }
 
+/// A new model folder `d` from `--tracks` (split by vessel, untrained).
+fn create_model(a: &TrainArgs, d: &Path) -> Result<()> {
+    if d.join("config.json").exists() {
+        bail!(
+            "{} already holds a model (continue it with --resume {0})",
+            d.display()
+        );
+    }
+    let tp = a.tracks.as_ref().expect("required without --resume");
+    let (tracks, meta) = read_tracks(tp)?;
+    let interval_ms = meta
+        .interval_s
+        .map(|s| (s * 1000.0).round() as i64)
+        .or_else(|| median_interval_ms(&tracks))
+        .with_context(|| {
+            format!(
+                "{}: no resampling interval and too few points to infer one",
+                tp.display()
+            )
+        })?;
+    let model = dm_config(a)?;
+    seaway_traffic_model::model::create(
+        d,
+        tracks,
+        interval_ms,
+        model,
+        a.steps.unwrap_or(3000),
+        a.holdout,
+        a.seed,
+        &tp.display().to_string(),
+    )?;
+    Ok(())
+}
+
+/// The diffusion model's settings from the flags, each checked.
+fn dm_config(a: &TrainArgs) -> Result<DmConfig> {
+    if a.batch_size == 0 || a.diffusion_steps == 0 || a.channels == 0 {
+        bail!("--batch-size, --diffusion-steps and --channels must be at least 1");
+    }
+    if a.stride == Some(0) {
+        bail!("--stride must be at least 1 (points between window starts)");
+    }
+    if !(a.learning_rate > 0.0 && a.learning_rate < 1.0) {
+        bail!("--learning-rate {}: above 0 and below 1", a.learning_rate);
+    }
+    if !(0.0..1.0).contains(&a.ema_decay) {
+        bail!("--ema-decay {}: from 0 (none) to below 1", a.ema_decay);
+    }
+    if a.schedule != "linear" && a.schedule != "cosine" {
+        bail!("--schedule {}: linear or cosine", a.schedule);
+    }
+    Ok(DmConfig {
+        len: a.len,
+        diffusion_steps: a.diffusion_steps,
+        schedule: a.schedule.clone(),
+        batch_size: a.batch_size,
+        learning_rate: a.learning_rate,
+        channels: a.channels,
+        stride: a.stride.unwrap_or((a.len / 8).max(1)),
+        frame: a.frame.clone(),
+        condition_on_place: a.place,
+        ema_decay: a.ema_decay,
+        ..DmConfig::default()
+    })
+}
+
 fn train(a: TrainArgs) -> Result<()> {
     if a.steps == Some(0) {
         bail!("--steps must be at least 1 (gradient steps)");
@@ -168,62 +234,7 @@ fn train(a: TrainArgs) -> Result<()> {
             d.clone()
         }
         (None, Some(d)) => {
-            if d.join("config.json").exists() {
-                bail!(
-                    "{} already holds a model (continue it with --resume {0})",
-                    d.display()
-                );
-            }
-            let tp = a.tracks.as_ref().expect("required without --resume");
-            let (tracks, meta) = read_tracks(tp)?;
-            let interval_ms = meta
-                .interval_s
-                .map(|s| (s * 1000.0).round() as i64)
-                .or_else(|| median_interval_ms(&tracks))
-                .with_context(|| {
-                    format!(
-                        "{}: no resampling interval and too few points to infer one",
-                        tp.display()
-                    )
-                })?;
-            if a.batch_size == 0 || a.diffusion_steps == 0 || a.channels == 0 {
-                bail!("--batch-size, --diffusion-steps and --channels must be at least 1");
-            }
-            if a.stride == Some(0) {
-                bail!("--stride must be at least 1 (points between window starts)");
-            }
-            if !(a.learning_rate > 0.0 && a.learning_rate < 1.0) {
-                bail!("--learning-rate {}: above 0 and below 1", a.learning_rate);
-            }
-            if !(0.0..1.0).contains(&a.ema_decay) {
-                bail!("--ema-decay {}: from 0 (none) to below 1", a.ema_decay);
-            }
-            if a.schedule != "linear" && a.schedule != "cosine" {
-                bail!("--schedule {}: linear or cosine", a.schedule);
-            }
-            let model = DmConfig {
-                len: a.len,
-                diffusion_steps: a.diffusion_steps,
-                schedule: a.schedule.clone(),
-                batch_size: a.batch_size,
-                learning_rate: a.learning_rate,
-                channels: a.channels,
-                stride: a.stride.unwrap_or((a.len / 8).max(1)),
-                frame: a.frame.clone(),
-                condition_on_place: a.place,
-                ema_decay: a.ema_decay,
-                ..DmConfig::default()
-            };
-            seaway_traffic_model::model::create(
-                d,
-                tracks,
-                interval_ms,
-                model,
-                a.steps.unwrap_or(3000),
-                a.holdout,
-                a.seed,
-                &tp.display().to_string(),
-            )?;
+            create_model(&a, d)?;
             d.clone()
         }
         _ => bail!("give --tracks and --out, or --resume DIR"),
