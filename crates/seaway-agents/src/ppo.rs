@@ -14,6 +14,14 @@ use seaway_kernels::tensor::to_vec;
 use seaway_sim::vec_env::Envs;
 use serde::{Deserialize, Serialize};
 
+/// The optimiser of an on-policy update.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Optimizer {
+    Adam,
+    Rmsprop,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PpoConfig {
@@ -35,8 +43,8 @@ pub struct PpoConfig {
     pub log_std_init: f32,
     /// Normalise advantages per minibatch (PPO yes, A2C no).
     pub normalize_advantage: bool,
-    /// `adam` (PPO) or `rmsprop` (A2C, as SB3 and the A2C paper use).
-    pub optimizer: String,
+    /// Adam (PPO) or RMSprop (A2C, as SB3 and the A2C paper use).
+    pub optimizer: Optimizer,
     /// Divide rewards by the running standard deviation of the discounted return (SB3's
     /// `VecNormalize(norm_reward=True)`), clipped to ±10: the navigation reward spans
     /// −20 … +30 per step, which a value function learns poorly unscaled.
@@ -59,7 +67,7 @@ impl Default for PpoConfig {
             max_grad_norm: 0.5,
             log_std_init: 0.0,
             normalize_advantage: true,
-            optimizer: "adam".into(),
+            optimizer: Optimizer::Adam,
             normalize_reward: false,
         }
     }
@@ -79,7 +87,7 @@ impl PpoConfig {
             learning_rate: 7e-4,
             gae_lambda: 1.0,
             normalize_advantage: false,
-            optimizer: "rmsprop".into(),
+            optimizer: Optimizer::Rmsprop,
             ..Self::default()
         }
     }
@@ -447,7 +455,7 @@ pub fn optimiser(cfg: &PpoConfig) -> ModuleOptimizer {
     let clip = Some(burn::grad_clipping::GradientClippingConfig::Norm(
         cfg.max_grad_norm,
     ));
-    if cfg.optimizer == "rmsprop" {
+    if cfg.optimizer == Optimizer::Rmsprop {
         // SB3's A2C: α = 0.99, ε = 1e-5, no momentum.
         burn::optim::RmsPropConfig::new()
             .with_alpha(0.99)

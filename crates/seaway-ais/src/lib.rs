@@ -6,7 +6,10 @@
 //! MarineCadastre, DMA and mapped CSV exports → [`clean`] drops bad fixes, splits tracks at gaps
 //! and port stays and resamples them along the great circle → [`tracks`] stores them as Parquet.
 //! [`import`] runs the whole pipeline over files and directories; [`synth`] generates the
-//! embedded default traffic of the default region in the same format.
+//! embedded default traffic of the default region in the same format; [`quality`] judges
+//! generated tracks against real ones (JSDs, nearest-neighbour distances, the random-walk and
+//! replay baselines) and [`support`] rasterises the lanes generated traffic keeps to;
+//! [`bench`] times the decoder.
 
 pub mod bench;
 pub mod bits;

@@ -7,7 +7,8 @@
 //! - [`io`]: atomic file output (temporary file, then rename);
 //! - [`checkpoint`]: checkpoint folders that a killed process never leaves half-written;
 //! - [`canvas`]: an RGB raster with lines and dots, saved as PNG;
-//! - [`stats`]: the mean ± sd the tables report.
+//! - [`stats`]: the mean ± sd the tables report;
+//! - [`progress`]: the one progress line of every long command.
 //!
 //! ```
 //! use seaway_core::geo::LatLon;
@@ -21,6 +22,7 @@ pub mod checkpoint;
 pub mod geo;
 pub mod io;
 pub mod land;
+pub mod progress;
 pub mod stats;
 pub mod time;
 pub mod track;

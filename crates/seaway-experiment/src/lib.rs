@@ -11,8 +11,7 @@
 //! - [`runs`]: training and judging one run; [`workers`]: runs in worker processes;
 //! - [`pack`](mod@pack): the weight-free record of a results folder;
 //! - [`metrics`]: `metrics.json`; [`report`] and [`figures`]: the report;
-//!   [`paper`]: the paper's tables and findings checked against a run;
-//! - [`progress`]: the one progress line.
+//!   [`paper`]: the paper's tables and findings checked against a run.
 
 pub mod cache;
 pub mod figures;
@@ -21,7 +20,6 @@ pub mod metrics;
 pub mod pack;
 pub mod paper;
 pub mod plan;
-pub mod progress;
 pub mod report;
 pub mod runs;
 pub mod stages;
@@ -35,7 +33,6 @@ pub use workers::run_worker;
 use crate::methods::method;
 use crate::metrics::training_curve;
 use crate::metrics::{metrics_json, StageTimes};
-use crate::progress::Overall;
 use crate::report::build_report;
 use crate::runs::case_scenario;
 use crate::runs::eval_seeds;
@@ -52,6 +49,7 @@ use crate::workers::train_in_workers;
 use anyhow::Context;
 use anyhow::Result;
 use seaway_core::io::write_atomic;
+use seaway_core::progress::ProgressLine;
 use seaway_fuel::models::TrainedModel;
 use seaway_sim::env::EpisodeMetrics;
 use seaway_sim::env::NavEnv;
@@ -71,7 +69,7 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
     let t0 = Instant::now();
     seaway_core::io::create_folder(out)?;
     write_atomic(out.join("config.json"), &serde_json::to_vec_pretty(cfg)?)?;
-    let mut bar = Overall::new();
+    let mut bar = ProgressLine::new();
     bar.show(0.0, "fuel models");
     let fuel = fuel_stage(cfg, &out.join("fuel"), &mut bar)?;
     bar.show(0.10, "traffic diffusion model");
@@ -152,7 +150,7 @@ fn case_result(
     case: &str,
     fuel_model: Option<&Path>,
     runs: &mut RunCount,
-    bar: &mut Overall,
+    bar: &mut ProgressLine,
 ) -> Result<CaseResult> {
     let scenario = case_scenario(cfg, out, case)?;
     // The reference policies are judged as the agents are.
@@ -193,7 +191,7 @@ fn method_result(
     fuel_model: Option<&Path>,
     seeds: &[u64],
     runs: &mut RunCount,
-    bar: &mut Overall,
+    bar: &mut ProgressLine,
 ) -> Result<MethodResult> {
     let me = method(name)?;
     let (mut episodes, mut curves) = (Vec::new(), Vec::new());

@@ -7,7 +7,6 @@ use crate::cache::read_result;
 use crate::cache::stage_finish;
 use crate::cache::stage_ready;
 use crate::plan::ExperimentConfig;
-use crate::progress::Overall;
 use anyhow::Context;
 use anyhow::Result;
 use seaway_ais::quality::quality_tables;
@@ -17,6 +16,7 @@ use seaway_ais::tracks::write_tracks;
 use seaway_ais::tracks::TracksMeta;
 use seaway_core::io::write_atomic;
 use seaway_core::land::Land;
+use seaway_core::progress::ProgressLine;
 use seaway_fuel::compare::{compare, matrix, targets, CompareSettings};
 use seaway_fuel::eval::metrics;
 use seaway_fuel::eval::split;
@@ -44,7 +44,11 @@ use std::time::Instant;
 
 /// Table 1 and the environment's fuel model: generated noon reports, every model compared on
 /// the plan's split (every vessel-day on one side), and a GBDT trained on the training split for the environment.
-pub(crate) fn fuel_stage(cfg: &ExperimentConfig, dir: &Path, bar: &mut Overall) -> Result<Value> {
+pub(crate) fn fuel_stage(
+    cfg: &ExperimentConfig,
+    dir: &Path,
+    bar: &mut ProgressLine,
+) -> Result<Value> {
     // Version 2: the generator's loading condition (laden and ballast legs).
     let settings = json!({"fuel": cfg.fuel, "seed": cfg.seed, "version": 2});
     if stage_ready(dir, &settings)? && dir.join("gbdt.json").exists() {
@@ -261,7 +265,7 @@ fn sample_and_judge(
 pub(crate) fn traffic_stage(
     cfg: &ExperimentConfig,
     dir: &Path,
-    bar: &mut Overall,
+    bar: &mut ProgressLine,
 ) -> Result<Value> {
     let t = &cfg.traffic;
     // Version 2: dilated denoiser blocks and place conditioning.

@@ -5,7 +5,6 @@
 use crate::methods::method;
 use crate::plan::cores;
 use crate::plan::ExperimentConfig;
-use crate::progress::Overall;
 use crate::runs::case_scenario;
 use crate::runs::episodes_done;
 use crate::runs::eval_seeds;
@@ -16,6 +15,7 @@ use crate::stages::env_fuel_model;
 use anyhow::bail;
 use anyhow::Context;
 use anyhow::Result;
+use seaway_core::progress::ProgressLine;
 use std::path::Path;
 use std::path::PathBuf;
 
@@ -26,7 +26,7 @@ pub(crate) fn train_in_workers(
     cfg: &ExperimentConfig,
     out: &Path,
     jobs: usize,
-    bar: &mut Overall,
+    bar: &mut ProgressLine,
 ) -> Result<()> {
     let exe = std::env::current_exe().context("cannot find the seaway binary for the workers")?;
     let plan = out.join("config.json");
@@ -122,7 +122,7 @@ pub fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
     let me = method(&r.method)?;
     let scenario = case_scenario(cfg, out, &r.case)?;
     let fuel_model = env_fuel_model(cfg, out);
-    let mut bar = Overall::new();
+    let mut bar = ProgressLine::new();
     // A worker whose experiment process is gone stops (checkpoints are atomic, so a rerun
     // resumes it) rather than train on beside a rerun's own worker.
     #[cfg(unix)]

@@ -24,6 +24,16 @@ use seaway_core::track::{Track, TrackPoint, VesselStatic};
 use seaway_kernels::tensor::to_vec;
 use serde::{Deserialize, Serialize};
 
+/// The variance schedule β_t of the forward process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BetaSchedule {
+    /// β linear from `beta_start` to `beta_end` (the DDPM paper's).
+    Linear,
+    /// Nichol and Dhariwal's cosine schedule of ᾱ.
+    Cosine,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DmConfig {
@@ -33,8 +43,7 @@ pub struct DmConfig {
     pub diffusion_steps: usize,
     pub beta_start: f64,
     pub beta_end: f64,
-    /// `linear` or `cosine`.
-    pub schedule: String,
+    pub schedule: BetaSchedule,
     pub channels: usize,
     pub blocks: usize,
     pub batch_size: usize,
@@ -85,7 +94,7 @@ impl Default for DmConfig {
             diffusion_steps: 500,
             beta_start: 1e-4,
             beta_end: 0.02,
-            schedule: "linear".into(),
+            schedule: BetaSchedule::Linear,
             channels: 64,
             blocks: 4,
             batch_size: 128,
@@ -111,7 +120,7 @@ pub struct Schedule {
 impl Schedule {
     pub fn new(cfg: &DmConfig) -> Schedule {
         let n = cfg.diffusion_steps.max(1);
-        let betas: Vec<f64> = if cfg.schedule == "cosine" {
+        let betas: Vec<f64> = if cfg.schedule == BetaSchedule::Cosine {
             // Nichol & Dhariwal: ᾱ(t) = cos²((t/N + s)/(1 + s) · π/2), β clipped at 0.999.
             let s = 0.008;
             let f = |t: f64| {
@@ -1074,7 +1083,7 @@ mod tests {
         }
         // Cosine schedule: ᾱ decreasing to about zero.
         let c = Schedule::new(&DmConfig {
-            schedule: "cosine".into(),
+            schedule: BetaSchedule::Cosine,
             ..DmConfig::default()
         });
         assert!(c.alpha_bar.windows(2).all(|w| w[1] < w[0]));

@@ -4,10 +4,10 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use seaway_ais::quality::{mean_table, quality_tables};
 use seaway_ais::tracks::{read_tracks, write_tracks, TracksMeta};
+use seaway_core::progress::ProgressLine;
 use seaway_core::track::Track;
-use seaway_traffic_model::diffusion::DmConfig;
+use seaway_traffic_model::diffusion::{BetaSchedule, DmConfig};
 use seaway_traffic_model::sample::{generate, land_mask, Generated, Lanes, Sampling};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 #[derive(Subcommand)]
@@ -18,6 +18,14 @@ pub enum TrafficCommand {
     Sample(SampleArgs),
     /// Quality measures of generated tracks against real ones, beside the baselines.
     Eval(EvalArgs),
+}
+
+fn parse_schedule(s: &str) -> std::result::Result<BetaSchedule, String> {
+    match s {
+        "linear" => Ok(BetaSchedule::Linear),
+        "cosine" => Ok(BetaSchedule::Cosine),
+        _ => Err(format!("`{s}`: linear or cosine")),
+    }
 }
 
 #[derive(Args)]
@@ -45,8 +53,8 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 500)]
     pub diffusion_steps: usize,
     /// linear or cosine β schedule.
-    #[arg(long, default_value = "linear")]
-    pub schedule: String,
+    #[arg(long, default_value = "linear", value_parser = parse_schedule)]
+    pub schedule: BetaSchedule,
     #[arg(long, default_value_t = 128)]
     pub batch_size: usize,
     /// Adam's learning rate.
@@ -204,13 +212,10 @@ fn dm_config(a: &TrainArgs) -> Result<DmConfig> {
     if !(0.0..1.0).contains(&a.ema_decay) {
         bail!("--ema-decay {}: from 0 (none) to below 1", a.ema_decay);
     }
-    if a.schedule != "linear" && a.schedule != "cosine" {
-        bail!("--schedule {}: linear or cosine", a.schedule);
-    }
     Ok(DmConfig {
         len: a.len,
         diffusion_steps: a.diffusion_steps,
-        schedule: a.schedule.clone(),
+        schedule: a.schedule,
         batch_size: a.batch_size,
         learning_rate: a.learning_rate,
         channels: a.channels,
@@ -240,29 +245,22 @@ fn train(a: TrainArgs) -> Result<()> {
         _ => bail!("give --tracks and --out, or --resume DIR"),
     };
     let cfg = seaway_traffic_model::model::load_config(&dir)?;
-    let tty = std::io::stderr().is_terminal() && !a.json;
+    let mut line = if a.json {
+        ProgressLine::quiet()
+    } else {
+        ProgressLine::new()
+    };
     let total = cfg.train_steps;
     let st = seaway_traffic_model::model::train(&dir, &mut |s, loss, wall| {
-        if a.json {
-            return;
-        }
-        let width = 30usize;
-        let done = ((s as f64 / total.max(1) as f64) * width as f64) as usize;
-        let line = format!(
-            "[{}{}] step {s}/{total}  loss {loss:.4}  {:.1} steps/s  {wall:.0} s",
-            "#".repeat(done.min(width)),
-            "-".repeat(width - done.min(width)),
-            s as f64 / wall.max(1e-9)
-        );
-        if tty {
-            eprint!("\r{line}");
-        } else {
-            eprintln!("{line}");
-        }
+        line.show(
+            s as f64 / total.max(1) as f64,
+            &format!(
+                "step {s}/{total}  loss {loss:.4}  {:.1} steps/s",
+                s as f64 / wall.max(1e-9)
+            ),
+        )
     })?;
-    if tty {
-        eprintln!();
-    }
+    line.done(&format!("trained to step {}", st.steps));
     let r = serde_json::json!({
         "model": dir.display().to_string(),
         "steps": st.steps,

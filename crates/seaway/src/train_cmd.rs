@@ -6,12 +6,12 @@ use seaway_agents::ppo::{update_rng, Ppo, PpoConfig};
 use seaway_agents::train::{
     nav_config, new_run_config, train, AgentConfig, Algo, Overrides, Progress, RunState,
 };
+use seaway_core::progress::ProgressLine;
 use seaway_sim::env::{NavEnv, World};
 use seaway_sim::gym::Env;
 use seaway_sim::scenario::Scenario;
 use seaway_sim::vec_env::{Envs, Finished};
 use std::collections::VecDeque;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -71,16 +71,14 @@ pub struct TrainArgs {
     pub json: bool,
 }
 
-/// A progress line: episode, recent reward and arrival rate, steps/s.
+/// A training run's progress: episodes done, the recent reward and arrival rate, steps/s.
 struct Bar {
     total: u64,
     recent: VecDeque<(f64, bool)>,
-    last_print: Instant,
     start: Instant,
     /// Env steps at the first update of this process (a resumed run starts above zero).
     steps0: Option<u64>,
-    tty: bool,
-    quiet: bool,
+    line: ProgressLine,
 }
 
 impl Progress for Bar {
@@ -92,36 +90,20 @@ impl Progress for Bar {
         }
     }
     fn update(&mut self, s: &RunState) {
-        if self.quiet
-            || (self.last_print.elapsed().as_secs_f64() < 2.0 && s.episodes_finished < self.total)
-        {
-            return;
-        }
-        self.last_print = Instant::now();
         let n = self.recent.len().max(1) as f64;
         let r = self.recent.iter().map(|x| x.0).sum::<f64>() / n;
         let a = self.recent.iter().filter(|x| x.1).count() as f64 / n;
         let steps0 = *self.steps0.get_or_insert(s.env_steps);
         let sps = (s.env_steps - steps0) as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
-        let width = 30usize;
-        let done = ((s.episodes_finished.min(self.total) as f64 / self.total.max(1) as f64)
-            * width as f64) as usize;
-        let line = format!(
-            "[{}{}] episode {}/{}  reward {:.1}  arrival {:.0} %  {:.0} steps/s  {:.0} s",
-            "#".repeat(done),
-            "-".repeat(width - done),
-            s.episodes_finished.min(self.total),
-            self.total,
-            r,
-            a * 100.0,
-            sps,
-            s.wall_s
+        let done = s.episodes_finished.min(self.total);
+        self.line.show(
+            done as f64 / self.total.max(1) as f64,
+            &format!(
+                "episode {done}/{}  reward {r:.1}  arrival {:.0} %  {sps:.0} steps/s",
+                self.total,
+                a * 100.0
+            ),
         );
-        if self.tty {
-            eprint!("\r{line}");
-        } else {
-            eprintln!("{line}");
-        }
     }
 }
 
@@ -209,17 +191,18 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
     let mut bar = Bar {
         total,
         recent: VecDeque::new(),
-        last_print: Instant::now(),
         start: Instant::now(),
         steps0: None,
-        tty: std::io::stderr().is_terminal(),
-        quiet: a.json,
+        line: if a.json {
+            ProgressLine::quiet()
+        } else {
+            ProgressLine::new()
+        },
     };
     let t = Instant::now();
     let st = train(&dir, resume, &mut bar)?;
-    if bar.tty && !a.json {
-        eprintln!();
-    }
+    bar.line
+        .done(&format!("trained to {} episodes", st.episodes_finished));
     let r = serde_json::json!({
         "run": dir.display().to_string(),
         "episodes": st.episodes_finished,
