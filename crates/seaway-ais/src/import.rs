@@ -7,7 +7,7 @@ use crate::csv_input::{read_csv, ColumnMap};
 use crate::message::{AisMessage, PositionExtra};
 use crate::nmea::{DecodeStats, NmeaDecoder};
 use seaway_core::geo::{BBox, LatLon};
-use seaway_core::time::format_utc;
+use seaway_core::time::{format_utc, UnixMs};
 use seaway_core::track::Track;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -33,6 +33,18 @@ pub struct ImportConfig {
     pub columns: ColumnMap,
     /// Multi-fragment messages not completed within this many lines are dropped as stale.
     pub max_fragment_age_lines: u64,
+    /// For NMEA logs without receive times (no tag blocks, no `$PGHP`): the time given to
+    /// their messages. Without it such positions are rejected as `no_timestamp`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub untimed: Option<UntimedClock>,
+}
+
+/// Receive times for a log that has none: its first message at `start_ms`, each later one
+/// `interval_ms` after the one before (every file of the import continues the count).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct UntimedClock {
+    pub start_ms: UnixMs,
+    pub interval_ms: i64,
 }
 
 impl ImportConfig {
@@ -41,6 +53,7 @@ impl ImportConfig {
             clean,
             columns,
             max_fragment_age_lines: 50,
+            untimed: None,
         }
     }
 }
@@ -270,6 +283,8 @@ pub fn import(
     let mut summary = ImportSummary::default();
     let mut csv_rejected: BTreeMap<String, u64> = BTreeMap::new();
     let mut csv_rows = 0u64;
+    // Messages given a time by the untimed clock so far.
+    let mut untimed = cfg.untimed.map(|c| (c, 0i64));
     for path in &files {
         let mut reader = open_input(path)?;
         let head = reader.fill_buf().map_err(|source| ImportError::Input {
@@ -293,7 +308,7 @@ pub fn import(
         if is_nmea {
             let mut dec = NmeaDecoder::new();
             dec.max_fragment_age_lines = cfg.max_fragment_age_lines;
-            let err = feed_nmea(&mut reader, &mut dec, &mut builder);
+            let err = feed_nmea(&mut reader, &mut dec, &mut builder, &mut untimed);
             let stats = dec.finish();
             summary.files.push(FileSummary {
                 path: path.display().to_string(),
@@ -374,6 +389,7 @@ fn feed_nmea(
     reader: &mut dyn BufRead,
     dec: &mut NmeaDecoder,
     builder: &mut TrackBuilder,
+    untimed: &mut Option<(UntimedClock, i64)>,
 ) -> Option<String> {
     let mut line = Vec::with_capacity(256);
     loop {
@@ -386,9 +402,16 @@ fn feed_nmea(
         let Some(d) = dec.feed_line(&line) else {
             continue;
         };
+        // A message without a receive time of its own takes the untimed clock's next tick.
+        let time_ms = d.time_ms.or_else(|| {
+            untimed.as_mut().map(|(c, n)| {
+                *n += 1;
+                c.start_ms + (*n - 1) * c.interval_ms
+            })
+        });
         match &d.message {
             AisMessage::Position(p) if p.is_vessel() => {
-                let Some(t) = d.time_ms else {
+                let Some(t) = time_ms else {
                     builder.reject(NO_TIMESTAMP);
                     continue;
                 };

@@ -9,7 +9,7 @@
 //! embedded default traffic of the default region in the same format; [`quality`] judges
 //! generated tracks against real ones (JSDs, nearest-neighbour distances, the random-walk and
 //! replay baselines) and [`support`] rasterises the lanes generated traffic keeps to;
-//! [`bench`] times the decoder.
+//! [`bench`](mod@bench) times the decoder.
 
 pub mod bench;
 pub mod bits;

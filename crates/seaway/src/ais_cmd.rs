@@ -6,7 +6,9 @@ use seaway_ais::bench::bench_decode;
 use seaway_ais::clean::CleanConfig;
 use seaway_ais::csv_input::ColumnMap;
 use seaway_ais::gpsd::write_json;
-use seaway_ais::import::{expand_inputs, import, open_input, ImportConfig, ImportSummary};
+use seaway_ais::import::{
+    expand_inputs, import, open_input, ImportConfig, ImportSummary, UntimedClock,
+};
 use seaway_ais::synth::{generate, SynthConfig};
 use seaway_ais::tracks::{read_tracks, write_tracks, TracksMeta};
 use seaway_ais::NmeaDecoder;
@@ -60,6 +62,14 @@ pub struct ImportArgs {
     /// The same column map as a TOML file of `field = "column"` lines.
     #[arg(long)]
     pub columns_file: Option<PathBuf>,
+    /// For NMEA logs whose sentences carry no receive time (no NMEA 4 tag block, no `$PGHP`):
+    /// the UTC time of the log's first message (ISO 8601), each later one --untimed-interval
+    /// after it. Without it their positions are rejected as `no_timestamp`.
+    #[arg(long, value_name = "TIME")]
+    pub untimed_start: Option<String>,
+    /// The time between consecutive untimed messages (with --untimed-start).
+    #[arg(long, default_value = "1s", requires = "untimed_start")]
+    pub untimed_interval: String,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -163,7 +173,20 @@ pub fn import_config(a: &ImportArgs) -> Result<ImportConfig> {
         min_points: a.min_points,
         ..CleanConfig::default()
     };
-    Ok(ImportConfig::new(clean, columns))
+    let mut cfg = ImportConfig::new(clean, columns);
+    if let Some(t) = &a.untimed_start {
+        let start_ms = parse_utc_ms(t)
+            .with_context(|| format!("--untimed-start: `{t}` is not an ISO 8601 UTC time"))?;
+        let interval_ms = duration("untimed-interval", &a.untimed_interval)?;
+        if interval_ms <= 0 {
+            bail!("--untimed-interval must be positive");
+        }
+        cfg.untimed = Some(UntimedClock {
+            start_ms,
+            interval_ms,
+        });
+    }
+    Ok(cfg)
 }
 
 /// Runs an import and writes the tracks, with the resolved config and the summary stored in the
@@ -179,8 +202,20 @@ pub fn run_import(a: ImportArgs) -> Result<ImportSummary> {
             .iter()
             .filter_map(|f| f.error.as_ref().map(|e| format!("{}: {e}", f.path)))
             .collect();
+        let untimed = summary.rejected.get("no_timestamp").copied().unwrap_or(0);
+        let why = if untimed > 0 {
+            format!(
+                ": {untimed} position report(s) carry no receive time (no NMEA 4 tag block, no \
+                 $PGHP time tag); give the log's start with --untimed-start (for example \
+                 --untimed-start 2024-02-08T00:00:00Z, one message a second unless \
+                 --untimed-interval says otherwise; a log of minutes needs a resampling --interval of \
+                 seconds too), or import a log with tag blocks"
+            )
+        } else {
+            String::new()
+        };
         bail!(
-            "no position reports could be read from {} file(s){}; nothing written to {}",
+            "no position reports could be read from {} file(s){}{why}; nothing written to {}",
             summary.files.len(),
             if errors.is_empty() {
                 String::new()

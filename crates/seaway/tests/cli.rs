@@ -70,6 +70,51 @@ fn import_json_summary_and_stats_agree() {
     std::fs::remove_dir_all(d).unwrap();
 }
 
+/// `dma_ais250.nmea` has position reports but no receive times (no tag blocks, no `$PGHP`):
+/// the import says so and names the flag that gives them a clock, and with it imports.
+#[test]
+fn an_untimed_log_says_why_and_imports_with_a_start_time() {
+    let d = tmp("untimed");
+    let out = d.join("t.parquet");
+    let log = data("dma_ais250.nmea");
+    let err = refused(&["ais", "import", &log, "--out", out.to_str().unwrap()]);
+    assert!(
+        err.contains("carry no receive time") && err.contains("--untimed-start"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written");
+    let s = json(&seaway(&[
+        "ais",
+        "import",
+        &log,
+        "--untimed-start",
+        "2010-06-11T12:00:00Z",
+        "--untimed-interval",
+        "2s",
+        "--interval",
+        "10s",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]));
+    assert!(s["fixes"].as_u64().unwrap() > 0, "{s}");
+    assert!(s["rejected"].get("no_timestamp").is_none(), "{s}");
+    let t0 = s["time_start"].as_str().unwrap();
+    assert!(t0.starts_with("2010-06-11T12:0"), "{t0}");
+    assert!(out.exists());
+    // A start that is not a time is refused, naming the flag.
+    let err = refused(&[
+        "ais",
+        "import",
+        &log,
+        "--untimed-start",
+        "noon",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(err.contains("--untimed-start"), "{err}");
+}
+
 #[test]
 fn decode_prints_gpsd_json_lines() {
     let o = seaway(&["ais", "decode", &data("gpsd_sample.aivdm"), "--quiet"]);
