@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use seaway_ais::bench::bench_decode;
+use seaway_ais::bench::bench_decode_and_json;
 use seaway_ais::clean::CleanConfig;
 use seaway_ais::csv_input::ColumnMap;
 use seaway_ais::gpsd::write_json;
@@ -416,9 +416,18 @@ fn run_bench(a: BenchArgs) -> Result<()> {
     open_input(&a.file)?
         .read_to_end(&mut data)
         .with_context(|| format!("cannot read {}", a.file.display()))?;
-    let b = bench_decode(&data, a.seconds);
+    // Decoding alone, and with every message written as a gpsd JSON line (`ais decode`'s
+    // work), in alternating passes.
+    let (b, j) = bench_decode_and_json(&data, a.seconds, true);
+    let j = j.expect("asked for the JSON passes");
+    let fraction = j.sentences_per_s / b.sentences_per_s;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&b)?);
+        let mut v = serde_json::to_value(&b)?;
+        v["json_lines_sentences_per_s"] = j.sentences_per_s.into();
+        v["json_lines_messages_per_s"] = j.messages_per_s.into();
+        v["json_lines_mb_per_s"] = j.mb_per_s.into();
+        v["json_lines_fraction"] = fraction.into();
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
             "file              {} ({} bytes, {} lines, {} sentences, {} messages)",
@@ -435,6 +444,11 @@ fn run_bench(a: BenchArgs) -> Result<()> {
         println!("sentences/s       {:.0}", b.sentences_per_s);
         println!("messages/s        {:.0}", b.messages_per_s);
         println!("throughput        {:.1} MB/s", b.mb_per_s);
+        println!(
+            "to JSON lines     {:.0} sentences/s ({:.0} % of decoding alone)",
+            j.sentences_per_s,
+            100.0 * fraction
+        );
     }
     Ok(())
 }
