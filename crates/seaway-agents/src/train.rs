@@ -393,15 +393,19 @@ pub struct Overrides {
     pub gamma: Option<f64>,
 }
 
+/// `--gamma` (of `train` and `eval`): a discount factor in (0, 1].
+pub fn check_gamma(gamma: Option<f64>) -> Result<(), TrainError> {
+    match gamma {
+        Some(g) if !seaway_sim::reward::valid_discount(g) => Err(TrainError::Config(format!(
+            "--gamma must be in (0, 1], got {g}"
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// `algo`'s navigation defaults with `o` applied, each override checked (named by its flag).
 pub fn nav_config(algo: Algo, o: &Overrides) -> Result<AgentConfig, TrainError> {
-    if let Some(g) = o.gamma {
-        if !seaway_sim::reward::valid_discount(g) {
-            return Err(TrainError::Config(format!(
-                "--gamma must be in (0, 1], got {g}"
-            )));
-        }
-    }
+    check_gamma(o.gamma)?;
     // NaN would not even survive the run's config.json (JSON has no NaN), and 0 learns nothing.
     if let Some(lr) = o.learning_rate {
         if !(lr > 0.0 && lr.is_finite()) {

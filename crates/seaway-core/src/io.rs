@@ -77,6 +77,17 @@ impl Drop for AtomicFile {
 }
 
 /// Writes `bytes` to `target` atomically.
+/// A whole file's bytes, gunzipped when it starts with gzip's magic bytes.
+pub fn read_maybe_gzip(path: &Path) -> std::io::Result<Vec<u8>> {
+    let bytes = std::fs::read(path)?;
+    if !bytes.starts_with(&[0x1f, 0x8b]) {
+        return Ok(bytes);
+    }
+    let mut out = Vec::new();
+    std::io::Read::read_to_end(&mut flate2::read::MultiGzDecoder::new(&bytes[..]), &mut out)?;
+    Ok(out)
+}
+
 pub fn write_atomic(target: impl AsRef<Path>, bytes: &[u8]) -> std::io::Result<()> {
     let mut f = AtomicFile::create(target)?;
     f.writer().write_all(bytes)?;

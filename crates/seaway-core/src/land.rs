@@ -83,19 +83,10 @@ impl Land {
 
     /// Land from a GeoJSON file, plain or gzip-compressed; errors name the file.
     pub fn read_file(p: &std::path::Path) -> Result<Land, LandError> {
-        use std::io::Read;
-        let err = |what: String| LandError::File(format!("{}: {what}", p.display()));
-        let bytes = std::fs::read(p)
+        let bytes = crate::io::read_maybe_gzip(p)
             .map_err(|e| LandError::File(format!("cannot read {}: {e}", p.display())))?;
-        let text = if bytes.starts_with(&[0x1f, 0x8b]) {
-            let mut s = String::new();
-            flate2::read::MultiGzDecoder::new(&bytes[..])
-                .read_to_string(&mut s)
-                .map_err(|e| err(format!("not gzip-compressed text: {e}")))?;
-            s
-        } else {
-            String::from_utf8(bytes).map_err(|e| err(format!("not UTF-8: {e}")))?
-        };
+        let text = String::from_utf8(bytes)
+            .map_err(|e| LandError::File(format!("{}: not UTF-8: {e}", p.display())))?;
         Land::from_geojson(&text, &p.display().to_string())
     }
 

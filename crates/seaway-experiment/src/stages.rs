@@ -87,8 +87,10 @@ pub(crate) fn fuel_stage(
     // Seconds each model's comparison took when it ran (caches from before they were timed
     // count 0), then the environment's GBDT: the stage's own time, whatever the interruptions.
     let mut compare_s = 0.0;
+    // The records as written and read back, read once, when a model is to be compared.
+    let mut written = None;
     for (i, name) in f.models.iter().enumerate() {
-        let v = compared_model(cfg, dir, &settings, name, &params, || {
+        let v = compared_model(cfg, dir, &settings, name, &params, &mut written, || {
             bar.show(
                 0.02 + 0.06 * i as f64 / f.models.len() as f64,
                 &format!("fuel models: {name} on {} records", recs.len()),
@@ -115,13 +117,15 @@ pub(crate) fn fuel_stage(
 
 /// One model's Table 1 rows on the stage's records (`records.csv` in `dir`), kept in
 /// `model-NAME.json` under the stage's settings: read back when it is there, else compared
-/// (after `starting`) and written.
+/// (after `starting`) on `written` (the records as read back, read here the first time) and
+/// written.
 fn compared_model(
     cfg: &ExperimentConfig,
     dir: &Path,
     settings: &Value,
     name: &str,
     params: &ModelParams,
+    written: &mut Option<Vec<Record>>,
     starting: impl FnOnce(),
 ) -> Result<Value> {
     let cache = dir.join(format!("model-{name}.json"));
@@ -145,8 +149,11 @@ fn compared_model(
     };
     // Compared on the records as written (and read back), like `seaway fuel compare`.
     let data = dir.join("records.csv");
-    let written = read_records(&data)?;
-    let table = compare(&written, &data, &compare_settings, &mut |_| {})?.to_json();
+    if written.is_none() {
+        *written = Some(read_records(&data)?);
+    }
+    let recs = written.as_deref().expect("read above");
+    let table = compare(recs, &data, &compare_settings, &mut |_| {})?.to_json();
     let v = json!({"key": key, "rows": table["models"], "split": table["split"],
                    "wall_s": started.elapsed().as_secs_f64()});
     write_atomic(&cache, &serde_json::to_vec_pretty(&v)?)?;

@@ -90,14 +90,6 @@ pub struct Comparison {
 }
 
 impl Comparison {
-    /// The table of one feature set.
-    pub fn rows(&self, mode: FeatureMode) -> Option<&[CompareRow]> {
-        self.tables
-            .iter()
-            .find(|(m, _)| *m == mode)
-            .map(|(_, r)| r.as_slice())
-    }
-
     /// As `fuel compare --json` prints it: `models` (paper features), `models_physics`,
     /// `split` and `params`.
     pub fn to_json(&self) -> serde_json::Value {
@@ -121,7 +113,7 @@ impl Comparison {
 }
 
 /// The `--json` key of a feature set's table.
-pub fn table_key(mode: FeatureMode) -> &'static str {
+fn table_key(mode: FeatureMode) -> &'static str {
     match mode {
         FeatureMode::Paper => "models",
         FeatureMode::Physics => "models_physics",

@@ -13,7 +13,6 @@ use seaway_core::geo::{BBox, LatLon, MS_PER_KN};
 use seaway_core::land::{Land, DEFAULT_REGION};
 use seaway_core::time::UnixMs;
 use serde::{Deserialize, Serialize};
-use std::io::Read;
 use std::path::Path;
 
 /// Eastward and northward components, m/s.
@@ -123,7 +122,11 @@ impl MonthlyGrid {
     /// leaves out are still water.
     pub fn from_csv(path: &Path) -> Result<MonthlyGrid, CurrentsError> {
         let p = path.display().to_string();
-        let rows = csv_rows(&read_file(path)?, &p)?;
+        let bytes = seaway_core::io::read_maybe_gzip(path).map_err(|source| CurrentsError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        let rows = csv_rows(&bytes, &p)?;
         let grid_err = |msg: String| CurrentsError::Grid {
             path: p.clone(),
             msg,
@@ -275,28 +278,6 @@ impl MonthlyGrid {
 
 /// The default region, for callers that want to check coverage.
 pub const REGION: BBox = DEFAULT_REGION;
-
-/// A file's bytes, gunzipped when it is gzip-compressed.
-fn read_file(path: &Path) -> Result<Vec<u8>, CurrentsError> {
-    let p = path.display().to_string();
-    let io = |source| CurrentsError::Io {
-        path: p.clone(),
-        source,
-    };
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .map_err(io)?
-        .read_to_end(&mut bytes)
-        .map_err(io)?;
-    if bytes.starts_with(&[0x1f, 0x8b]) {
-        let mut out = Vec::new();
-        flate2::read::MultiGzDecoder::new(&bytes[..])
-            .read_to_end(&mut out)
-            .map_err(io)?;
-        bytes = out;
-    }
-    Ok(bytes)
-}
 
 /// One row of a currents CSV: month index (0–11), lat, lon (degrees), u, v (m/s).
 type GridRow = (usize, f64, f64, f64, f64);

@@ -597,7 +597,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         },
         _ => world_with(scn, a.fuel_model.as_deref())?,
     };
-    crate::train_cmd::check_gamma(a.gamma)?;
+    seaway_agents::train::check_gamma(a.gamma)?;
     let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);
     let mut env = NavEnv::new(world.clone())?;
     env.set_discount(a.gamma);

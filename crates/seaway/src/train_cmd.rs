@@ -107,16 +107,6 @@ impl Progress for Bar {
     }
 }
 
-/// `--gamma`, of `train` and `eval`: a discount factor in (0, 1].
-pub fn check_gamma(gamma: Option<f64>) -> Result<()> {
-    match gamma {
-        Some(g) if !seaway_sim::reward::valid_discount(g) => {
-            bail!("--gamma must be in (0, 1], got {g}")
-        }
-        _ => Ok(()),
-    }
-}
-
 impl TrainArgs {
     /// The flags that change the algorithm's navigation defaults.
     pub fn overrides(&self) -> Overrides {
