@@ -229,7 +229,9 @@ fn reference_result(
 ) -> Result<MethodResult> {
     let p = reference.name();
     let mut env = NavEnv::new(world.clone())?;
-    let mut policy = reference.policy();
+    let mut policy = reference
+        .policy(world)
+        .with_context(|| format!("planning `{p}` on {}", world.scenario.name))?;
     let mut episodes = Vec::new();
     for &s in seeds {
         episodes.push(run_episode(

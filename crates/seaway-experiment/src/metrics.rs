@@ -176,7 +176,7 @@ pub struct TrafficQuality {
 
 /// The machine this invocation runs on, for the report's set-up: the CPU's model name (from
 /// `/proc/cpuinfo` on Linux), its logical cores, the OS and architecture.
-pub(crate) fn machine() -> Machine {
+pub fn machine() -> Machine {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|t| {

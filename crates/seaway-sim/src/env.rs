@@ -60,8 +60,6 @@ impl World {
 
     /// A world whose fuel rate comes from `fuel` (a trained model, say).
     pub fn with_fuel(scenario: Scenario, fuel: Box<dyn FuelModel>) -> Result<Arc<World>, EnvError> {
-        let bbox = scenario.region.bbox();
-        let mask = Land::embedded().mask(bbox, 0.01);
         let currents: Box<dyn CurrentField> = match scenario.currents.source {
             CurrentSource::Embedded => Box::new(MonthlyGrid::embedded().clone()),
             CurrentSource::Csv => Box::new(MonthlyGrid::from_csv(std::path::Path::new(
@@ -69,6 +67,18 @@ impl World {
             ))?),
             CurrentSource::None => Box::new(NoCurrent),
         };
+        Self::with_parts(scenario, currents, fuel)
+    }
+
+    /// A world whose currents come from `currents` instead of the scenario's `currents` table
+    /// (an analytical field in a test, say).
+    pub fn with_parts(
+        scenario: Scenario,
+        currents: Box<dyn CurrentField>,
+        fuel: Box<dyn FuelModel>,
+    ) -> Result<Arc<World>, EnvError> {
+        let bbox = scenario.region.bbox();
+        let mask = Land::embedded().mask(bbox, 0.01);
         let tracks = match scenario.traffic.source {
             TrafficSource::Tracks => {
                 let p = scenario.traffic.path.clone().unwrap_or_default();
@@ -375,7 +385,7 @@ pub struct NavEnv {
 
 /// Sea states of the own ship at the start: heading along the route's first leg (towards the
 /// destination unless the `waypoint` route turns), mid speed.
-fn initial_state(s: &Scenario, route: &[LatLon]) -> OwnShipState {
+pub fn initial_state(s: &Scenario, route: &[LatLon]) -> OwnShipState {
     let h = s
         .from()
         .bearing_deg(route.get(1).copied().unwrap_or(s.to()));
@@ -598,24 +608,7 @@ impl NavEnv {
     fn charge_fuel(&mut self, w: &World, dist: f64, stw: f64, cur: Current) -> (f64, f64) {
         let s = &w.scenario;
         let dt_s = s.time.step_min * 60.0;
-        let h = self.state.heading_deg.to_radians();
-        let along = (cur.u_ms * h.sin() + cur.v_ms * h.cos()) / MS_PER_KN;
-        // The model learned `distance_nm` over its records' interval (an hour for seaway's
-        // records, a day for noon reports), not over this step: scale the step's distance to it.
-        let fin = FuelInput {
-            time_ms: self.time_ms,
-            distance_nm: dist * w.fuel.record_interval_h() * 3600.0 / dt_s,
-            lat_deg: self.state.pos.lat_deg,
-            lon_deg: self.state.pos.lon_deg,
-            sog_kn: self.state.sog_kn,
-            stw_kn: stw,
-            current_along_kn: along,
-            loa_m: s.own_ship.loa_m,
-            beam_m: s.own_ship.beam_m,
-            gt: s.own_ship.gt,
-            ship_type: s.own_ship.ship_type,
-        };
-        let fcr = w.fuel.predict_one(&fin).max(0.0);
+        let fcr = step_fuel_rate(w, &self.state, stw, cur, dist, self.time_ms);
         let fuel_term = s.reward.fuel_alpha * fcr / s.own_ship.gt;
         self.metrics.afc += fcr * dt_s / 3600.0;
         (fcr, fuel_term)
@@ -799,6 +792,40 @@ impl NavEnv {
             &mut self.near,
         );
     }
+}
+
+/// The fuel rate (t/h, never negative) the environment charges for a step just sailed: `state`
+/// after the step (at `time_ms`, its end), `stw` through water, `cur` the step's current and
+/// `dist_nm` the distance it made good. The least-fuel optimiser costs its plans with this too,
+/// so that a plan's fuel is the environment's.
+pub fn step_fuel_rate(
+    w: &World,
+    state: &OwnShipState,
+    stw: f64,
+    cur: Current,
+    dist_nm: f64,
+    time_ms: UnixMs,
+) -> f64 {
+    let s = &w.scenario;
+    let dt_s = s.time.step_min * 60.0;
+    let h = state.heading_deg.to_radians();
+    let along = (cur.u_ms * h.sin() + cur.v_ms * h.cos()) / MS_PER_KN;
+    // The model learned `distance_nm` over its records' interval (an hour for seaway's
+    // records, a day for noon reports), not over this step: scale the step's distance to it.
+    let fin = FuelInput {
+        time_ms,
+        distance_nm: dist_nm * w.fuel.record_interval_h() * 3600.0 / dt_s,
+        lat_deg: state.pos.lat_deg,
+        lon_deg: state.pos.lon_deg,
+        sog_kn: state.sog_kn,
+        stw_kn: stw,
+        current_along_kn: along,
+        loa_m: s.own_ship.loa_m,
+        beam_m: s.own_ship.beam_m,
+        gt: s.own_ship.gt,
+        ship_type: s.own_ship.ship_type,
+    };
+    w.fuel.predict_one(&fin).max(0.0)
 }
 
 /// The closest distance (nm) from `p` to the leg `a → b`, in the flat local frame at `a` (legs

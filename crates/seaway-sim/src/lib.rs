@@ -11,8 +11,9 @@
 //!   copies share; [`render`]: the traffic image and scene pictures;
 //! - [`gym`]: the Gymnasium-style `Env` trait, spaces and wrappers; [`vec_env`]: the vectorised
 //!   environment (copies stepped in parallel, auto-reset, the curriculum's episode counter);
-//! - [`route`]: the shortest sea route around land; [`policy`]: the `Policy` trait and the
-//!   reference policies.
+//! - [`route`]: the shortest sea route around land; [`optimal`]: the least-fuel voyage
+//!   (weather routing) the `optimal` reference policy sails; [`policy`]: the `Policy` trait
+//!   and the reference policies.
 
 /// The environment's dynamics version: a run trained under another cannot resume or be reused.
 /// 1 → 2: the fuel model is fed the distance over its records' interval, not the step's own.
@@ -22,6 +23,7 @@ pub mod currents;
 pub mod env;
 pub mod gym;
 pub mod motion;
+pub mod optimal;
 pub mod policy;
 pub mod render;
 pub mod reward;

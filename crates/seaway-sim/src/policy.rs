@@ -1,8 +1,10 @@
 //! Reference policies that users expect and the report shows: steer straight for the
 //! destination, or follow the shortest sea route around land ([`crate::route`]), each at the
-//! speed that just meets the deadline.
+//! speed that just meets the deadline; or sail the least-fuel plan ([`crate::optimal`]).
 
-use crate::env::{Action, EpisodeMetrics, NavEnv};
+use crate::env::{Action, EpisodeMetrics, NavEnv, World};
+use crate::optimal::sail::Follower;
+use crate::optimal::{plan_voyage, PlanError, PlanOptions, VoyagePlan};
 use crate::route::plan_route;
 use seaway_core::geo::{angle_diff_deg, LatLon};
 
@@ -41,16 +43,19 @@ pub enum Reference {
     Straight,
     /// [`Planner`].
     Planner,
+    /// [`Optimal`].
+    Optimal,
 }
 
 impl Reference {
-    pub const ALL: [Reference; 2] = [Reference::Straight, Reference::Planner];
+    pub const ALL: [Reference; 3] = [Reference::Straight, Reference::Planner, Reference::Optimal];
 
     /// The name in flags, tables and `metrics.json`.
     pub fn name(self) -> &'static str {
         match self {
             Reference::Straight => "straight",
             Reference::Planner => "planner",
+            Reference::Optimal => "optimal",
         }
     }
 
@@ -58,12 +63,43 @@ impl Reference {
         Reference::ALL.into_iter().find(|r| r.name() == s)
     }
 
-    /// A fresh policy of this kind.
-    pub fn policy(self) -> Box<dyn Policy> {
-        match self {
+    /// A policy of this kind for `world` (the optimal one plans its voyage here).
+    pub fn policy(self, world: &World) -> Result<Box<dyn Policy>, PlanError> {
+        Ok(match self {
             Reference::Straight => Box::new(Straight),
             Reference::Planner => Box::new(Planner::default()),
-        }
+            Reference::Optimal => Box::new(Optimal::plan(world, &PlanOptions::default())?),
+        })
+    }
+}
+
+/// The least-fuel plan of [`crate::optimal`], followed step by step: its track (steering for
+/// the current's set) and its speed schedule, with no traffic avoidance. Without traffic
+/// casualties, the environment charges exactly the plan's fuel.
+pub struct Optimal {
+    pub plan: VoyagePlan,
+    follower: Follower,
+}
+
+impl Optimal {
+    pub fn plan(world: &World, opts: &PlanOptions) -> Result<Optimal, PlanError> {
+        Ok(Optimal::from_plan(plan_voyage(world, opts)?))
+    }
+
+    pub fn from_plan(plan: VoyagePlan) -> Optimal {
+        let follower = plan.follower();
+        Optimal { plan, follower }
+    }
+}
+
+impl Policy for Optimal {
+    fn start(&mut self, _env: &NavEnv) {
+        self.follower.restart();
+    }
+
+    fn act(&mut self, env: &NavEnv) -> Action {
+        self.follower
+            .act(env.world.currents.as_ref(), &env.state, env.time_ms, env.k)
     }
 }
 

@@ -9,7 +9,7 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 #[derive(PartialEq)]
-struct Node(f64, usize);
+pub(crate) struct Node(pub(crate) f64, pub(crate) usize);
 impl Eq for Node {}
 impl PartialOrd for Node {
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
@@ -48,16 +48,16 @@ pub fn plan_route(
 }
 
 /// The planning grid over a scenario's region: `cell_deg` cells, row-major from the south-west.
-struct Grid {
-    lat0: f64,
-    lon0: f64,
-    cell_deg: f64,
-    n_lat: i64,
-    n_lon: i64,
+pub(crate) struct Grid {
+    pub(crate) lat0: f64,
+    pub(crate) lon0: f64,
+    pub(crate) cell_deg: f64,
+    pub(crate) n_lat: i64,
+    pub(crate) n_lon: i64,
 }
 
 impl Grid {
-    fn new(s: &Scenario, cell_deg: f64) -> Grid {
+    pub(crate) fn new(s: &Scenario, cell_deg: f64) -> Grid {
         let b = s.region.bbox();
         Grid {
             lat0: b.lat_min_deg,
@@ -76,12 +76,12 @@ impl Grid {
     }
 
     /// The centre of cell `c`.
-    fn pos(&self, c: usize) -> LatLon {
+    pub(crate) fn pos(&self, c: usize) -> LatLon {
         self.center(c as i64 / self.n_lon, c as i64 % self.n_lon)
     }
 
     /// The cell holding `p` (clamped to the grid).
-    fn cell_of(&self, p: LatLon) -> usize {
+    pub(crate) fn cell_of(&self, p: LatLon) -> usize {
         let i = (((p.lat_deg - self.lat0) / self.cell_deg).floor() as i64).clamp(0, self.n_lat - 1);
         let j = (((p.lon_deg - self.lon0) / self.cell_deg).floor() as i64).clamp(0, self.n_lon - 1);
         (i * self.n_lon + j) as usize
@@ -89,7 +89,7 @@ impl Grid {
 
     /// Cells a route may not enter: land (any of nine sample points on land) and every cell
     /// within `clearance` cells of it.
-    fn blocked(&self, mask: &LandMask, clearance: i64) -> Vec<bool> {
+    pub(crate) fn blocked(&self, mask: &LandMask, clearance: i64) -> Vec<bool> {
         let (n_lat, n_lon, cell_deg) = (self.n_lat, self.n_lon, self.cell_deg);
         let mut land = vec![false; (n_lat * n_lon) as usize];
         for i in 0..n_lat {
@@ -199,7 +199,7 @@ fn string_pull(mask: &LandMask, pts: &[LatLon], cell_deg: f64) -> Vec<LatLon> {
 }
 
 /// Does a leg pass within `margin_nm` of land (checked on both sides at a few offsets)?
-fn leg_near_land(mask: &LandMask, a: LatLon, b: LatLon, margin_nm: f64) -> bool {
+pub(crate) fn leg_near_land(mask: &LandMask, a: LatLon, b: LatLon, margin_nm: f64) -> bool {
     let brg = a.bearing_deg(b);
     [-margin_nm, margin_nm].iter().any(|off| {
         let a2 = a.destination(brg + 90.0, *off);

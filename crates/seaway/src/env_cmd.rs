@@ -34,7 +34,7 @@ pub struct RenderArgs {
     /// Steps to sail before drawing (the episode's end, if it comes first).
     #[arg(long, default_value_t = 0)]
     pub step: usize,
-    /// Who sails those steps: planner (the sea route) or straight.
+    /// Who sails those steps: planner (the sea route), straight or optimal (the least-fuel plan).
     #[arg(long, default_value = "planner")]
     pub policy: String,
     /// Curriculum episode index for ω(e) (default 0, the widest arrival circle).
@@ -106,7 +106,8 @@ fn peak_rss_mib() -> Option<f64> {
 
 #[derive(Args)]
 pub struct EvalArgs {
-    /// A reference policy: straight or planner.
+    /// A reference policy: straight, planner or optimal (the least-fuel plan of `seaway route
+    /// plan`, followed without traffic avoidance).
     #[arg(long, required_unless_present = "run", conflicts_with = "run")]
     pub policy: Option<String>,
     /// A trained run folder (from `seaway train`): its greedy policy.
@@ -238,11 +239,13 @@ fn currents(a: CurrentsArgs) -> Result<()> {
     Ok(())
 }
 
-fn policy_named(name: &str) -> Result<Box<dyn Policy>> {
+fn policy_named(name: &str, world: &World) -> Result<Box<dyn Policy>> {
     match Reference::parse(name) {
-        Some(r) => Ok(r.policy()),
+        Some(r) => r
+            .policy(world)
+            .with_context(|| format!("planning the `{name}` policy on {}", world.scenario.name)),
         None => bail!(
-            "--policy: `{name}` is not straight or planner (trained runs come with the agents)"
+            "--policy: `{name}` is not straight, planner or optimal (trained runs come with the agents)"
         ),
     }
 }
@@ -277,7 +280,8 @@ pub fn render_png(scenario: &str, seed: u64, step: usize, out: &std::path::Path)
 }
 
 fn render(a: RenderArgs) -> Result<()> {
-    let mut policy = policy_named(&a.policy)?;
+    let world = load_world(&a.scenario, None)?;
+    let mut policy = policy_named(&a.policy, &world)?;
     let (env, outcome) = sail(&a.scenario, a.seed, a.episode, policy.as_mut(), a.step)?;
     let world = env.world.clone();
     let pic = seaway_sim::render::scene(&env);
@@ -608,14 +612,14 @@ pub fn eval(a: EvalArgs) -> Result<()> {
             format!("{} ({})", dir.display(), r.config.algo),
         ),
         (None, Some(p)) => {
-            let mut policy = policy_named(p)?;
+            let mut policy = policy_named(p, &world)?;
             let mut eps = Vec::new();
             for &seed in &seeds {
                 eps.push(run_episode(&mut env, policy.as_mut(), seed, episode)?);
             }
             (eps, p.clone())
         }
-        (None, None) => bail!("give --policy straight|planner or --run runs/NAME"),
+        (None, None) => bail!("give --policy straight|planner|optimal or --run runs/NAME"),
     };
     let mean = Mean::of(&eps, a.gamma.is_some());
     if a.json {

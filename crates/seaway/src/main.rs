@@ -6,6 +6,7 @@ mod demo;
 mod env_cmd;
 mod experiment_cmd;
 mod fuel_cmd;
+mod route_cmd;
 mod traffic_cmd;
 mod train_cmd;
 
@@ -33,6 +34,9 @@ enum Command {
     /// The traffic diffusion model: train on tracks, sample new ones, judge their plausibility.
     #[command(subcommand)]
     Traffic(traffic_cmd::TrafficCommand),
+    /// Weather routing: the least-fuel voyage in the scenario's world, and its benchmark.
+    #[command(subcommand)]
+    Route(route_cmd::RouteCommand),
     /// Evaluate a reference policy or a trained run on a scenario over several traffic seeds.
     Eval(env_cmd::EvalArgs),
     /// Train an agent on a scenario into a run folder (or resume one).
@@ -88,6 +92,7 @@ fn main() -> ExitCode {
         Command::Fuel(c) => fuel_cmd::run(c),
         Command::Env(c) => env_cmd::run(c),
         Command::Traffic(c) => traffic_cmd::run(c),
+        Command::Route(c) => route_cmd::run(c),
         Command::Eval(a) => env_cmd::eval(a),
         Command::Train(a) => train_cmd::run_train(a),
         Command::Bench(c) => train_cmd::run_bench(c),
