@@ -98,8 +98,8 @@ impl Policy for Optimal {
     }
 
     fn act(&mut self, env: &NavEnv) -> Action {
-        self.follower
-            .act(env.world.currents.as_ref(), &env.state, env.time_ms, env.k)
+        let cur = env.world.currents.current(env.state.pos, env.time_ms);
+        self.follower.act(cur, &env.state, env.k)
     }
 }
 

@@ -14,6 +14,7 @@
 pub mod graph;
 pub mod refine;
 pub mod sail;
+pub mod schedule;
 
 use crate::env::World;
 use sail::{Follower, Sailed};
@@ -72,7 +73,7 @@ impl Default for PlanOptions {
             resolution_nm: 3.0,
             stencil: 3,
             fixed_track: None,
-            margin_s: 60.0,
+            margin_s: 1.0,
             speed_blocks: 16,
             max_leg_nm: 0.0,
             clearance_nm: 1.0,
@@ -211,10 +212,18 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
     let t0 = Instant::now();
     check(world, opts)?;
     let s = &world.scenario;
+    let (speeds, rates) = match opts.objective {
+        Objective::Time => (vec![s.own_ship.stw_max_kn], vec![0.0]),
+        Objective::Fuel => {
+            let v = speed_grid(world);
+            let r = graph::speed_rates(world, &v);
+            (v, r)
+        }
+    };
     let (base, graph_stats) = match &opts.fixed_track {
         Some(t) => (t.clone(), None),
         None => {
-            let (track, stats) = graph_stage(world, opts)?;
+            let (track, stats) = graph_stage(world, opts, &speeds, &rates)?;
             let d: f64 = track.windows(2).map(|w| w[0].distance_nm(w[1])).sum();
             let max_leg = if opts.max_leg_nm > 0.0 {
                 opts.max_leg_nm
@@ -246,10 +255,26 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
         sims: AtomicU64::new(0),
     };
     let n_blocks = opts.speed_blocks.max(1);
+    // The schedule's first shape: the dynamic programme's speeds along the track, per block.
+    let mut shape = vec![0.0; n_blocks];
+    if opts.objective == Objective::Fuel {
+        if let Some(dp) = schedule::speed_schedule(world, &base, &speeds, &rates, window_steps) {
+            let mut sums = vec![(0.0, 0usize); n_blocks];
+            for (k, &b) in ev.block_of.iter().enumerate() {
+                sums[b].0 += dp.get(k).or(dp.last()).copied().unwrap_or(0.0);
+                sums[b].1 += 1;
+            }
+            let mean = dp.iter().sum::<f64>() / dp.len().max(1) as f64;
+            shape = sums
+                .iter()
+                .map(|&(t, n)| if n > 0 { t / n as f64 - mean } else { 0.0 })
+                .collect();
+        }
+    }
     let Some((wps, shape, best, stats)) = refine::search(
         &ev,
         &base,
-        n_blocks,
+        shape,
         opts.fixed_track.is_some(),
         opts.resolution_nm,
     ) else {
@@ -346,19 +371,22 @@ fn speed_grid(world: &World) -> Vec<f64> {
 }
 
 /// The graph stage: the track at the price of time that just meets the deadline.
-fn graph_stage(world: &World, opts: &PlanOptions) -> Result<(Vec<LatLon>, GraphStats), PlanError> {
+fn graph_stage(
+    world: &World,
+    opts: &PlanOptions,
+    speeds: &[f64],
+    rates: &[f64],
+) -> Result<(Vec<LatLon>, GraphStats), PlanError> {
     let t0 = Instant::now();
     let s = &world.scenario;
-    let (speeds, rates) = match opts.objective {
-        Objective::Time => (vec![s.own_ship.stw_max_kn], vec![0.0]),
-        Objective::Fuel => {
-            let v = speed_grid(world);
-            let r = graph::speed_rates(world, &v);
-            (v, r)
-        }
-    };
     let r_max = rates.iter().cloned().fold(0.0, f64::max);
-    let mut g = graph::SeaGraph::new(world, opts.resolution_nm, opts.stencil, speeds, rates);
+    let mut g = graph::SeaGraph::new(
+        world,
+        opts.resolution_nm,
+        opts.stencil,
+        speeds.to_vec(),
+        rates.to_vec(),
+    );
     let no_route = || PlanError::NoSeaRoute {
         cell_nm: opts.resolution_nm,
     };

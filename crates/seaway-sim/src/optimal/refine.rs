@@ -106,8 +106,9 @@ pub struct Evaluator<'a> {
     pub sims: AtomicU64,
 }
 
-/// How close to the target arrival the speed offset is solved, hours (about 7 s).
-const REACH_TOL_H: f64 = 0.002;
+/// How close to the target arrival the speed offset is solved, hours (0.07 s): slack in the
+/// arrival is fuel, and a looser solve would hide the small gains of evening out the speeds.
+const REACH_TOL_H: f64 = 2e-5;
 
 impl<'a> Evaluator<'a> {
     /// The per-step speeds of `shape` shifted by `delta`, within the ship's range.
@@ -175,7 +176,8 @@ impl<'a> Evaluator<'a> {
     }
 
     /// The largest δ (slowest plan) that still enters the arrival circle by the target, to
-    /// [`REACH_TOL_H`]: bracketed from `delta0`, then regula falsi (Illinois).
+    /// [`REACH_TOL_H`]: secant steps from `delta0` (the first along the slope a uniform change
+    /// of speed gives), kept inside the bracket found so far and bisecting when they leave it.
     fn solve_delta(
         &self,
         shape: &[f64],
@@ -187,78 +189,63 @@ impl<'a> Evaluator<'a> {
         let lo = o.stw_min_kn - shape.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         let hi = o.stw_max_kn - shape.iter().cloned().fold(f64::INFINITY, f64::min);
         let g = |r: &Sailed| r.reach_h - self.target_h;
-        let mut a = delta0.clamp(lo, hi);
-        let mut ra = eval(a)?;
-        let mut fa = g(&ra);
-        if (-REACH_TOL_H..=0.0).contains(&fa) {
-            return Some((a, ra));
-        }
-        // Bracket: `late` has g > 0, `early` g ≤ 0.
-        let vbar = (ra.distance_nm / ra.reach_h.max(1e-6)).max(1.0);
-        let mut step = (fa * vbar / self.target_h).abs().max(0.05);
-        let (mut late, mut early);
-        if fa > 0.0 {
-            loop {
-                let b = (a + step).min(hi);
-                let rb = eval(b)?;
-                let fb = g(&rb);
-                if fb <= 0.0 {
-                    late = (a, fa);
-                    early = (b, fb, rb);
-                    break;
-                }
-                if b >= hi {
-                    return None;
-                }
-                (a, fa) = (b, fb);
-                step *= 2.0;
-            }
-        } else {
-            loop {
-                let b = (a - step).max(lo);
-                let rb = eval(b)?;
-                let fb = g(&rb);
-                if fb > 0.0 {
-                    late = (b, fb);
-                    early = (a, fa, ra);
-                    break;
-                }
-                if b <= lo {
-                    return Some((b, rb));
-                }
-                (a, fa, ra) = (b, fb, rb);
-                step *= 2.0;
-            }
-        }
-        let mut side = 0i8;
-        for _ in 0..30 {
-            if early.1 >= -REACH_TOL_H {
-                break;
-            }
-            let (xl, fl) = late;
-            let (xe, fe, _) = &early;
-            let x = (xe * fl - xl * fe) / (fl - fe);
+        let ok = |f: f64| (-REACH_TOL_H..=0.0).contains(&f);
+        // Bracket: `late` (g > 0) and `early` (g ≤ 0) ends, as far as known.
+        let (mut late, mut early) = ((lo, f64::NAN), (hi, f64::NAN));
+        let mut x = delta0.clamp(lo, hi);
+        let mut prev: Option<(f64, f64)> = None;
+        let mut best_early: Option<(f64, Sailed)> = None;
+        for _ in 0..40 {
             let r = eval(x)?;
             let f = g(&r);
-            if f > 0.0 {
-                late = (x, f);
-                if side == -1 {
-                    early.1 /= 2.0;
-                }
-                side = -1;
-            } else {
-                early = (x, f, r);
-                if side == 1 {
-                    late.1 /= 2.0;
-                }
-                side = 1;
+            if ok(f) {
+                return Some((x, r));
             }
-            if (late.0 - early.0).abs() < 1e-7 {
+            if f > 0.0 {
+                if x >= hi {
+                    return None; // late at full speed
+                }
+                late = (x, f);
+            } else {
+                if x <= lo {
+                    return Some((x, r)); // early at the slowest speed: nothing to save
+                }
+                early = (x, f);
+            }
+            let vbar = (r.distance_nm / r.reach_h.max(1e-6)).max(1.0);
+            let slope = match prev {
+                Some((px, pf)) if (x - px).abs() > 1e-12 && (f - pf).abs() > 1e-12 => {
+                    (f - pf) / (x - px)
+                }
+                _ => -r.reach_h / vbar,
+            };
+            if f <= 0.0 {
+                best_early = Some((x, r));
+            }
+            prev = Some((x, f));
+            let mut nx = x - f / slope.min(-1e-9);
+            // Aim a hair to the early side, so the root is approached from where it is feasible.
+            nx += REACH_TOL_H / 2.0 / slope.abs().max(1e-9);
+            let (a, b) = (late.0.max(lo), early.0.min(hi));
+            // A jump in the arrival time (a waypoint passed a step sooner) can leave no root
+            // within the tolerance: take the early end once the bracket is this tight.
+            if !late.1.is_nan() && !early.1.is_nan() && b - a < 1e-4 {
                 break;
             }
+            if !nx.is_finite() || nx <= a || nx >= b {
+                nx = if late.1.is_nan() || early.1.is_nan() {
+                    // Unbracketed: step on past the bound with the slope, doubling.
+                    (x - 2.0 * f / slope.min(-1e-9)).clamp(lo, hi)
+                } else {
+                    0.5 * (a + b)
+                };
+            }
+            if (nx - x).abs() < 1e-12 {
+                break;
+            }
+            x = nx;
         }
-        let (x, _, r) = early;
-        Some((x, r))
+        best_early
     }
 }
 
@@ -274,15 +261,16 @@ pub struct SearchStats {
 }
 
 /// Pattern search over the waypoints' offsets (unless `fixed_track`) and the block speeds,
-/// from the initial waypoints `base` and a flat schedule. Returns the best waypoints, shape and
-/// score, or `None` when no candidate tried is feasible.
+/// from the initial waypoints `base` and the schedule's shape `shape0` (one value per block).
+/// Returns the best waypoints, shape and score, or `None` when no candidate tried is feasible.
 pub fn search(
     ev: &Evaluator,
     base: &[LatLon],
-    n_blocks: usize,
+    shape0: Vec<f64>,
     fixed_track: bool,
     first_step_nm: f64,
 ) -> Option<(Vec<LatLon>, Vec<f64>, Scored, SearchStats)> {
+    let n_blocks = shape0.len();
     let nw = if fixed_track {
         0
     } else {
@@ -306,6 +294,9 @@ pub fn search(
     };
     let o = &ev.world.scenario.own_ship;
     let mut x = vec![0.0; nw + nb];
+    if nb > 0 {
+        x[nw..].copy_from_slice(&shape0);
+    }
     let mut stats = SearchStats::default();
     let mut best = ev.score(&place(&x), &x[nw..], (o.stw_min_kn + o.stw_max_kn) / 2.0)?;
     stats.evaluations += 1;

@@ -4,7 +4,7 @@
 //! with [`sail`]; the `optimal` reference policy drives [`NavEnv`](crate::env::NavEnv) with the
 //! same [`Follower`], so the environment repeats the simulator's voyage bit for bit.
 
-use crate::currents::CurrentField;
+use crate::currents::Current;
 use crate::env::{initial_state, leg_closest_nm, step_fuel_rate, Action, World};
 use crate::motion::{advance, OwnShipState};
 use crate::safety::local_nm;
@@ -44,15 +44,10 @@ impl Follower {
         self.next
     }
 
-    /// The action of step `k` from `state` at `time_ms`: the heading whose course over ground,
-    /// in the current the step will meet, points at the next waypoint, and the step's speed.
-    pub fn act(
-        &mut self,
-        currents: &dyn CurrentField,
-        state: &OwnShipState,
-        time_ms: UnixMs,
-        k: usize,
-    ) -> Action {
+    /// The action of step `k` from `state`, `cur` being the current the step will meet (the
+    /// current at the ship's position and time): the heading whose course over ground points
+    /// at the next waypoint, and the step's speed.
+    pub fn act(&mut self, cur: Current, state: &OwnShipState, k: usize) -> Action {
         let here = state.pos;
         let w = &self.waypoints;
         while self.next + 1 < w.len() {
@@ -72,7 +67,6 @@ impl Follower {
             .or(self.stw_kn.last())
             .copied()
             .unwrap_or(0.0);
-        let cur = currents.current(here, time_ms);
         Action {
             dpsi_deg: angle_diff_deg(state.heading_deg, crab_heading_deg(here, target, stw, cur)),
             stw_kn: stw,
@@ -87,7 +81,7 @@ pub fn crab_heading_deg(
     from: LatLon,
     to: LatLon,
     stw_kn: f64,
-    cur: crate::currents::Current,
+    cur: Current,
 ) -> f64 {
     let b = from.bearing_deg(to);
     let br = b.to_radians();
@@ -159,12 +153,12 @@ pub fn sail(world: &World, f: &mut Follower, record: bool) -> Sailed {
     let mut sailed = 0;
     for k in 0..world.max_steps {
         sailed = k + 1;
-        let a = f.act(world.currents.as_ref(), &state, time_ms, k);
+        let cur = world.currents.current(state.pos, time_ms);
+        let a = f.act(cur, &state, k);
         let dpsi = a
             .dpsi_deg
             .clamp(-s.own_ship.max_turn_deg, s.own_ship.max_turn_deg);
         stw = a.stw_kn.clamp(s.own_ship.stw_min_kn, s.own_ship.stw_max_kn);
-        let cur = world.currents.current(state.pos, time_ms);
         let prev = state.pos;
         state = advance(&state, dpsi, stw, cur, dt_s);
         time_ms += s.step_ms();
@@ -228,7 +222,6 @@ fn entry_fraction(a: LatLon, b: LatLon, p: LatLon, omega: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::currents::Current;
 
     #[test]
     fn the_crab_heading_cancels_the_cross_current() {
