@@ -21,7 +21,7 @@ pub struct Metrics {
     /// Table 5: per case, the rows of `crl`, `crl_wo_cl` and `crl_potential` that the plan has.
     pub ablation: BTreeMap<String, BTreeMap<String, MethodSummary>>,
     /// Tables 2–4: per case (the scenario's name, `case1`…), per method (each of the plan's
-    /// methods, then the reference policies `straight` and `planner`), the summary over every
+    /// methods, then the reference policies `straight`, `planner` and `optimal`), the summary over every
     /// evaluation episode of every training seed.
     #[serde(flatten)]
     pub cases: BTreeMap<String, BTreeMap<String, MethodSummary>>,
@@ -68,6 +68,14 @@ pub struct MethodSummary {
     pub co2_t: Option<Stat>,
     /// Evaluation episodes.
     pub episodes: usize,
+    /// Mean AFC above the `optimal` reference's on the same case, per cent (the sustainability
+    /// gap; negative: less fuel). Episodes that end before arrival stop burning, so read it
+    /// beside the arrival rate. `null` without an `optimal` row.
+    #[serde(default)]
+    pub fuel_above_optimal_pct: Option<f64>,
+    /// Mean AFC above the `planner` reference's on the same case, per cent.
+    #[serde(default)]
+    pub fuel_above_planner_pct: Option<f64>,
     /// The closest approach to another vessel, nm.
     pub min_cpa_nm: Option<Stat>,
     /// Episodes by how they ended (`arrival`, `time_limit`, `collision`, …).
@@ -265,6 +273,8 @@ pub(crate) fn summarize(eps: &[EpisodeMetrics]) -> MethodSummary {
         close_quarters: f(&|e| Some(e.close_quarters.values().sum::<u32>() as f64)),
         co2_t: f(&|e| Some(e.co2_t)),
         episodes: eps.len(),
+        fuel_above_optimal_pct: None,
+        fuel_above_planner_pct: None,
         min_cpa_nm: f(&|e| e.min_cpa_nm),
         outcomes,
         training_early: None,
@@ -315,6 +325,7 @@ pub(crate) fn metrics_json(
             }
             rows.insert(r.name.clone(), v);
         }
+        fuel_gaps(&mut rows);
         let ab: BTreeMap<String, MethodSummary> = ABLATION
             .iter()
             .filter_map(|k| rows.get(*k).map(|v| (k.to_string(), v.clone())))
@@ -326,6 +337,21 @@ pub(crate) fn metrics_json(
     }
     m.paper = crate::paper::findings(&m.to_value());
     m
+}
+
+/// Each row's mean fuel against the `optimal` and `planner` references of its case.
+fn fuel_gaps(rows: &mut BTreeMap<String, MethodSummary>) {
+    let mean_afc = |k: &str| rows.get(k).and_then(|r| r.afc).map(|s| s.mean);
+    let (opt, plan) = (mean_afc("optimal"), mean_afc("planner"));
+    let pct = |afc: Option<f64>, base: Option<f64>| match (afc, base) {
+        (Some(a), Some(b)) if b > 0.0 => Some(100.0 * (a - b) / b),
+        _ => None,
+    };
+    for r in rows.values_mut() {
+        let afc = r.afc.map(|s| s.mean);
+        r.fuel_above_optimal_pct = pct(afc, opt);
+        r.fuel_above_planner_pct = pct(afc, plan);
+    }
 }
 
 impl Metrics {

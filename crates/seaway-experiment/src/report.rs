@@ -33,9 +33,11 @@ pub(crate) fn fmt_num(v: &Value, p: usize) -> String {
 }
 
 /// Columns of the case tables: (metrics.json key, heading, decimals).
-pub(crate) const CASE_COLUMNS: [(&str, &str, usize); 8] = [
+pub(crate) const CASE_COLUMNS: [(&str, &str, usize); 10] = [
     ("ar", "AR", 2),
     ("afc", "AFC (t)", 2),
+    ("fuel_above_planner_pct", "fuel vs planner (%)", 1),
+    ("fuel_above_optimal_pct", "fuel vs optimal (%)", 1),
     ("ass", "ASS", 2),
     ("arrival_rate", "arrival rate", 2),
     ("arrival_vs_deadline_min", "arrival vs deadline (min)", 1),
@@ -69,7 +71,10 @@ pub(crate) fn value_table<'a>(
 
 /// A case-table cell: the `{"mean", "sd"}` at `col`.
 pub(crate) fn stat_cell(row: &Value, col: &str, p: usize) -> String {
-    fmt_stat(&row[col], p)
+    match &row[col] {
+        Value::Number(n) => format!("{:+.p$}", n.as_f64().unwrap_or(f64::NAN)),
+        v => fmt_stat(v, p),
+    }
 }
 
 /// A number at `col`; "mean ± sd" where the row holds a mean over `n` > 1 splits with its sd
@@ -269,14 +274,14 @@ fn case_sections(cfg: &ExperimentConfig, metrics: &Value, cases: &[CaseResult]) 
         .methods
         .iter()
         .cloned()
-        .chain(["straight".to_string(), "planner".to_string()])
+        .chain(seaway_sim::policy::Reference::ALL.map(|r| r.name().to_string()))
         .collect();
     for (i, c) in cases.iter().enumerate() {
         let rows = metrics[&c.key].as_object().cloned().unwrap_or_default();
         let s = &c.world.scenario;
         let mut blocks = vec![
             Block::Text(format!(
-                "From {:.2}°N {:.2}°E to {:.2}°N {:.2}°E, window {} h from {}. Reference policies: `straight` steers at the destination at the speed the deadline needs; `planner` follows a land-avoiding route.",
+                "From {:.2}°N {:.2}°E to {:.2}°N {:.2}°E, window {} h from {}. Reference policies: `straight` steers at the destination at the speed the deadline needs; `planner` follows a land-avoiding route at that speed; `optimal` sails the least-fuel plan (`seaway route plan`: track and speed schedule in this world's currents, costed with its fuel model), all three without traffic avoidance. Fuel vs planner and vs optimal: the row's mean AFC against theirs, per cent (against `optimal`, the sustainability gap).",
                 s.from().lat_deg, s.from().lon_deg, s.to().lat_deg, s.to().lon_deg, s.time.window_h, s.time.start
             )),
             Block::Table(case_table(&c.key, &format!("Table {}: methods on {}", i + 2, c.key), &rows, &order)),

@@ -800,6 +800,21 @@ impl TrainedModel {
         } else {
             return Err(fmt("unknown payload".into()));
         };
+        // A model fitted on another feature set would read the environment's features as
+        // others and predict nonsense without a word.
+        let inputs = match &payload {
+            Payload::Boost(b) => b.model.n_features(),
+            Payload::Svr(m) => m.scaler.mean.len(),
+            Payload::Mlp(m) => m.dims[0],
+        };
+        if inputs != encoder.dim() {
+            return Err(fmt(format!(
+                "the model takes {inputs} features, but its encoder ({:?} features) gives {}: \
+                 a model for another feature set",
+                encoder.mode,
+                encoder.dim()
+            )));
+        }
         Ok(TrainedModel {
             kind,
             encoder,

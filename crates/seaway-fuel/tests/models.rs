@@ -60,6 +60,22 @@ fn every_kind_learns_and_round_trips_bit_for_bit() {
         let path = dir.join(format!("{}.json", kind.name()));
         m.save(&path).unwrap();
         let back = TrainedModel::load(&path).unwrap();
+        // The same model under another feature set's encoder is refused, by name.
+        let text = std::fs::read_to_string(&path).unwrap();
+        let swapped = ["\"mode\":\"paper\"", "\"mode\":\"Paper\""]
+            .iter()
+            .find(|m| text.contains(**m))
+            .map(|m| text.replacen(m, &m.replace("aper", "hysics"), 1))
+            .expect("the file names its encoder");
+        let other = dir.join(format!("{}-physics.json", kind.name()));
+        std::fs::write(&other, swapped).unwrap();
+        let e = TrainedModel::load(&other).err().expect("refused");
+        assert!(
+            e.to_string().contains("another feature set")
+                && e.to_string()
+                    .contains(&format!("{}-physics.json", kind.name())),
+            "{e}"
+        );
         let again = back.predict_matrix(&tx);
         assert!(
             pred.iter()

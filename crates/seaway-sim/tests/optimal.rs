@@ -182,7 +182,11 @@ fn in_a_linear_shear_current_the_least_time_is_zermelos() {
         p.reach_h
     );
     // It bows north, into the favourable current, by about Zermelo's apex.
-    let apex = p.steps.iter().map(|s| y_nm(LatLon::new(s.lat_deg, s.lon_deg))).fold(0.0, f64::max);
+    let apex = p
+        .steps
+        .iter()
+        .map(|s| y_nm(LatLon::new(s.lat_deg, s.lon_deg)))
+        .fold(0.0, f64::max);
     let apex_want = stw * (1.0 / lo.cos() - 1.0) / k;
     assert!(
         (apex - apex_want).abs() < 0.15 * apex_want,
@@ -206,10 +210,9 @@ fn in_still_water_with_a_cubic_law_the_plan_sails_at_constant_speed_to_the_deadl
         "fuel {} t vs {want} t",
         p.fuel_t
     );
-    let (lo, hi) = p
-        .steps
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(l, h), s| (l.min(s.stw_kn), h.max(s.stw_kn)));
+    let (lo, hi) = p.steps.iter().fold((f64::INFINITY, 0.0f64), |(l, h), s| {
+        (l.min(s.stw_kn), h.max(s.stw_kn))
+    });
     assert!(hi - lo < 0.05, "speeds {lo}..{hi} kn");
     assert!(p.arrival_vs_deadline_min <= 0.0 && p.arrival_vs_deadline_min > -10.0);
     // Arriving early would cost more: the same track at a speed 5 % higher.
@@ -224,17 +227,33 @@ fn the_environment_charges_exactly_the_plans_fuel() {
     let mut pol = Optimal::plan(&w, &PlanOptions::default()).expect("a plan");
     let planned = pol.plan.clone();
     let mut env = NavEnv::new(w.clone()).expect("env");
-    let m = run_episode(&mut env, &mut pol, 1_000_000, w.scenario.curriculum.episodes)
-        .expect("an episode");
+    let m = run_episode(
+        &mut env,
+        &mut pol,
+        1_000_000,
+        w.scenario.curriculum.episodes,
+    )
+    .expect("an episode");
     assert!(m.arrived, "{:?}", m.outcome);
-    assert_eq!(m.afc, planned.fuel_t, "the environment's AFC is the plan's fuel");
+    assert_eq!(
+        m.afc, planned.fuel_t,
+        "the environment's AFC is the plan's fuel"
+    );
     assert_eq!(m.steps, planned.steps.len());
-    assert_eq!(m.arrival_vs_deadline_min, Some(planned.arrival_vs_deadline_min));
+    assert_eq!(
+        m.arrival_vs_deadline_min,
+        Some(planned.arrival_vs_deadline_min)
+    );
     assert!(planned.arrival_vs_deadline_min <= 0.0);
     // A second episode with the same policy sails the same voyage.
     pol.start(&env);
-    let m2 = run_episode(&mut env, &mut pol, 1_000_001, w.scenario.curriculum.episodes)
-        .expect("an episode");
+    let m2 = run_episode(
+        &mut env,
+        &mut pol,
+        1_000_001,
+        w.scenario.curriculum.episodes,
+    )
+    .expect("an episode");
     assert_eq!(m2.afc, m.afc);
 }
 
@@ -245,13 +264,16 @@ fn crosses_land(land: &Land, a: LatLon, b: LatLon) -> bool {
         (qx - px) * (ry - py) - (qy - py) * (rx - px)
     };
     land.rings().iter().any(|r| {
-        r.points.iter().zip(r.points.iter().cycle().skip(1)).any(|(p, q)| {
-            let d1 = orient(ax, ay, bx, by, p[0], p[1]);
-            let d2 = orient(ax, ay, bx, by, q[0], q[1]);
-            let d3 = orient(p[0], p[1], q[0], q[1], ax, ay);
-            let d4 = orient(p[0], p[1], q[0], q[1], bx, by);
-            d1 * d2 < 0.0 && d3 * d4 < 0.0
-        })
+        r.points
+            .iter()
+            .zip(r.points.iter().cycle().skip(1))
+            .any(|(p, q)| {
+                let d1 = orient(ax, ay, bx, by, p[0], p[1]);
+                let d2 = orient(ax, ay, bx, by, q[0], q[1]);
+                let d3 = orient(p[0], p[1], q[0], q[1], ax, ay);
+                let d4 = orient(p[0], p[1], q[0], q[1], bx, by);
+                d1 * d2 < 0.0 && d3 * d4 < 0.0
+            })
     }) || land.contains(a)
         || land.contains(b)
 }
@@ -278,7 +300,10 @@ fn a_plan_never_crosses_land() {
             .map(|w| LatLon::new(w.lat_deg, w.lon_deg))
             .collect();
         for l in wp.windows(2) {
-            assert!(!crosses_land(land, l[0], l[1]), "{case}: leg {l:?} crosses land");
+            assert!(
+                !crosses_land(land, l[0], l[1]),
+                "{case}: leg {l:?} crosses land"
+            );
         }
         assert!(p.arrival_vs_deadline_min <= 0.0, "{case} arrives late");
     }
@@ -341,7 +366,10 @@ fn the_plans_timing_uses_a_current_that_reverses_halfway() {
                 && seaway_core::time::parse_utc_ms(&s.time).unwrap() <= flip_ms
         })
         .count();
-    assert!(in_band_before <= 6, "{in_band_before} steps in the band before the turn");
+    assert!(
+        in_band_before <= 6,
+        "{in_band_before} steps in the band before the turn"
+    );
 }
 
 #[test]
@@ -358,6 +386,9 @@ fn an_unreachable_deadline_is_an_error_that_says_the_fastest_time() {
             assert!(fastest_h > 14.0 && fastest_h < 17.0, "{fastest_h}");
             assert_eq!(window_h, 10.0);
         }
-        other => panic!("expected a deadline error, got {:?}", other.map(|p| p.fuel_t)),
+        other => panic!(
+            "expected a deadline error, got {:?}",
+            other.map(|p| p.fuel_t)
+        ),
     }
 }

@@ -36,8 +36,8 @@ envs = 2
 "#;
 
 /// The rows of a case table: the paper's five methods, seaway's CRL with potential-based
-/// progress, and the two reference policies.
-const ROWS: [&str; 8] = [
+/// progress, and the three reference policies.
+const ROWS: [&str; 9] = [
     "crl",
     "cl_abddqn",
     "cl_a2c",
@@ -46,6 +46,7 @@ const ROWS: [&str; 8] = [
     "crl_potential",
     "straight",
     "planner",
+    "optimal",
 ];
 
 fn tmp(name: &str) -> PathBuf {
@@ -139,20 +140,38 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
         md.contains(&format!("threads of {cpu}")),
         "set-up names {cpu}"
     );
-    // The planner arrives in case 1 (the environment issue's reference result).
+    // The planner arrives in case 1 (the environment issue's reference result), and the
+    // least-fuel plan arrives, by the deadline, on less fuel.
     assert_eq!(m["case1"]["planner"]["arrival_rate"]["mean"], 1.0);
+    let opt = &m["case1"]["optimal"];
+    assert_eq!(opt["arrival_rate"]["mean"], 1.0);
+    assert!(opt["arrival_vs_deadline_min"]["mean"].as_f64().unwrap() <= 0.0);
+    assert_eq!(opt["fuel_above_optimal_pct"], 0.0);
+    assert!(
+        opt["fuel_above_planner_pct"].as_f64().unwrap() < 0.0,
+        "{opt}"
+    );
+    assert!(
+        m["case1"]["crl"]["fuel_above_optimal_pct"].is_number(),
+        "every row has its sustainability gap"
+    );
 
     // Every cell of every table is the metrics.json value it claims to be.
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     let mut checked = 0;
     for method in ROWS {
         let row = html_row(&html, "case1", method).unwrap_or_else(|| panic!("row {method}"));
-        assert_eq!(row.len(), 8);
+        assert_eq!(row.len(), 10);
         for (col, text) in row {
             let v = &m["case1"][method][&col];
             let nums = cell_numbers(&text);
             if v.is_null() {
                 assert_eq!(text, "–", "{method}.{col}");
+                continue;
+            }
+            if let Some(pct) = v.as_f64() {
+                assert!(close(nums[0], pct), "{method}.{col}: cell {text} vs {v}");
+                checked += 1;
                 continue;
             }
             assert!(

@@ -91,7 +91,7 @@ pub enum PlanError {
     },
     #[error(
         "no sea route from the start to the destination on a {cell_nm} nm grid: the destination \
-         (or the start) is enclosed by land"
+         (or the start) is enclosed by land within the scenario's region"
     )]
     NoSeaRoute { cell_nm: f64 },
     #[error(

@@ -77,12 +77,7 @@ impl Follower {
 /// The heading at `stw_kn` through water that makes the course over ground in current `cur`
 /// point from `from` at `to` (the current's cross-track component cancelled); where the current
 /// is stronger than the ship, the heading square to the track, into it.
-pub fn crab_heading_deg(
-    from: LatLon,
-    to: LatLon,
-    stw_kn: f64,
-    cur: Current,
-) -> f64 {
+pub fn crab_heading_deg(from: LatLon, to: LatLon, stw_kn: f64, cur: Current) -> f64 {
     let b = from.bearing_deg(to);
     let br = b.to_radians();
     let (u, v) = (cur.u_ms / MS_PER_KN, cur.v_ms / MS_PER_KN);

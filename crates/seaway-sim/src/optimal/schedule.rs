@@ -38,7 +38,9 @@ impl Polyline {
     fn at(&self, s: f64) -> (LatLon, f64) {
         let i = match self.at_nm.binary_search_by(|a| a.total_cmp(&s)) {
             Ok(i) => i.min(self.bearing_deg.len().saturating_sub(1)),
-            Err(i) => i.saturating_sub(1).min(self.bearing_deg.len().saturating_sub(1)),
+            Err(i) => i
+                .saturating_sub(1)
+                .min(self.bearing_deg.len().saturating_sub(1)),
         };
         let len = self.at_nm[i + 1] - self.at_nm[i];
         let f = if len > 0.0 {
@@ -46,7 +48,10 @@ impl Polyline {
         } else {
             0.0
         };
-        (self.pts[i].interpolate(self.pts[i + 1], f), self.bearing_deg[i])
+        (
+            self.pts[i].interpolate(self.pts[i + 1], f),
+            self.bearing_deg[i],
+        )
     }
 }
 
