@@ -139,6 +139,10 @@ fn in_a_uniform_current_the_least_time_heading_and_time_are_zermelos() {
     let sog = along + (stw * stw - cross * cross).sqrt();
     let t_h = (from.distance_nm(to) - 0.05) / sog;
     let got_h = median_heading(&p);
+    println!(
+        "uniform current: heading {got_h:.4}° vs {heading:.4}°, time {:.5} h vs {t_h:.5} h",
+        p.reach_h
+    );
     assert!(
         ((got_h - heading) / heading).abs() < 0.005,
         "heading {got_h} vs {heading}"
@@ -176,6 +180,10 @@ fn in_a_linear_shear_current_the_least_time_is_zermelos() {
     let t_h = 2.0 * lo.tan() / k;
     let straight_h = x_nm / stw;
     assert!(t_h < 0.92 * straight_h, "the case must reward bowing");
+    println!(
+        "linear shear: least time {:.5} h vs Zermelo's {t_h:.5} h (straight {straight_h:.5} h)",
+        p.reach_h
+    );
     assert!(
         ((p.reach_h - t_h) / t_h).abs() < 0.01,
         "least time {} h vs Zermelo's {t_h} h (straight: {straight_h} h)",
@@ -205,6 +213,10 @@ fn in_still_water_with_a_cubic_law_the_plan_sails_at_constant_speed_to_the_deadl
     let t_h = window_h - opts.margin_s / 3600.0;
     // Closed form: a·v³·T with v = D / T.
     let want = a * d_nm.powi(3) / (t_h * t_h);
+    println!(
+        "still water, cubic law: fuel {:.5} t vs {want:.5} t",
+        p.fuel_t
+    );
     assert!(
         ((p.fuel_t - want) / want).abs() < 0.005,
         "fuel {} t vs {want} t",
@@ -350,6 +362,10 @@ fn the_plans_timing_uses_a_current_that_reverses_halfway() {
     )
     .expect("a plan");
     assert!(timed.arrival_vs_deadline_min <= 0.0);
+    println!(
+        "reversing band: {:.3} t timed vs {:.3} t planned on the averaged current and re-timed",
+        timed.fuel_t, retimed.fuel_t
+    );
     assert!(
         timed.fuel_t < 0.97 * retimed.fuel_t,
         "timed {} t vs averaged-and-retimed {} t",

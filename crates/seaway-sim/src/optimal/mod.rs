@@ -281,9 +281,9 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
         return Err(infeasible(world, &ev, &base));
     };
     let (_, sailed) = ev
-        .sail_best(&wps, &shape, best.delta_kn)
+        .sail_best(&wps, &shape, best.applied_kn - best.delta_kn, best.delta_kn)
         .ok_or_else(|| infeasible(world, &ev, &base))?;
-    let mut schedule = ev.speeds(&shape, best.delta_kn);
+    let mut schedule = ev.speeds(&shape, best.applied_kn);
     schedule.truncate(sailed.steps.len().max(1));
     let refine_s = t_refine.elapsed().as_secs_f64();
     Ok(assemble(

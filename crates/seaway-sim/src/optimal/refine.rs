@@ -90,8 +90,10 @@ pub struct Scored {
     pub score: f64,
     pub fuel_t: f64,
     pub reach_h: f64,
-    /// The speed offset solved for the candidate, kn.
+    /// The speed offset solved for the candidate (the slowest that arrives in time), kn.
     pub delta_kn: f64,
+    /// The offset sailed: the solved one plus the candidate's extra speed, kn.
+    pub applied_kn: f64,
 }
 
 /// Sails candidates and scores them.
@@ -135,16 +137,29 @@ impl<'a> Evaluator<'a> {
         &self,
         wps: &[LatLon],
         shape: &[f64],
+        extra_kn: f64,
         delta0: f64,
     ) -> Option<(Scored, Sailed)> {
-        let sc = self.score(wps, shape, delta0)?;
-        let sailed = self.run(wps, self.speeds(shape, sc.delta_kn), true);
+        let sc = self.score(wps, shape, extra_kn, delta0)?;
+        let sailed = self.run(wps, self.speeds(shape, sc.applied_kn), true);
         Some((sc, sailed))
     }
 
     /// The candidate's score, `None` when it is infeasible: a leg near land, a grounding, no
     /// arrival, or (fuel objective) no speed within the ship's range that arrives in time.
-    pub fn score(&self, wps: &[LatLon], shape: &[f64], delta0: f64) -> Option<Scored> {
+    /// `extra_kn` (≥ 0) sails faster than the slowest schedule that arrives in time: a fuel
+    /// model need not rise with speed everywhere (a learned one may not), so arriving at the
+    /// deadline is tried against arriving early.
+    pub fn score(
+        &self,
+        wps: &[LatLon],
+        shape: &[f64],
+        extra_kn: f64,
+        delta0: f64,
+    ) -> Option<Scored> {
+        if extra_kn < 0.0 {
+            return None;
+        }
         if !wps
             .windows(2)
             .all(|w| leg_clear(self.world, w[0], w[1], self.clear_nm))
@@ -163,15 +178,20 @@ impl<'a> Evaluator<'a> {
                 fuel_t: r.fuel_t,
                 reach_h: r.reach_h,
                 delta_kn: 0.0,
+                applied_kn: 0.0,
             });
         }
-        let (d, r) = self.solve_delta(shape, delta0, &eval)?;
+        let (d, mut r) = self.solve_delta(shape, delta0, &eval)?;
+        if extra_kn > 0.0 {
+            r = eval(d + extra_kn)?;
+        }
         r.arrival_step?;
         Some(Scored {
             score: r.fuel_t,
             fuel_t: r.fuel_t,
             reach_h: r.reach_h,
             delta_kn: d,
+            applied_kn: d + extra_kn,
         })
     }
 
@@ -276,8 +296,9 @@ pub fn search(
     } else {
         base.len().saturating_sub(2)
     };
+    // The schedule's blocks and, last, the extra speed over the slowest schedule in time.
     let nb = if ev.objective == Objective::Fuel {
-        n_blocks
+        n_blocks + 1
     } else {
         0
     };
@@ -295,11 +316,34 @@ pub fn search(
     let o = &ev.world.scenario.own_ship;
     let mut x = vec![0.0; nw + nb];
     if nb > 0 {
-        x[nw..].copy_from_slice(&shape0);
+        x[nw..nw + n_blocks].copy_from_slice(&shape0);
     }
+    let split = |y: &[f64]| -> (Vec<f64>, f64) {
+        if nb == 0 {
+            (Vec::new(), 0.0)
+        } else {
+            (y[nw..nw + n_blocks].to_vec(), y[nw + n_blocks])
+        }
+    };
     let mut stats = SearchStats::default();
-    let mut best = ev.score(&place(&x), &x[nw..], (o.stw_min_kn + o.stw_max_kn) / 2.0)?;
+    let (sh, ex) = split(&x);
+    let mut best = ev.score(&place(&x), &sh, ex, (o.stw_min_kn + o.stw_max_kn) / 2.0)?;
     stats.evaluations += 1;
+    // Arriving early at a few higher speeds, against arriving at the deadline.
+    if nb > 0 {
+        for extra in [0.5, 1.0, 2.0, 3.0] {
+            let mut y = x.clone();
+            y[nw + n_blocks] = extra;
+            let (sh, ex) = split(&y);
+            stats.evaluations += 1;
+            if let Some(sc) = ev.score(&place(&y), &sh, ex, best.delta_kn) {
+                if sc.score < best.score {
+                    best = sc;
+                    x = y;
+                }
+            }
+        }
+    }
     let (mut step_w, mut step_v) = (first_step_nm, 0.5);
     let (min_w, min_v) = (0.05, 0.01);
     let budget = 6000;
@@ -314,7 +358,8 @@ pub fn search(
             let try_at = |sign: f64| {
                 let mut y = x.clone();
                 y[i] += sign * s;
-                let sc = ev.score(&place(&y), &y[nw..], best.delta_kn);
+                let (sh, ex) = split(&y);
+                let sc = ev.score(&place(&y), &sh, ex, best.delta_kn);
                 (y, sc)
             };
             let ((yp, sp), (ym, sm)) = rayon::join(|| try_at(1.0), || try_at(-1.0));
@@ -335,5 +380,6 @@ pub fn search(
         }
     }
     stats.voyages = ev.sims.load(Ordering::Relaxed);
-    Some((place(&x), x[nw..].to_vec(), best, stats))
+    let (sh, _) = split(&x);
+    Some((place(&x), sh, best, stats))
 }
