@@ -141,7 +141,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
         "set-up names {cpu}"
     );
     // The planner arrives in case 1 (the environment issue's reference result), and so does the
-    // least-fuel plan arrives, by the deadline. (This plan's GBDT learned from a few hundred
+    // least-fuel plan, by the deadline. (This plan's GBDT learned from a few hundred
     // records; the optimiser is judged against the planner on the real plan's model, in
     // docs/results.md.)
     assert_eq!(m["case1"]["planner"]["arrival_rate"]["mean"], 1.0);
@@ -193,8 +193,8 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     for row in ["crl_wo_cl", "crl_potential"] {
         for (col, text) in html_row(&html, "ablation", &format!("case1.{row}")).unwrap() {
             let v = &m["ablation"]["case1"][row][&col];
-            if !v.is_null() {
-                assert!(close(cell_numbers(&text)[0], v["mean"].as_f64().unwrap()));
+            if let Some(want) = v["mean"].as_f64().or(v.as_f64()) {
+                assert!(close(cell_numbers(&text)[0], want), "ablation {row}.{col}");
             }
         }
     }

@@ -81,8 +81,7 @@ pub fn speed_schedule(
         let t_ms = s.start_ms() + (k as f64 * dt_h * 3.6e6) as i64;
         let mut next = vec![f64::INFINITY; bins];
         let mut ch = vec![(u16::MAX, u32::MAX); bins];
-        for i in 0..bins {
-            let f0 = value[i];
+        for (i, &f0) in value.iter().enumerate() {
             if !f0.is_finite() {
                 continue;
             }
