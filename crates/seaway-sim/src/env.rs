@@ -713,15 +713,10 @@ impl NavEnv {
     fn advance_waypoint(&mut self) {
         let r = &self.world.route;
         let here = self.state.pos;
-        while self.waypoint + 1 < r.len() {
-            let (a, w) = (r[self.waypoint - 1], r[self.waypoint]);
-            let (lx, ly) = crate::safety::local_nm(a, w);
-            let (px, py) = crate::safety::local_nm(w, here);
-            if here.distance_nm(w) < 3.0 || px * lx + py * ly > 0.0 {
-                self.waypoint += 1;
-            } else {
-                break;
-            }
+        while self.waypoint + 1 < r.len()
+            && waypoint_passed(r[self.waypoint - 1], r[self.waypoint], here, 3.0)
+        {
+            self.waypoint += 1;
         }
     }
 
@@ -792,6 +787,14 @@ impl NavEnv {
             &mut self.near,
         );
     }
+}
+
+/// Has a ship at `here` passed waypoint `w` of the leg from `a`: within `within_nm` of it, or
+/// beyond the line through it square to the leg (so a cut corner does not call the ship back)?
+pub fn waypoint_passed(a: LatLon, w: LatLon, here: LatLon, within_nm: f64) -> bool {
+    let (lx, ly) = crate::safety::local_nm(a, w);
+    let (px, py) = crate::safety::local_nm(w, here);
+    here.distance_nm(w) < within_nm || px * lx + py * ly > 0.0
 }
 
 /// The fuel rate (t/h, never negative) the environment charges for a step just sailed: `state`

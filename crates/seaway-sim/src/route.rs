@@ -182,9 +182,7 @@ impl Grid {
 /// String pulling: from each kept point, jump to the furthest point whose leg stays clear of
 /// land, so legs run straight wherever the sea allows.
 fn string_pull(mask: &LandMask, pts: &[LatLon], cell_deg: f64) -> Vec<LatLon> {
-    let clear = |a: LatLon, b: LatLon| {
-        !mask.leg_touches_land(a, b, 0.25) && !leg_near_land(mask, a, b, cell_deg * 60.0 * 0.6)
-    };
+    let clear = |a: LatLon, b: LatLon| leg_clear(mask, a, b, cell_deg * 60.0 * 0.6);
     let mut out = vec![pts[0]];
     let mut i = 0;
     while i + 1 < pts.len() {
@@ -198,8 +196,14 @@ fn string_pull(mask: &LandMask, pts: &[LatLon], cell_deg: f64) -> Vec<LatLon> {
     out
 }
 
+/// Is the leg over water with `margin_nm` to spare on either side (no margin when it is 0)?
+pub(crate) fn leg_clear(mask: &LandMask, a: LatLon, b: LatLon, margin_nm: f64) -> bool {
+    !mask.leg_touches_land(a, b, 0.25)
+        && (margin_nm <= 0.0 || !leg_near_land(mask, a, b, margin_nm))
+}
+
 /// Does a leg pass within `margin_nm` of land (checked on both sides at a few offsets)?
-pub(crate) fn leg_near_land(mask: &LandMask, a: LatLon, b: LatLon, margin_nm: f64) -> bool {
+fn leg_near_land(mask: &LandMask, a: LatLon, b: LatLon, margin_nm: f64) -> bool {
     let brg = a.bearing_deg(b);
     [-margin_nm, margin_nm].iter().any(|off| {
         let a2 = a.destination(brg + 90.0, *off);

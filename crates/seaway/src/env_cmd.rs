@@ -253,13 +253,13 @@ fn policy_named(name: &str, world: &World) -> Result<Box<dyn Policy>> {
 /// The environment after `policy` has sailed `steps` steps of an episode (fewer if the episode
 /// ends first), with how it ended.
 fn sail(
-    scenario: &str,
+    world: Arc<World>,
     seed: u64,
     episode: u64,
     policy: &mut dyn Policy,
     steps: usize,
 ) -> Result<(NavEnv, seaway_sim::env::Outcome)> {
-    let mut env = NavEnv::new(load_world(scenario, None)?)?;
+    let mut env = NavEnv::new(world)?;
     env.reset(seed, episode)?;
     policy.start(&env);
     while env.k < steps {
@@ -273,7 +273,8 @@ fn sail(
 
 /// Sails `step` steps of `scenario` with the route planner and draws the scene.
 pub fn render_png(scenario: &str, seed: u64, step: usize, out: &std::path::Path) -> Result<()> {
-    let (env, _) = sail(scenario, seed, 0, &mut Planner::default(), step)?;
+    let world = load_world(scenario, None)?;
+    let (env, _) = sail(world, seed, 0, &mut Planner::default(), step)?;
     seaway_sim::render::scene(&env)
         .save_png(out)
         .with_context(|| format!("writing {}", out.display()))
@@ -282,8 +283,7 @@ pub fn render_png(scenario: &str, seed: u64, step: usize, out: &std::path::Path)
 fn render(a: RenderArgs) -> Result<()> {
     let world = load_world(&a.scenario, None)?;
     let mut policy = policy_named(&a.policy, &world)?;
-    let (env, outcome) = sail(&a.scenario, a.seed, a.episode, policy.as_mut(), a.step)?;
-    let world = env.world.clone();
+    let (env, outcome) = sail(world.clone(), a.seed, a.episode, policy.as_mut(), a.step)?;
     let pic = seaway_sim::render::scene(&env);
     pic.save_png(&a.out)
         .with_context(|| format!("writing {}", a.out.display()))?;

@@ -83,12 +83,6 @@ impl Default for PlanOptions {
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlanError {
-    #[error("the {what} ({lat}°N, {lon}°E) is on land")]
-    OnLand {
-        what: &'static str,
-        lat: f64,
-        lon: f64,
-    },
     #[error(
         "no sea route from the start to the destination on a {cell_nm} nm grid: the destination \
          (or the start) is enclosed by land within the scenario's region"
@@ -210,7 +204,7 @@ impl VoyagePlan {
 /// Plans the voyage of `world`'s scenario.
 pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, PlanError> {
     let t0 = Instant::now();
-    check(world, opts)?;
+    check(opts)?;
     let s = &world.scenario;
     let (speeds, rates) = match opts.objective {
         Objective::Time => (vec![s.own_ship.stw_max_kn], vec![0.0]),
@@ -242,9 +236,10 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
     };
     let t_refine = Instant::now();
     let window_steps = (s.time.window_h * 60.0 / s.time.step_min).round().max(1.0) as usize;
-    let per_block = window_steps.div_ceil(opts.speed_blocks.max(1)).max(1);
+    let n_blocks = opts.speed_blocks.max(1);
+    let per_block = window_steps.div_ceil(n_blocks).max(1);
     let block_of: Vec<usize> = (0..world.max_steps)
-        .map(|k| (k / per_block).min(opts.speed_blocks.max(1) - 1))
+        .map(|k| (k / per_block).min(n_blocks - 1))
         .collect();
     let ev = refine::Evaluator {
         world,
@@ -254,7 +249,6 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
         clear_nm: opts.clearance_nm,
         sims: AtomicU64::new(0),
     };
-    let n_blocks = opts.speed_blocks.max(1);
     // The schedule's first shape: the dynamic programme's speeds along the track, per block.
     let mut shape = vec![0.0; n_blocks];
     if opts.objective == Objective::Fuel {
@@ -278,11 +272,11 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
         opts.fixed_track.is_some(),
         opts.resolution_nm,
     ) else {
-        return Err(infeasible(world, &ev, &base));
+        return Err(infeasible(world, &base));
     };
     let (_, sailed) = ev
         .sail_best(&wps, &shape, best.applied_kn - best.delta_kn, best.delta_kn)
-        .ok_or_else(|| infeasible(world, &ev, &base))?;
+        .ok_or_else(|| infeasible(world, &base))?;
     let mut schedule = ev.speeds(&shape, best.applied_kn);
     schedule.truncate(sailed.steps.len().max(1));
     let refine_s = t_refine.elapsed().as_secs_f64();
@@ -299,18 +293,9 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
     ))
 }
 
-/// Refuses what cannot be planned: an end on land, options out of range.
-fn check(world: &World, opts: &PlanOptions) -> Result<(), PlanError> {
-    let s = &world.scenario;
-    for (what, p) in [("start", s.from()), ("destination", s.to())] {
-        if world.mask.is_land(p) {
-            return Err(PlanError::OnLand {
-                what,
-                lat: p.lat_deg,
-                lon: p.lon_deg,
-            });
-        }
-    }
+/// Refuses options out of range (a start or destination on land the scenario's own
+/// validation refuses).
+fn check(opts: &PlanOptions) -> Result<(), PlanError> {
     if !(opts.resolution_nm > 0.1 && opts.resolution_nm <= 60.0) {
         return Err(PlanError::Options(format!(
             "the graph's resolution must be in (0.1, 60] nm, got {}",
@@ -333,30 +318,16 @@ fn check(world: &World, opts: &PlanOptions) -> Result<(), PlanError> {
     Ok(())
 }
 
-/// Why no feasible candidate was found: the deadline (with the fastest time the track allows)
-/// or no arrival at all.
-fn infeasible(world: &World, ev: &refine::Evaluator, base: &[LatLon]) -> PlanError {
+/// Why no feasible candidate was found: the deadline, with the time the track takes at top
+/// speed (the track itself is at sea: the graph found it or the caller gave it).
+fn infeasible(world: &World, base: &[LatLon]) -> PlanError {
     let s = &world.scenario;
-    let fast = refine::Evaluator {
-        world,
-        objective: Objective::Time,
-        target_h: f64::INFINITY,
-        block_of: ev.block_of.clone(),
-        clear_nm: 0.0,
-        sims: AtomicU64::new(0),
-    };
-    let mut f = Follower::new(base.to_vec(), fast.speeds(&[], 0.0));
+    let mut f = Follower::new(base.to_vec(), vec![s.own_ship.stw_max_kn]);
     let r = sail::sail(world, &mut f, false);
-    if r.arrival_step.is_some() || r.reach_h.is_finite() {
-        PlanError::Deadline {
-            stw_max_kn: s.own_ship.stw_max_kn,
-            fastest_h: r.reach_h,
-            window_h: s.time.window_h,
-        }
-    } else {
-        PlanError::NoSeaRoute {
-            cell_nm: ev.clear_nm,
-        }
+    PlanError::Deadline {
+        stw_max_kn: s.own_ship.stw_max_kn,
+        fastest_h: r.reach_h,
+        window_h: s.time.window_h,
     }
 }
 

@@ -11,15 +11,12 @@
 use super::sail::{sail, Follower, Sailed};
 use super::Objective;
 use crate::env::World;
-use crate::route::leg_near_land;
 use crate::safety::local_nm;
 use seaway_core::geo::LatLon;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Is the leg over water with `clear_nm` to spare on either side?
-pub fn leg_clear(world: &World, a: LatLon, b: LatLon, clear_nm: f64) -> bool {
-    !world.mask.leg_touches_land(a, b, 0.25)
-        && (clear_nm <= 0.0 || !leg_near_land(&world.mask, a, b, clear_nm))
+fn leg_clear(world: &World, a: LatLon, b: LatLon, clear_nm: f64) -> bool {
+    crate::route::leg_clear(&world.mask, a, b, clear_nm)
 }
 
 /// Douglas–Peucker on the track, keeping a point wherever dropping it would move the track by

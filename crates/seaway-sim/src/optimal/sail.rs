@@ -5,7 +5,7 @@
 //! same [`Follower`], so the environment repeats the simulator's voyage bit for bit.
 
 use crate::currents::Current;
-use crate::env::{initial_state, leg_closest_nm, step_fuel_rate, Action, World};
+use crate::env::{initial_state, leg_closest_nm, step_fuel_rate, waypoint_passed, Action, World};
 use crate::motion::{advance, OwnShipState};
 use crate::safety::local_nm;
 use seaway_core::geo::{angle_diff_deg, LatLon, MS_PER_KN};
@@ -50,15 +50,10 @@ impl Follower {
     pub fn act(&mut self, cur: Current, state: &OwnShipState, k: usize) -> Action {
         let here = state.pos;
         let w = &self.waypoints;
-        while self.next + 1 < w.len() {
-            let (a, b) = (w[self.next - 1], w[self.next]);
-            let (lx, ly) = local_nm(a, b);
-            let (px, py) = local_nm(b, here);
-            if here.distance_nm(b) < REACHED_NM || px * lx + py * ly > 0.0 {
-                self.next += 1;
-            } else {
-                break;
-            }
+        while self.next + 1 < w.len()
+            && waypoint_passed(w[self.next - 1], w[self.next], here, REACHED_NM)
+        {
+            self.next += 1;
         }
         let target = w[self.next.min(w.len() - 1)];
         let stw = self
@@ -125,7 +120,9 @@ pub struct Sailed {
 /// Sails `f` from the scenario's start in `world` as [`NavEnv`](crate::env::NavEnv) would with
 /// no traffic: the same initial state, motion, fuel charge, grounding check and arrival rule
 /// (the arrival circle ω_f, judged on the step's leg when the scenario says so). Stops at
-/// arrival, grounding, leaving the region or the episode's step limit.
+/// arrival, grounding, leaving the region or the episode's step limit. With
+/// `episode.arrival_on_leg = false` and the `waypoint` destination mode the environment judges
+/// arrival by the distance to go along its route, this by the distance to the destination.
 pub fn sail(world: &World, f: &mut Follower, record: bool) -> Sailed {
     let s = &world.scenario;
     let dest = s.to();

@@ -72,6 +72,8 @@ pub fn speed_schedule(
     let bins = (goal_nm / bin_nm).ceil() as usize + 1;
     let dt_h = s.time.step_min / 60.0;
     let k_max = deadline_steps.min(world.max_steps).max(1);
+    // Each bin's place and leg bearing, found once for every step.
+    let at: Vec<(LatLon, f64)> = (0..bins).map(|i| line.at(i as f64 * bin_nm)).collect();
     // value[k][i]: least fuel to be at bin i after k steps; choice: (speed index, previous bin).
     let mut value = vec![f64::INFINITY; bins];
     value[0] = 0.0;
@@ -85,7 +87,7 @@ pub fn speed_schedule(
             if !f0.is_finite() {
                 continue;
             }
-            let (p, brg) = line.at(i as f64 * bin_nm);
+            let (p, brg) = at[i];
             let cur = world.currents.current(p, t_ms);
             let b = brg.to_radians();
             let (u, v) = (cur.u_ms / MS_PER_KN, cur.v_ms / MS_PER_KN);
