@@ -54,6 +54,9 @@ pub struct Stat {
 pub struct MethodSummary {
     /// AFC: fuel burnt, t.
     pub afc: Option<Stat>,
+    /// AFC over the episodes that arrived: the fuel of making the voyage, t.
+    #[serde(default)]
+    pub afc_arrived: Option<Stat>,
     /// AR: the paper's accumulated reward.
     pub ar: Option<Stat>,
     /// 1 for an episode that arrived, 0 otherwise.
@@ -68,12 +71,14 @@ pub struct MethodSummary {
     pub co2_t: Option<Stat>,
     /// Evaluation episodes.
     pub episodes: usize,
-    /// Mean AFC above the `optimal` reference's on the same case, per cent (the sustainability
-    /// gap; negative: less fuel). Episodes that end before arrival stop burning, so read it
-    /// beside the arrival rate. `null` without an `optimal` row.
+    /// Mean AFC of the arriving episodes above the `optimal` reference's arriving episodes on
+    /// the same case, per cent (the sustainability gap; negative: less fuel). Over arrivals
+    /// only, because an episode that ends before arriving (a collision, the time limit) stops
+    /// burning: a policy that never arrives would look frugal. `null` without an `optimal`
+    /// row or without arrivals on either side.
     #[serde(default)]
     pub fuel_above_optimal_pct: Option<f64>,
-    /// Mean AFC above the `planner` reference's on the same case, per cent.
+    /// The same against the `planner` reference's arriving episodes.
     #[serde(default)]
     pub fuel_above_planner_pct: Option<f64>,
     /// The closest approach to another vessel, nm.
@@ -266,6 +271,7 @@ pub(crate) fn summarize(eps: &[EpisodeMetrics]) -> MethodSummary {
     }
     MethodSummary {
         afc: f(&|e| Some(e.afc)),
+        afc_arrived: f(&|e| e.arrived.then_some(e.afc)),
         ar: f(&|e| Some(e.ar)),
         arrival_rate: f(&|e| Some(if e.arrived { 1.0 } else { 0.0 })),
         arrival_vs_deadline_min: f(&|e| e.arrival_vs_deadline_min),
@@ -339,16 +345,17 @@ pub(crate) fn metrics_json(
     m
 }
 
-/// Each row's mean fuel against the `optimal` and `planner` references of its case.
+/// Each row's mean fuel of its arrivals against the `optimal` and `planner` references' of its
+/// case.
 fn fuel_gaps(rows: &mut BTreeMap<String, MethodSummary>) {
-    let mean_afc = |k: &str| rows.get(k).and_then(|r| r.afc).map(|s| s.mean);
+    let mean_afc = |k: &str| rows.get(k).and_then(|r| r.afc_arrived).map(|s| s.mean);
     let (opt, plan) = (mean_afc("optimal"), mean_afc("planner"));
     let pct = |afc: Option<f64>, base: Option<f64>| match (afc, base) {
         (Some(a), Some(b)) if b > 0.0 => Some(100.0 * (a - b) / b),
         _ => None,
     };
     for r in rows.values_mut() {
-        let afc = r.afc.map(|s| s.mean);
+        let afc = r.afc_arrived.map(|s| s.mean);
         r.fuel_above_optimal_pct = pct(afc, opt);
         r.fuel_above_planner_pct = pct(afc, plan);
     }

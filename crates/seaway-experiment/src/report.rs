@@ -36,8 +36,8 @@ pub(crate) fn fmt_num(v: &Value, p: usize) -> String {
 pub(crate) const CASE_COLUMNS: [(&str, &str, usize); 10] = [
     ("ar", "AR", 2),
     ("afc", "AFC (t)", 2),
-    ("fuel_above_planner_pct", "fuel vs planner (%)", 1),
-    ("fuel_above_optimal_pct", "fuel vs optimal (%)", 1),
+    ("fuel_above_planner_pct", "arrivals' fuel vs planner (%)", 1),
+    ("fuel_above_optimal_pct", "arrivals' fuel vs optimal (%)", 1),
     ("ass", "ASS", 2),
     ("arrival_rate", "arrival rate", 2),
     ("arrival_vs_deadline_min", "arrival vs deadline (min)", 1),

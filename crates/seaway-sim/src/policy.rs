@@ -3,10 +3,13 @@
 //! speed that just meets the deadline; or sail the least-fuel plan ([`crate::optimal`]).
 
 use crate::env::{Action, EpisodeMetrics, NavEnv, World};
+use crate::motion::OwnShipState;
 use crate::optimal::sail::Follower;
 use crate::optimal::{plan_voyage, PlanError, PlanOptions, VoyagePlan};
 use crate::route::plan_route;
+use crate::scenario::Scenario;
 use seaway_core::geo::{angle_diff_deg, LatLon};
+use seaway_core::time::UnixMs;
 
 /// Something that acts in the environment.
 pub trait Policy {
@@ -17,9 +20,8 @@ pub trait Policy {
 
 /// The speed that covers `remaining_nm` two steps before the deadline (so that arrival, which
 /// is judged at step boundaries, lands before it), within the ship's range.
-fn deadline_speed(env: &NavEnv, remaining_nm: f64) -> f64 {
-    let s = &env.world.scenario;
-    let left_h = (s.deadline_ms() - env.time_ms) as f64 / 3.6e6 - 2.0 * s.time.step_min / 60.0;
+fn deadline_speed(s: &Scenario, time_ms: UnixMs, remaining_nm: f64) -> f64 {
+    let left_h = (s.deadline_ms() - time_ms) as f64 / 3.6e6 - 2.0 * s.time.step_min / 60.0;
     let v = if left_h > 0.05 {
         1.05 * remaining_nm / left_h
     } else {
@@ -28,11 +30,11 @@ fn deadline_speed(env: &NavEnv, remaining_nm: f64) -> f64 {
     v.clamp(s.own_ship.stw_min_kn, s.own_ship.stw_max_kn)
 }
 
-fn steer_to(env: &NavEnv, target: LatLon) -> f64 {
+fn steer_to(state: &OwnShipState, target: LatLon) -> f64 {
     // Aim the course over ground, not the heading, at the target: allow for the current's set.
-    let want = env.state.pos.bearing_deg(target);
-    let drift = angle_diff_deg(env.state.heading_deg, env.state.cog_deg);
-    angle_diff_deg(env.state.heading_deg, want - drift)
+    let want = state.pos.bearing_deg(target);
+    let drift = angle_diff_deg(state.heading_deg, state.cog_deg);
+    angle_diff_deg(state.heading_deg, want - drift)
 }
 
 /// The reference policies by name: what `seaway eval --policy` and the report's reference rows
@@ -99,7 +101,8 @@ impl Policy for Optimal {
 
     fn act(&mut self, env: &NavEnv) -> Action {
         let cur = env.world.currents.current(env.state.pos, env.time_ms);
-        self.follower.act(cur, &env.state, env.k)
+        self.follower
+            .act(&env.world.scenario, cur, &env.state, env.k)
     }
 }
 
@@ -108,31 +111,43 @@ pub struct Straight;
 
 impl Policy for Straight {
     fn act(&mut self, env: &NavEnv) -> Action {
-        let dest = env.world.scenario.to();
+        let s = &env.world.scenario;
+        let dest = s.to();
         Action {
-            dpsi_deg: steer_to(env, dest),
-            stw_kn: deadline_speed(env, env.state.pos.distance_nm(dest)),
+            dpsi_deg: steer_to(&env.state, dest),
+            stw_kn: deadline_speed(s, env.time_ms, env.state.pos.distance_nm(dest)),
         }
     }
 }
 
 /// The shortest sea route around land, planned at the start of each episode.
-#[derive(Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Planner {
     pub route: Vec<LatLon>,
     next: usize,
 }
 
-impl Policy for Planner {
-    fn start(&mut self, env: &NavEnv) {
-        let s = &env.world.scenario;
-        self.route =
-            plan_route(s, &env.world.mask, 0.05, 1).unwrap_or_else(|| vec![s.from(), s.to()]);
+impl Planner {
+    /// The planner on a route already planned (as [`Policy::start`] plans it).
+    pub fn on_route(route: Vec<LatLon>) -> Planner {
+        Planner { route, next: 1 }
+    }
+
+    /// Back to the first leg.
+    pub fn restart(&mut self) {
         self.next = 1;
     }
 
-    fn act(&mut self, env: &NavEnv) -> Action {
-        let here = env.state.pos;
+    /// Index of the waypoint being steered for.
+    pub fn next_waypoint(&self) -> usize {
+        self.next
+    }
+
+    /// The planner's action from `state` at `time_ms`: steer the course over ground at the next
+    /// waypoint, at the speed that covers the route left just before the deadline. The
+    /// optimiser's follower sails the planner's own voyage with this too.
+    pub fn command(&mut self, s: &Scenario, state: &OwnShipState, time_ms: UnixMs) -> Action {
+        let here = state.pos;
         // Advance to the next waypoint once within 2 nm of the current one.
         while self.next + 1 < self.route.len() && here.distance_nm(self.route[self.next]) < 2.0 {
             self.next += 1;
@@ -144,9 +159,22 @@ impl Policy for Planner {
                 .map(|w| w[0].distance_nm(w[1]))
                 .sum::<f64>();
         Action {
-            dpsi_deg: steer_to(env, target),
-            stw_kn: deadline_speed(env, remaining),
+            dpsi_deg: steer_to(state, target),
+            stw_kn: deadline_speed(s, time_ms, remaining),
         }
+    }
+}
+
+impl Policy for Planner {
+    fn start(&mut self, env: &NavEnv) {
+        let s = &env.world.scenario;
+        self.route =
+            plan_route(s, &env.world.mask, 0.05, 1).unwrap_or_else(|| vec![s.from(), s.to()]);
+        self.next = 1;
+    }
+
+    fn act(&mut self, env: &NavEnv) -> Action {
+        self.command(&env.world.scenario, &env.state, env.time_ms)
     }
 }
 

@@ -408,3 +408,86 @@ fn an_unreachable_deadline_is_an_error_that_says_the_fastest_time() {
         ),
     }
 }
+
+#[test]
+fn the_plan_keeps_the_cheaper_of_the_searched_and_the_planners_track() {
+    use seaway_sim::optimal::TrackSource;
+    use seaway_sim::route::plan_route;
+    let w = World::new(Scenario::named("case1").expect("case1")).expect("world");
+    let both = plan_voyage(&w, &PlanOptions::default()).expect("a plan");
+    let searched = plan_voyage(
+        &w,
+        &PlanOptions {
+            try_planner_track: false,
+            ..PlanOptions::default()
+        },
+    )
+    .expect("a searched plan");
+    let route = plan_route(&w.scenario, &w.mask, 0.05, 1).expect("the planner's route");
+    let along = plan_voyage(
+        &w,
+        &PlanOptions {
+            fixed_track: Some(route.clone()),
+            ..PlanOptions::default()
+        },
+    )
+    .expect("a plan along the planner's route");
+    assert_eq!(searched.track, TrackSource::Search);
+    assert_eq!(along.track, TrackSource::Given);
+    let (best, _) = if along.fuel_t < searched.fuel_t {
+        (&along, &searched)
+    } else {
+        (&searched, &along)
+    };
+    assert_eq!(both.fuel_t, best.fuel_t, "the cheaper of the two");
+    assert_eq!(both.candidates.searched, Some(searched.fuel_t));
+    assert_eq!(both.candidates.planner_track, Some(along.fuel_t));
+    assert_eq!(both.waypoints, best.waypoints);
+    if best.track == TrackSource::Given {
+        assert_eq!(both.track, TrackSource::Planner);
+        let track_of = |p: &VoyagePlan| {
+            p.waypoints
+                .iter()
+                .map(|w| LatLon::new(w.lat_deg, w.lon_deg))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(track_of(&both), route);
+    } else {
+        assert_eq!(both.track, TrackSource::Search);
+    }
+}
+
+#[test]
+fn the_planners_voyage_is_a_candidate_sailed_as_the_planner_sails_it() {
+    use seaway_sim::optimal::sail::{sail, Follower};
+    use seaway_sim::policy::Planner;
+    use seaway_sim::route::plan_route;
+    for case in ["case1", "case3"] {
+        let w = World::new(Scenario::named(case).expect("case").held_out_traffic()).expect("world");
+        let mut env = NavEnv::new(w.clone()).expect("env");
+        let episode = w.scenario.curriculum.episodes;
+        let m = run_episode(&mut env, &mut Planner::default(), 1_000_000, episode).expect("run");
+        assert!(m.arrived, "{case}: {:?}", m.outcome);
+        let route = plan_route(&w.scenario, &w.mask, 0.05, 1).expect("a route");
+        let mut law = Follower::planner_law(route);
+        let sailed = sail(&w, &mut law, false);
+        assert_eq!(
+            sailed.fuel_t, m.afc,
+            "{case}: the planner's fuel, to the bit"
+        );
+        assert_eq!(sailed.arrival_step, Some(m.steps), "{case}");
+        // The plan is never dearer than that voyage, and says what it tried.
+        let p = plan_voyage(&w, &PlanOptions::default()).expect("a plan");
+        assert_eq!(p.candidates.planner_voyage, Some(m.afc), "{case}");
+        assert!(
+            p.fuel_t <= m.afc,
+            "{case}: {} t against the planner's {} t",
+            p.fuel_t,
+            m.afc
+        );
+        // Sailed in the environment, the plan costs what it said, whichever voyage it chose.
+        let mut pol = Optimal::from_plan(p.clone());
+        let mo = run_episode(&mut env, &mut pol, 1_000_000, episode).expect("run");
+        assert_eq!(mo.afc, p.fuel_t, "{case}");
+    }
+}

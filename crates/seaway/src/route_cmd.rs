@@ -3,7 +3,7 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use seaway_sim::env::World;
-use seaway_sim::optimal::{plan_voyage, Objective, PlanOptions, VoyagePlan};
+use seaway_sim::optimal::{plan_voyage, Objective, PlanOptions, TrackSource, VoyagePlan};
 use seaway_sim::route::plan_route;
 use std::path::{Path, PathBuf};
 
@@ -34,9 +34,10 @@ pub struct PlanFlags {
     /// Blocks of the speed schedule over the window.
     #[arg(long, default_value_t = 16)]
     pub speed_blocks: usize,
-    /// The track: `search` (the graph search and its refinement) or `planner` (the planner's
-    /// land-avoiding route, fixed; only the speeds are planned).
-    #[arg(long, default_value = "search")]
+    /// The track: `best` (both of the others, keeping the cheaper voyage), `search` (the graph
+    /// search and its refinement) or `planner` (the planner's land-avoiding route, fixed; only
+    /// the speeds are planned).
+    #[arg(long, default_value = "best")]
     pub track: String,
 }
 
@@ -78,13 +79,17 @@ pub fn run(c: RouteCommand) -> Result<()> {
 pub fn options(world: &World, f: &PlanFlags) -> Result<PlanOptions> {
     let objective = Objective::parse(&f.objective)
         .with_context(|| format!("--objective: `{}` is not fuel or time", f.objective))?;
-    let fixed_track = match f.track.as_str() {
-        "search" => None,
-        "planner" => Some(
-            plan_route(&world.scenario, &world.mask, 0.05, 1)
-                .context("--track planner: the planner finds no sea route")?,
+    let (fixed_track, try_planner_track) = match f.track.as_str() {
+        "best" => (None, true),
+        "search" => (None, false),
+        "planner" => (
+            Some(
+                plan_route(&world.scenario, &world.mask, 0.05, 1)
+                    .context("--track planner: the planner finds no sea route")?,
+            ),
+            false,
         ),
-        t => bail!("--track: `{t}` is not search or planner"),
+        t => bail!("--track: `{t}` is not best, search or planner"),
     };
     if f.speed_blocks == 0 {
         bail!("--speed-blocks must be at least 1");
@@ -94,6 +99,7 @@ pub fn options(world: &World, f: &PlanFlags) -> Result<PlanOptions> {
         resolution_nm: f.resolution_nm,
         stencil: f.stencil,
         fixed_track,
+        try_planner_track,
         speed_blocks: f.speed_blocks,
         ..PlanOptions::default()
     })
@@ -140,6 +146,22 @@ fn print_plan(p: &VoyagePlan) {
             g.nodes, g.edges, g.directions, g.resolution_nm, g.searches, g.expanded, g.solve_s
         );
     }
+    let track = match p.track {
+        TrackSource::Search => "searched",
+        TrackSource::Planner => "the planner's route, speeds planned",
+        TrackSource::PlannerVoyage => "the planner's own voyage (nothing cheaper found)",
+        TrackSource::Given => "given, speeds planned",
+    };
+    let c = &p.candidates;
+    let tried: Vec<String> = [
+        ("searched track", c.searched),
+        ("planner's route", c.planner_track),
+        ("planner's voyage", c.planner_voyage),
+    ]
+    .iter()
+    .filter_map(|(k, v)| v.map(|v| format!("{k} {v:.3}")))
+    .collect();
+    println!("track: {track} (tried: {})", tried.join(", "));
     println!(
         "refinement: {} candidates, {} voyages sailed, {:.2} s; solved in {:.2} s",
         p.refine.evaluations, p.refine.voyages, p.refine_s, p.solve_s
@@ -200,6 +222,8 @@ fn bench(a: RouteBenchArgs) -> Result<()> {
             };
             let p = plan_voyage(&world, &opts).with_context(|| format!("planning {sc}"))?;
             let g = p.graph.expect("a searched track");
+            // The searched track's own fuel, to show it converge with the grid.
+            let searched = p.candidates.searched.unwrap_or(f64::NAN);
             let row = serde_json::json!({
                 "scenario": sc,
                 "resolution_nm": r,
@@ -211,12 +235,20 @@ fn bench(a: RouteBenchArgs) -> Result<()> {
                 "solve_s": p.solve_s,
                 "graph_fuel_t": g.fuel_t,
                 "fuel_t": p.fuel_t,
+                "track": p.track,
+                "searched_fuel_t": searched,
                 "arrival_vs_deadline_min": p.arrival_vs_deadline_min,
             });
             if !a.json {
                 println!(
-                    "{sc} at {r} nm: {} nodes, {} edges, graph {:.2} s + refinement {:.2} s = {:.2} s; fuel {:.3} t (graph's estimate {:.3} t), arrival {:+.0} min",
-                    g.nodes, g.edges, g.solve_s, p.refine_s, p.solve_s, p.fuel_t, g.fuel_t, p.arrival_vs_deadline_min
+                    "{sc} at {r} nm: {} nodes, {} edges, graph {:.2} s + refinement {:.2} s = {:.2} s; fuel {:.3} t along the {} track (searched track {:.3} t, graph's estimate {:.3} t), arrival {:+.0} min",
+                    g.nodes, g.edges, g.solve_s, p.refine_s, p.solve_s, p.fuel_t,
+                    match p.track {
+                        TrackSource::Planner => "planner's",
+                        TrackSource::PlannerVoyage => "planner policy's",
+                        _ => "searched",
+                    },
+                    searched, g.fuel_t, p.arrival_vs_deadline_min
                 );
             }
             rows.push(row);

@@ -141,19 +141,30 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
         "set-up names {cpu}"
     );
     // The planner arrives in case 1 (the environment issue's reference result), and so does the
-    // least-fuel plan, by the deadline. (This plan's GBDT learned from a few hundred
-    // records; the optimiser is judged against the planner on the real plan's model, in
-    // docs/results.md.)
+    // least-fuel plan, by the deadline, burning no more than the planner (the planner's own
+    // voyage is one of the plan's candidates, and both sail blind through the same traffic),
+    // even with this plan's GBDT, learned from a few hundred records.
     assert_eq!(m["case1"]["planner"]["arrival_rate"]["mean"], 1.0);
     let opt = &m["case1"]["optimal"];
     assert_eq!(opt["arrival_rate"]["mean"], 1.0);
     assert!(opt["arrival_vs_deadline_min"]["mean"].as_f64().unwrap() <= 0.0);
     assert_eq!(opt["fuel_above_optimal_pct"], 0.0);
-    assert!(opt["fuel_above_planner_pct"].is_number(), "{opt}");
     assert!(
-        m["case1"]["crl"]["fuel_above_optimal_pct"].is_number(),
-        "every row has its sustainability gap"
+        opt["fuel_above_planner_pct"]
+            .as_f64()
+            .is_some_and(|p| p <= 0.0),
+        "{opt}"
     );
+    // Every row that arrives has its sustainability gap, over its arrivals; one that never
+    // arrives has none (its episodes stopped burning early).
+    for k in ROWS {
+        let r = &m["case1"][k];
+        let arrived = r["arrival_rate"]["mean"].as_f64().unwrap_or(0.0) > 0.0;
+        assert_eq!(r["afc_arrived"].is_object(), arrived, "{k}: {r}");
+        for gap in ["fuel_above_optimal_pct", "fuel_above_planner_pct"] {
+            assert_eq!(r[gap].is_number(), arrived, "{k}: {gap} {}", r[gap]);
+        }
+    }
 
     // Every cell of every table is the metrics.json value it claims to be.
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();

@@ -64,6 +64,13 @@ pub struct PlanOptions {
     pub max_leg_nm: f64,
     /// Open water to keep between a planned leg and land, nm.
     pub clearance_nm: f64,
+    /// With a searched track, also plan the speeds along the planner's shortest sea route
+    /// ([`crate::route::plan_route`]), sail the planner policy's own voyage, and keep the
+    /// cheapest of the three that arrives in time: the yardstick is then never worse than the
+    /// planner, which the search alone cannot promise (its grid and a learned fuel model's
+    /// folds can lead it to a worse local optimum, and a learned model can charge the
+    /// follower's steering more than the planner's).
+    pub try_planner_track: bool,
 }
 
 impl Default for PlanOptions {
@@ -77,6 +84,7 @@ impl Default for PlanOptions {
             speed_blocks: 16,
             max_leg_nm: 0.0,
             clearance_nm: 1.0,
+            try_planner_track: true,
         }
     }
 }
@@ -100,6 +108,33 @@ pub enum PlanError {
     },
     #[error("{0}")]
     Options(String),
+}
+
+/// The score of each voyage the plan chose from, `None` where it was not tried or found
+/// nothing that arrives in time.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Candidates {
+    /// The searched track, refined (or the given track).
+    pub searched: Option<f64>,
+    /// The planner's route with the speeds planned.
+    pub planner_track: Option<f64>,
+    /// The planner policy's own voyage.
+    pub planner_voyage: Option<f64>,
+}
+
+/// Where the plan's track came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackSource {
+    /// The graph search and the refinement of its turning points.
+    Search,
+    /// The planner's shortest sea route, only the speeds planned.
+    Planner,
+    /// The planner policy's own voyage: its route, steering and deadline speed (the plan
+    /// found no cheaper voyage).
+    PlannerVoyage,
+    /// The track the caller gave.
+    Given,
 }
 
 /// A waypoint of the plan with the voyage's state as the ship passes it.
@@ -161,6 +196,11 @@ pub struct GraphStats {
 pub struct VoyagePlan {
     pub scenario: String,
     pub objective: Objective,
+    /// Where the track came from (with `try_planner_track`, the cheaper of the two).
+    pub track: TrackSource,
+    /// The score of each voyage tried (the plan is the least): fuel, t, for the fuel
+    /// objective, hours to the arrival circle for the time objective.
+    pub candidates: Candidates,
     /// Fuel the environment charges for the plan, t.
     pub fuel_t: f64,
     pub co2_t: f64,
@@ -191,13 +231,18 @@ pub struct VoyagePlan {
 impl VoyagePlan {
     /// The follower that sails this plan.
     pub fn follower(&self) -> Follower {
-        Follower::new(
+        let f = Follower::new(
             self.waypoints
                 .iter()
                 .map(|w| LatLon::new(w.lat_deg, w.lon_deg))
                 .collect(),
             self.stw_schedule_kn.clone(),
-        )
+        );
+        if self.track == TrackSource::PlannerVoyage {
+            Follower::planner_law(f.waypoints)
+        } else {
+            f
+        }
     }
 }
 
@@ -214,8 +259,8 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
             (v, r)
         }
     };
-    let (base, graph_stats) = match &opts.fixed_track {
-        Some(t) => (t.clone(), None),
+    let (base, graph_stats, source) = match &opts.fixed_track {
+        Some(t) => (t.clone(), None, TrackSource::Given),
         None => {
             let (track, stats) = graph_stage(world, opts, &speeds, &rates)?;
             let d: f64 = track.windows(2).map(|w| w[0].distance_nm(w[1])).sum();
@@ -231,10 +276,127 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
                 opts.clearance_nm,
                 max_leg,
             );
-            (wps, Some(stats))
+            (wps, Some(stats), TrackSource::Search)
         }
     };
     let t_refine = Instant::now();
+    let planner_track = match source {
+        TrackSource::Search if opts.try_planner_track => {
+            crate::route::plan_route(s, &world.mask, 0.05, 1)
+        }
+        _ => None,
+    };
+    // Side by side: each search leaves a core idle part of the time (its speed solves are
+    // sequential), which the other fills.
+    let (searched, along_planner) = rayon::join(
+        || {
+            refine_along(
+                world,
+                opts,
+                &base,
+                source != TrackSource::Search,
+                &speeds,
+                &rates,
+            )
+        },
+        || {
+            planner_track
+                .as_deref()
+                .and_then(|t| refine_along(world, opts, t, true, &speeds, &rates))
+        },
+    );
+    let voyage = planner_track.and_then(|t| planner_voyage(world, opts, t));
+    let score = |r: &Option<Refined>| r.as_ref().map(|r| r.best.score);
+    let candidates = Candidates {
+        searched: score(&searched),
+        planner_track: score(&along_planner),
+        planner_voyage: score(&voyage),
+    };
+    // The least score; ties go to the earlier (the searched track, then the planner's).
+    let (chosen, source) = [
+        (searched, source),
+        (along_planner, TrackSource::Planner),
+        (voyage, TrackSource::PlannerVoyage),
+    ]
+    .into_iter()
+    .filter_map(|(r, src)| r.map(|r| (r, src)))
+    .reduce(|a, b| {
+        if b.0.best.score < a.0.best.score {
+            b
+        } else {
+            a
+        }
+    })
+    .ok_or_else(|| infeasible(world, &base))?;
+    let refine_s = t_refine.elapsed().as_secs_f64();
+    let mut plan = assemble(
+        world,
+        opts.objective,
+        &chosen.wps,
+        chosen.schedule,
+        &chosen.sailed,
+        graph_stats,
+        chosen.stats,
+        refine_s,
+        t0.elapsed().as_secs_f64(),
+    );
+    plan.track = source;
+    plan.candidates = candidates;
+    Ok(plan)
+}
+
+/// The planner policy's own voyage along `route`, if it arrives in time without grounding.
+fn planner_voyage(world: &World, opts: &PlanOptions, route: Vec<LatLon>) -> Option<Refined> {
+    let s = &world.scenario;
+    let mut f = Follower::planner_law(route.clone());
+    let sailed = sail::sail(world, &mut f, true);
+    let in_time = sailed.reach_h <= s.time.window_h - opts.margin_s / 3600.0;
+    if sailed.grounded || sailed.arrival_step.is_none() || !in_time {
+        return None;
+    }
+    let score = match opts.objective {
+        Objective::Fuel => sailed.fuel_t,
+        Objective::Time => sailed.reach_h,
+    };
+    Some(Refined {
+        wps: route,
+        schedule: sailed.steps.iter().map(|st| st.state.stw_kn).collect(),
+        best: refine::Scored {
+            score,
+            fuel_t: sailed.fuel_t,
+            reach_h: sailed.reach_h,
+            delta_kn: 0.0,
+            applied_kn: 0.0,
+        },
+        sailed,
+        stats: refine::SearchStats {
+            evaluations: 1,
+            voyages: 1,
+            sweeps: 0,
+        },
+    })
+}
+
+/// A refined candidate: its waypoints, per-step speeds, score and sailing.
+struct Refined {
+    wps: Vec<LatLon>,
+    schedule: Vec<f64>,
+    best: refine::Scored,
+    sailed: Sailed,
+    stats: refine::SearchStats,
+}
+
+/// The refinement along `base`: its speed schedule, and its turning points unless `fixed`.
+/// `None` when no candidate is feasible.
+fn refine_along(
+    world: &World,
+    opts: &PlanOptions,
+    base: &[LatLon],
+    fixed: bool,
+    speeds: &[f64],
+    rates: &[f64],
+) -> Option<Refined> {
+    let s = &world.scenario;
     let window_steps = (s.time.window_h * 60.0 / s.time.step_min).round().max(1.0) as usize;
     let n_blocks = opts.speed_blocks.max(1);
     let per_block = window_steps.div_ceil(n_blocks).max(1);
@@ -252,7 +414,7 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
     // The schedule's first shape: the dynamic programme's speeds along the track, per block.
     let mut shape = vec![0.0; n_blocks];
     if opts.objective == Objective::Fuel {
-        if let Some(dp) = schedule::speed_schedule(world, &base, &speeds, &rates, window_steps) {
+        if let Some(dp) = schedule::speed_schedule(world, base, speeds, rates, window_steps) {
             let mut sums = vec![(0.0, 0usize); n_blocks];
             for (k, &b) in ev.block_of.iter().enumerate() {
                 sums[b].0 += dp.get(k).or(dp.last()).copied().unwrap_or(0.0);
@@ -265,32 +427,18 @@ pub fn plan_voyage(world: &World, opts: &PlanOptions) -> Result<VoyagePlan, Plan
                 .collect();
         }
     }
-    let Some((wps, shape, best, stats)) = refine::search(
-        &ev,
-        &base,
-        shape,
-        opts.fixed_track.is_some(),
-        opts.resolution_nm,
-    ) else {
-        return Err(infeasible(world, &base));
-    };
-    let (_, sailed) = ev
-        .sail_best(&wps, &shape, best.applied_kn - best.delta_kn, best.delta_kn)
-        .ok_or_else(|| infeasible(world, &base))?;
+    let (wps, shape, best, stats) = refine::search(&ev, base, shape, fixed, opts.resolution_nm)?;
+    let (best, sailed) =
+        ev.sail_best(&wps, &shape, best.applied_kn - best.delta_kn, best.delta_kn)?;
     let mut schedule = ev.speeds(&shape, best.applied_kn);
     schedule.truncate(sailed.steps.len().max(1));
-    let refine_s = t_refine.elapsed().as_secs_f64();
-    Ok(assemble(
-        world,
-        opts.objective,
-        &wps,
+    Some(Refined {
+        wps,
         schedule,
-        &sailed,
-        graph_stats,
+        best,
+        sailed,
         stats,
-        refine_s,
-        t0.elapsed().as_secs_f64(),
-    ))
+    })
 }
 
 /// Refuses options out of range (a start or destination on land the scenario's own
@@ -434,7 +582,7 @@ fn assemble(
     let mut passed = vec![(0.0, 0.0, 0.0); wps.len()];
     let mut leg_stw = vec![(0.0, 0usize); wps.len()];
     for (k, st) in sailed.steps.iter().enumerate() {
-        fuel += st.fuel_t_per_h * dt_h;
+        fuel += st.fuel_t_per_h * (s.time.step_min * 60.0) / 3600.0;
         dist += prev.distance_nm(st.state.pos);
         prev = st.state.pos;
         let w = st.waypoint.min(wps.len() - 1);
@@ -476,6 +624,8 @@ fn assemble(
     VoyagePlan {
         scenario: s.name.clone(),
         objective,
+        track: TrackSource::Given,
+        candidates: Candidates::default(),
         fuel_t: sailed.fuel_t,
         co2_t: sailed.fuel_t * seaway_fuel::ship::CO2_PER_T_HFO,
         distance_nm: sailed.distance_nm,

@@ -8,7 +8,7 @@
 //! estimate of it, is what the search compares, so slowing where the current carries the ship,
 //! or timing a passage to a current that turns, are found where they pay.
 
-use super::sail::{sail, Follower, Sailed};
+use super::sail::{sail_costed, Follower, Sailed};
 use super::Objective;
 use crate::env::World;
 use crate::safety::local_nm;
@@ -123,10 +123,10 @@ impl<'a> Evaluator<'a> {
         }
     }
 
-    fn run(&self, wps: &[LatLon], speeds: Vec<f64>, record: bool) -> Sailed {
+    fn run(&self, wps: &[LatLon], speeds: Vec<f64>, record: bool, costed: bool) -> Sailed {
         self.sims.fetch_add(1, Ordering::Relaxed);
         let mut f = Follower::new(wps.to_vec(), speeds);
-        sail(self.world, &mut f, record)
+        sail_costed(self.world, &mut f, record, costed)
     }
 
     /// Sails the candidate (its δ solved from `delta0` on) and returns the sailing too.
@@ -138,7 +138,7 @@ impl<'a> Evaluator<'a> {
         delta0: f64,
     ) -> Option<(Scored, Sailed)> {
         let sc = self.score(wps, shape, extra_kn, delta0)?;
-        let sailed = self.run(wps, self.speeds(shape, sc.applied_kn), true);
+        let sailed = self.run(wps, self.speeds(shape, sc.applied_kn), true, true);
         Some((sc, sailed))
     }
 
@@ -163,12 +163,14 @@ impl<'a> Evaluator<'a> {
         {
             return None;
         }
-        let eval = |d: f64| {
-            let r = self.run(wps, self.speeds(shape, d), false);
+        // The arrival time is solved without the fuel model; the solution is then costed.
+        let sail_at = |d: f64, costed: bool| {
+            let r = self.run(wps, self.speeds(shape, d), false, costed);
             (!r.grounded).then_some(r)
         };
+        let eval = |d: f64| sail_at(d, false);
         if self.objective == Objective::Time {
-            let r = eval(0.0)?;
+            let r = sail_at(0.0, true)?;
             r.arrival_step?;
             return Some(Scored {
                 score: r.reach_h,
@@ -178,10 +180,8 @@ impl<'a> Evaluator<'a> {
                 applied_kn: 0.0,
             });
         }
-        let (d, mut r) = self.solve_delta(shape, delta0, &eval)?;
-        if extra_kn > 0.0 {
-            r = eval(d + extra_kn)?;
-        }
+        let (d, _) = self.solve_delta(shape, delta0, &eval)?;
+        let r = sail_at(d + extra_kn, true)?;
         r.arrival_step?;
         Some(Scored {
             score: r.fuel_t,

@@ -7,7 +7,9 @@
 use crate::currents::Current;
 use crate::env::{initial_state, leg_closest_nm, step_fuel_rate, waypoint_passed, Action, World};
 use crate::motion::{advance, OwnShipState};
+use crate::policy::Planner;
 use crate::safety::local_nm;
+use crate::scenario::Scenario;
 use seaway_core::geo::{angle_diff_deg, LatLon, MS_PER_KN};
 use seaway_core::time::UnixMs;
 
@@ -15,7 +17,8 @@ use seaway_core::time::UnixMs;
 /// it square to the leg that ends there.
 pub const REACHED_NM: f64 = 0.5;
 
-/// Steers along a polyline of waypoints at a commanded speed through water per step.
+/// Steers along a polyline of waypoints at a commanded speed through water per step, or, made
+/// with [`Follower::planner_law`], as the planner policy steers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Follower {
     /// Start, turning points, destination.
@@ -23,6 +26,7 @@ pub struct Follower {
     /// Speed through water of step k (the last one repeats past the end).
     pub stw_kn: Vec<f64>,
     next: usize,
+    law: Option<Planner>,
 }
 
 impl Follower {
@@ -31,23 +35,49 @@ impl Follower {
             waypoints,
             stw_kn,
             next: 1,
+            law: None,
         }
+    }
+
+    /// The planner policy's own voyage along `route`: its waypoint rule, its steering and its
+    /// speed for the deadline, step for step as [`Planner`] sails it.
+    pub fn planner_law(route: Vec<LatLon>) -> Follower {
+        Follower {
+            waypoints: route.clone(),
+            stw_kn: Vec::new(),
+            next: 1,
+            law: Some(Planner::on_route(route)),
+        }
+    }
+
+    /// Whether this follows the planner's law rather than a speed schedule.
+    pub fn is_planner_law(&self) -> bool {
+        self.law.is_some()
     }
 
     /// Back to the first leg, for a new episode.
     pub fn restart(&mut self) {
         self.next = 1;
+        if let Some(p) = &mut self.law {
+            p.restart();
+        }
     }
 
     /// Index of the waypoint being steered for.
     pub fn next_waypoint(&self) -> usize {
-        self.next
+        match &self.law {
+            Some(p) => p.next_waypoint(),
+            None => self.next,
+        }
     }
 
-    /// The action of step `k` from `state`, `cur` being the current the step will meet (the
-    /// current at the ship's position and time): the heading whose course over ground points
-    /// at the next waypoint, and the step's speed.
-    pub fn act(&mut self, cur: Current, state: &OwnShipState, k: usize) -> Action {
+    /// The action of step `k` of scenario `s` from `state`, `cur` being the current the step
+    /// will meet (the current at the ship's position and time): the heading whose course over
+    /// ground points at the next waypoint, and the step's speed.
+    pub fn act(&mut self, s: &Scenario, cur: Current, state: &OwnShipState, k: usize) -> Action {
+        if let Some(p) = &mut self.law {
+            return p.command(s, state, s.start_ms() + k as i64 * s.step_ms());
+        }
         let here = state.pos;
         let w = &self.waypoints;
         while self.next + 1 < w.len()
@@ -124,6 +154,13 @@ pub struct Sailed {
 /// `episode.arrival_on_leg = false` and the `waypoint` destination mode the environment judges
 /// arrival by the distance to go along its route, this by the distance to the destination.
 pub fn sail(world: &World, f: &mut Follower, record: bool) -> Sailed {
+    sail_costed(world, f, record, true)
+}
+
+/// [`sail`], charging fuel only when `costed`: the motion and the arrival never depend on the
+/// fuel model, so a search for the arrival time needs none of its (dear) calls, and its
+/// `fuel_t` is then 0.
+pub fn sail_costed(world: &World, f: &mut Follower, record: bool, costed: bool) -> Sailed {
     let s = &world.scenario;
     let dest = s.to();
     let omega = s.curriculum.omega_final_nm;
@@ -146,7 +183,7 @@ pub fn sail(world: &World, f: &mut Follower, record: bool) -> Sailed {
     for k in 0..world.max_steps {
         sailed = k + 1;
         let cur = world.currents.current(state.pos, time_ms);
-        let a = f.act(cur, &state, k);
+        let a = f.act(s, cur, &state, k);
         let dpsi = a
             .dpsi_deg
             .clamp(-s.own_ship.max_turn_deg, s.own_ship.max_turn_deg);
@@ -156,8 +193,13 @@ pub fn sail(world: &World, f: &mut Follower, record: bool) -> Sailed {
         time_ms += s.step_ms();
         let dist = prev.distance_nm(state.pos);
         out.distance_nm += dist;
-        let fcr = step_fuel_rate(world, &state, stw, cur, dist, time_ms);
-        out.fuel_t += fcr * dt_h;
+        let fcr = if costed {
+            step_fuel_rate(world, &state, stw, cur, dist, time_ms)
+        } else {
+            0.0
+        };
+        // As the environment charges it (the same rounding: AFC is compared to the bit).
+        out.fuel_t += fcr * dt_s / 3600.0;
         if record {
             out.steps.push(SailedStep {
                 state,
