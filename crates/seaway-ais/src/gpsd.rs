@@ -64,6 +64,14 @@ impl<'a> Obj<'a> {
         self.key(k);
         push_str_json(self.out, v);
     }
+    /// A string of this module's own tables, which need no escapes.
+    fn text(&mut self, k: Key, v: &str) {
+        debug_assert!(v.bytes().all(|c| c >= 0x20 && c != b'"' && c != b'\\'));
+        self.key(k);
+        self.out.push('"');
+        self.out.push_str(v);
+        self.out.push('"');
+    }
 }
 
 /// `v` with `d` decimals, as `format!("{v:.d$}")` prints it: by integer arithmetic when the
@@ -73,7 +81,9 @@ fn push_fixed(out: &mut String, v: f64, d: usize) {
     const SCALE: [u64; 8] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000];
     if d < SCALE.len() && v.is_finite() && v.abs() < 1e9 {
         let x = v * SCALE[d] as f64;
-        let fl = x.floor();
+        // `x.floor()` without libm's call (|x| < 1e16 fits an i64 exactly).
+        let t = x as i64;
+        let fl = (t - i64::from((t as f64) > x)) as f64;
         let frac = x - fl;
         if (frac - 0.5).abs() > 1e-6 {
             let n = (if frac > 0.5 { fl + 1.0 } else { fl }) as i64;
@@ -81,16 +91,20 @@ fn push_fixed(out: &mut String, v: f64, d: usize) {
                 if n < 0 {
                     out.push('-');
                 }
-                let (a, p) = (n.unsigned_abs(), SCALE[d]);
+                // The digits once, the point put in among them (no division by the scale).
                 let mut ib = itoa::Buffer::new();
-                out.push_str(ib.format(a / p));
-                if d > 0 {
+                let digits = ib.format(n.unsigned_abs());
+                if d == 0 {
+                    out.push_str(digits);
+                } else if digits.len() > d {
+                    let (int, frac) = digits.split_at(digits.len() - d);
+                    out.push_str(int);
                     out.push('.');
-                    let frac = ib.format(a % p);
-                    for _ in frac.len()..d {
-                        out.push('0');
-                    }
                     out.push_str(frac);
+                } else {
+                    out.push_str("0.");
+                    out.push_str(&"0000000"[..d - digits.len()]);
+                    out.push_str(digits);
                 }
                 return;
             }
@@ -117,6 +131,12 @@ fn push_str_json(out: &mut String, v: &str) {
         }
     }
     out.push('"');
+}
+
+/// `v` (below 100) as two digits.
+fn push2(out: &mut String, v: u8) {
+    out.push(char::from(b'0' + v / 10 % 10));
+    out.push(char::from(b'0' + v % 10));
 }
 
 /// A UTC time as `format_utc` prints it (`2010-06-11T11:46:07Z`, milliseconds when there are
@@ -303,7 +323,7 @@ fn position(o: &mut Obj, p: &PositionReport) {
     let sar = matches!(p.extra, PositionExtra::Sar { .. });
     if let Some(s) = p.status {
         o.u(k!("status"), s);
-        o.s(k!("status_text"), status_text(s));
+        o.text(k!("status_text"), status_text(s));
     }
     if let Some(t) = p.turn {
         o.key(k!("turn"));
@@ -374,7 +394,7 @@ fn position(o: &mut Obj, p: &PositionReport) {
             o.u(k!("regional"), regional);
             statics_fields(o, statics);
             o.u(k!("epfd"), epfd);
-            o.s(k!("epfd_text"), &epfd_text(*epfd));
+            o.text(k!("epfd_text"), &epfd_text(*epfd));
             o.u(k!("dte"), u8::from(*dte));
             o.b(k!("assigned"), *assigned);
         }
@@ -461,18 +481,36 @@ pub fn write_json(out: &mut String, d: &Decoded) {
     match &d.message {
         AisMessage::Position(p) => position(&mut o, p),
         AisMessage::BaseStation(b) => {
-            o.s(
-                k!("timestamp"),
-                &format!(
-                    "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}Z",
-                    b.year, b.month, b.day, b.hour, b.minute, b.second
-                ),
-            );
+            // `{:04}-{:02}-{:02}T{:02}:{:02}:{:02}Z`, without `format!`.
+            o.key(k!("timestamp"));
+            let out = &mut *o.out;
+            out.push('"');
+            if b.year < 10_000 {
+                push2(out, (b.year / 100) as u8);
+                push2(out, (b.year % 100) as u8);
+            } else {
+                out.push_str(itoa::Buffer::new().format(b.year));
+            }
+            for (sep, v) in [
+                ('-', b.month),
+                ('-', b.day),
+                ('T', b.hour),
+                (':', b.minute),
+                (':', b.second),
+            ] {
+                out.push(sep);
+                if v < 100 {
+                    push2(out, v);
+                } else {
+                    out.push_str(itoa::Buffer::new().format(v));
+                }
+            }
+            out.push_str("Z\"");
             o.b(k!("accuracy"), b.accuracy);
             o.f(k!("lon"), b.lon_deg, 7);
             o.f(k!("lat"), b.lat_deg, 7);
             o.u(k!("epfd"), b.epfd);
-            o.s(k!("epfd_text"), &epfd_text(b.epfd));
+            o.text(k!("epfd_text"), &epfd_text(b.epfd));
             o.b(k!("raim"), b.raim);
             o.u(k!("radio"), b.radio);
         }
@@ -480,10 +518,24 @@ pub fn write_json(out: &mut String, d: &Decoded) {
             statics_fields(&mut o, report);
             if let Some(e) = report.epfd {
                 o.u(k!("epfd"), e);
-                o.s(k!("epfd_text"), &epfd_text(e));
+                o.text(k!("epfd_text"), &epfd_text(e));
             }
             if let Some((mo, da, ho, mi)) = report.eta {
-                o.s(k!("eta"), &format!("{mo:02}-{da:02}T{ho:02}:{mi:02}Z"));
+                // `{mo:02}-{da:02}T{ho:02}:{mi:02}Z`, without `format!`.
+                o.key(k!("eta"));
+                let out = &mut *o.out;
+                out.push('"');
+                for (i, v) in [mo, da, ho, mi].into_iter().enumerate() {
+                    if i > 0 {
+                        out.push(['-', 'T', ':'][i - 1]);
+                    }
+                    if v < 100 {
+                        push2(out, v);
+                    } else {
+                        out.push_str(itoa::Buffer::new().format(v));
+                    }
+                }
+                out.push_str("Z\"");
             }
             if let Some(v) = report.draught_m {
                 o.f(k!("draught"), v, 1);
@@ -506,7 +558,7 @@ pub fn write_json(out: &mut String, d: &Decoded) {
             o.u(k!("to_port"), a.to_port);
             o.u(k!("to_starboard"), a.to_starboard);
             o.u(k!("epfd"), a.epfd);
-            o.s(k!("epfd_text"), &epfd_text(a.epfd));
+            o.text(k!("epfd_text"), &epfd_text(a.epfd));
             o.u(k!("second"), a.second);
             o.u(k!("regional"), a.regional);
             o.b(k!("off_position"), a.off_position);
