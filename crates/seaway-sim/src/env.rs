@@ -32,6 +32,11 @@ pub enum EnvError {
     /// A caller broke the interface: an action or observation of the wrong shape.
     #[error("{0}")]
     Interface(String),
+    #[error("loading the fuel model {path}: {source}")]
+    FuelModel {
+        path: String,
+        source: seaway_fuel::models::ModelError,
+    },
 }
 
 /// What every copy of a scenario's environment shares: land, currents, the fuel model and the
@@ -59,6 +64,35 @@ impl World {
     }
 
     /// A world whose fuel rate comes from `fuel` (a trained model, say).
+    /// The world of a scenario by name (`case1`…) or TOML path, its fuel from a trained model
+    /// file (`seaway fuel train`) when one is given, else the physics formula: what the CLI's
+    /// `--scenario` and `--fuel-model` and the Python package load.
+    pub fn load(
+        scenario: &str,
+        fuel_model: Option<&std::path::Path>,
+    ) -> Result<Arc<World>, EnvError> {
+        World::with_fuel_file(Scenario::load(scenario)?, fuel_model)
+    }
+
+    /// The world of `scn`, its fuel from a trained model file when one is given.
+    pub fn with_fuel_file(
+        scn: Scenario,
+        fuel_model: Option<&std::path::Path>,
+    ) -> Result<Arc<World>, EnvError> {
+        match fuel_model {
+            Some(p) => {
+                let m = seaway_fuel::models::TrainedModel::load(p).map_err(|source| {
+                    EnvError::FuelModel {
+                        path: p.display().to_string(),
+                        source,
+                    }
+                })?;
+                World::with_fuel(scn, Box::new(m))
+            }
+            None => World::new(scn),
+        }
+    }
+
     pub fn with_fuel(scenario: Scenario, fuel: Box<dyn FuelModel>) -> Result<Arc<World>, EnvError> {
         let currents: Box<dyn CurrentField> = match scenario.currents.source {
             CurrentSource::Embedded => Box::new(MonthlyGrid::embedded().clone()),

@@ -179,6 +179,11 @@ impl Env for NavEnv {
         if action.len() != 2 {
             return Err(bad_action(action.len(), 2));
         }
+        if let Some(v) = action.iter().find(|v| !v.is_finite()) {
+            return Err(EnvError::Interface(format!(
+                "action {action:?} holds {v}: the heading change and speed must be finite"
+            )));
+        }
         let st = NavEnv::step(
             self,
             Action {

@@ -22,6 +22,27 @@ pub enum EnvCommand {
     Bench(BenchArgs),
     /// Draw the three observation channels and a map of the scene at one step (PNG).
     Render(RenderArgs),
+    /// Play a list of actions from a reset and print every step as a JSON line: what the
+    /// Python package's environment is checked against.
+    Replay(ReplayArgs),
+}
+
+#[derive(Args)]
+pub struct ReplayArgs {
+    #[arg(long, default_value = "case1")]
+    pub scenario: String,
+    /// Traffic seed of the episode.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Curriculum episode index for ω(e).
+    #[arg(long, default_value_t = 0)]
+    pub episode: u64,
+    /// A CSV of actions, one `dpsi_deg,stw_kn` per line (a header line is allowed); the replay
+    /// stops at the episode's end or the file's.
+    #[arg(long)]
+    pub actions: PathBuf,
+    #[arg(long)]
+    pub fuel_model: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -81,19 +102,7 @@ pub struct BenchArgs {
 
 /// The scenario's world, with a trained fuel model when one is given.
 pub fn load_world(scenario: &str, fuel_model: Option<&std::path::Path>) -> Result<Arc<World>> {
-    world_with(Scenario::load(scenario)?, fuel_model)
-}
-
-/// The world of `scn`, its fuel from a trained model file when one is given.
-fn world_with(scn: Scenario, fuel_model: Option<&std::path::Path>) -> Result<Arc<World>> {
-    Ok(match fuel_model {
-        Some(p) => {
-            let m = seaway_fuel::models::TrainedModel::load(p)
-                .with_context(|| format!("loading the fuel model {}", p.display()))?;
-            World::with_fuel(scn, Box::new(m))?
-        }
-        None => World::new(scn)?,
-    })
+    Ok(World::load(scenario, fuel_model)?)
 }
 
 /// Peak resident memory of this process, MiB (Linux; `None` elsewhere).
@@ -144,7 +153,105 @@ pub fn run(c: EnvCommand) -> Result<()> {
         EnvCommand::Currents(a) => currents(a),
         EnvCommand::Bench(a) => bench(a),
         EnvCommand::Render(a) => render(a),
+        EnvCommand::Replay(a) => replay(a),
     }
+}
+
+/// The actions of a replay file, each `dpsi_deg,stw_kn`.
+fn read_actions(path: &std::path::Path) -> Result<Vec<[f32; 2]>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || (i == 0 && line.starts_with(|c: char| c.is_ascii_alphabetic())) {
+            continue;
+        }
+        let v: Vec<f32> = line
+            .split(',')
+            .map(|x| x.trim().parse::<f32>())
+            .collect::<Result<_, _>>()
+            .with_context(|| {
+                format!("{} line {}: `{line}` is not numbers", path.display(), i + 1)
+            })?;
+        let [a, b] = v[..] else {
+            bail!(
+                "{} line {}: {} values, an action is dpsi_deg,stw_kn",
+                path.display(),
+                i + 1,
+                v.len()
+            );
+        };
+        out.push([a, b]);
+    }
+    Ok(out)
+}
+
+/// One step of a replay, as printed.
+#[derive(Serialize)]
+struct ReplayStep<'a> {
+    step: usize,
+    state: &'a [f32],
+    /// CRC-32 of the image's little-endian f32 bytes.
+    image_crc32: u32,
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+}
+
+fn replay(a: ReplayArgs) -> Result<()> {
+    use seaway_sim::gym::{Env, ResetOptions};
+    let world = load_world(&a.scenario, a.fuel_model.as_deref())?;
+    let actions = read_actions(&a.actions)?;
+    let mut env = NavEnv::new(world)?;
+    Env::reset(&mut env, a.seed, ResetOptions { episode: a.episode })?;
+    let crc = |img: &[f32]| {
+        let mut h = crc32fast::Hasher::new();
+        for v in img {
+            h.update(&v.to_le_bytes());
+        }
+        h.finalize()
+    };
+    use std::io::Write;
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    fn line(out: &mut impl Write, s: &ReplayStep) -> Result<()> {
+        serde_json::to_writer(&mut *out, s)?;
+        writeln!(out)?;
+        Ok(())
+    }
+    let obs = Env::observation(&env);
+    line(
+        &mut out,
+        &ReplayStep {
+            step: 0,
+            state: obs.state,
+            image_crc32: crc(obs.image),
+            reward: 0.0,
+            terminated: false,
+            truncated: false,
+        },
+    )?;
+    for (k, act) in actions.iter().enumerate() {
+        let t = Env::step(&mut env, act)?;
+        let obs = Env::observation(&env);
+        line(
+            &mut out,
+            &ReplayStep {
+                step: k + 1,
+                state: obs.state,
+                image_crc32: crc(obs.image),
+                reward: t.reward,
+                terminated: t.terminated,
+                truncated: t.truncated,
+            },
+        )?;
+        if t.terminated || t.truncated {
+            break;
+        }
+    }
+    writeln!(out, "{}", serde_json::json!({ "metrics": env.metrics }))?;
+    out.flush()?;
+    Ok(())
 }
 
 #[derive(Serialize)]
@@ -599,7 +706,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
             Some(m) => World::with_fuel(scn, Box::new(m))?,
             None => World::new(scn)?,
         },
-        _ => world_with(scn, a.fuel_model.as_deref())?,
+        _ => World::with_fuel_file(scn, a.fuel_model.as_deref())?,
     };
     seaway_agents::train::check_gamma(a.gamma)?;
     let episode = a.episode.unwrap_or(world.scenario.curriculum.episodes);

@@ -307,3 +307,46 @@ fn assert_complete_or_absent(p: &Path) {
         seaway_ais::tracks::read_tracks(p).expect("a file that exists is complete");
     }
 }
+
+/// `seaway env replay` plays a file of actions from a reset: one JSON line per step, the same
+/// for the same seed, the metrics last; a malformed action names its line, and a NaN action is
+/// refused by the environment's interface.
+#[test]
+fn a_replay_prints_every_step_and_refuses_bad_actions() {
+    let d = tmp("replay");
+    let acts = d.join("a.csv");
+    std::fs::write(&acts, "dpsi_deg,stw_kn\n0,10\n5,12\n-3,11\n").unwrap();
+    let run = |seed: &str| {
+        let o = seaway(&[
+            "env",
+            "replay",
+            "--seed",
+            seed,
+            "--actions",
+            acts.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let out = run("3");
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 5, "the reset, three steps, the metrics");
+    for (k, l) in lines[..4].iter().enumerate() {
+        assert_eq!(l["step"], k as u64);
+        assert_eq!(l["state"].as_array().unwrap().len(), 9);
+        assert!(l["image_crc32"].is_u64());
+    }
+    assert!(lines[1]["reward"].as_f64().unwrap() != 0.0);
+    assert_eq!(lines[4]["metrics"]["steps"], 3);
+    assert_eq!(run("3"), out, "the same seed replays the same episode");
+    std::fs::write(&acts, "0,10\n1,x\n").unwrap();
+    let err = refused(&["env", "replay", "--actions", acts.to_str().unwrap()]);
+    assert!(err.contains("line 2"), "{err}");
+    std::fs::write(&acts, "0,NaN\n").unwrap();
+    let err = refused(&["env", "replay", "--actions", acts.to_str().unwrap()]);
+    assert!(err.contains("must be finite"), "{err}");
+    std::fs::remove_dir_all(d).unwrap();
+}
