@@ -63,6 +63,50 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
+/// A training run of the plan, as [`prepare_runs`] lists it for a scheduler.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunListing {
+    /// `case1/crl-s0`: what `seaway experiment --worker` takes.
+    pub key: String,
+    /// Its folder, relative to the results folder (`runs/case1/crl-s0`).
+    pub dir: String,
+    pub episodes_done: u64,
+    /// Trained to the plan's budget: the plan reuses it.
+    pub finished: bool,
+}
+
+/// Runs the stages before training into `out` (reusing what is finished) and lists the plan's
+/// training runs: what a scheduler other than `--jobs` (the Python package's Ray driver)
+/// hands out, each run then trained by `seaway experiment --worker KEY` in a results folder
+/// that holds these stages' outputs.
+pub fn prepare_runs(cfg: &ExperimentConfig, out: &Path) -> Result<Vec<RunListing>> {
+    seaway_core::io::create_folder(out)?;
+    write_atomic(out.join("config.json"), &serde_json::to_vec_pretty(cfg)?)?;
+    let mut bar = ProgressLine::new();
+    bar.show(0.0, "fuel models");
+    fuel_stage(cfg, &out.join("fuel"), &mut bar)?;
+    bar.show(0.10, "traffic diffusion model");
+    traffic_stage(cfg, &out.join("traffic"), &mut bar)?;
+    bar.done("stages before training finished");
+    Ok(crate::runs::planned_runs(cfg, out)?
+        .into_iter()
+        .map(|r| {
+            let done = crate::runs::episodes_done(&r.dir);
+            RunListing {
+                key: r.key(),
+                dir: r
+                    .dir
+                    .strip_prefix(out)
+                    .unwrap_or(&r.dir)
+                    .display()
+                    .to_string(),
+                episodes_done: done,
+                finished: crate::runs::trained_to(&r.dir, cfg.agents.episodes),
+            }
+        })
+        .collect())
+}
+
 /// Runs (or resumes) the plan into `out` and returns the path of `report.html`; `jobs` training
 /// runs at a time (1: all in this process).
 pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathBuf> {

@@ -26,8 +26,15 @@ pub struct ExperimentArgs {
     /// command reuse those runs, on another machine too.
     #[arg(long, value_name = "DIR")]
     pub pack: Option<PathBuf>,
-    /// Internal: train the one run `case/method-sN` of the plan and stop (how `--jobs` works).
-    #[arg(long, hide = true)]
+    /// Instead of training: run the stages before training (fuel, traffic; reusing what is
+    /// finished), print the plan's training runs as JSON (`key`, `dir`, `episodes_done`,
+    /// `finished`) and stop; each run is then trained by `--worker KEY` in a results folder
+    /// holding those stages' outputs. What `python -m seaway.experiment --ray` schedules.
+    #[arg(long, conflicts_with_all = ["pack", "worker"])]
+    pub list_runs: bool,
+    /// Train the one run `case/method-sN` of the plan in `--out` (which must hold the stages'
+    /// outputs) and stop: how `--jobs` and the Ray driver train runs.
+    #[arg(long)]
     pub worker: Option<String>,
 }
 
@@ -35,6 +42,11 @@ pub fn run(a: ExperimentArgs) -> Result<()> {
     let cfg = ExperimentConfig::read(&a.config)?;
     if let Some(key) = &a.worker {
         return run_worker(&cfg, &a.out, key);
+    }
+    if a.list_runs {
+        let runs = seaway_experiment::prepare_runs(&cfg, &a.out)?;
+        println!("{}", serde_json::to_string_pretty(&runs)?);
+        return Ok(());
     }
     if let Some(into) = &a.pack {
         let p = pack(&cfg, &a.out, into)?;
