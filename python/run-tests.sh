@@ -26,5 +26,13 @@ done
 venv=target/pyenv-new
 "$venv/bin/pip" install -q "ray>=2.40,<3"
 echo "== pytest of the Ray path in a network namespace"
-unshare -n bash -c 'ip link set lo up && exec "$0" -m pytest -q python/tests/test_ray.py -p no:cacheprovider --rootdir python' \
+ns=""
+for u in "unshare -n" "unshare -rn"; do
+  if $u bash -c 'ip link set lo up' 2>/dev/null; then ns=$u; break; fi
+done
+if [ -z "$ns" ]; then
+  echo "!! no network namespace here (unshare -n and unshare -rn refused): the Ray path is NOT tested" >&2
+  exit 0
+fi
+$ns bash -c 'ip link set lo up && exec "$0" -m pytest -q python/tests/test_ray.py -p no:cacheprovider --rootdir python' \
   "$venv/bin/python"

@@ -1,10 +1,12 @@
 """Many copies of seaway's environment stepped in Rust threads, as a Gymnasium vector env.
 
-Gymnasium 1.x: next-step autoreset (`metadata["autoreset_mode"]`): after a copy's episode
-ends, its next `step` resets it, ignoring its action, and returns the new episode's first
-observation with reward 0 and neither flag set. Gymnasium 0.29: same-step autoreset: the copy
-is reset in the step that ends it, and the last observation is in
-`infos["final_observation"]` (and its info in `infos["final_info"]`), as that version defines.
+Gymnasium 1.x: next-step autoreset by default (`metadata["autoreset_mode"]`): after a copy's
+episode ends, its next `step` resets it, ignoring its action, and returns the new episode's
+first observation with reward 0 and neither flag set; `autoreset_mode="same_step"` resets it in
+the step that ends it instead, the last observation in `infos["final_obs"]` and its info in
+`infos["final_info"]` (what Stable-Baselines3's vector environments do). Gymnasium 0.29:
+same-step autoreset, as that version defines it (`infos["final_observation"]`,
+`infos["final_info"]`).
 """
 
 from __future__ import annotations
@@ -21,13 +23,14 @@ from .envs import INFO_KEYS, check_action, make_spaces
 
 GYMNASIUM_1 = int(gymnasium.__version__.split(".")[0]) >= 1
 
+_MODES: dict[str, Any] = {"next_step": "NextStep", "same_step": "SameStep"}
 if GYMNASIUM_1:
     try:
         from gymnasium.vector import AutoresetMode
 
-        _NEXT_STEP: Any = AutoresetMode.NEXT_STEP
+        _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
     except ImportError:  # 1.0 has next-step autoreset only, and no enum for it
-        _NEXT_STEP = "NextStep"
+        pass
 
 
 class VectorEnv(gymnasium.vector.VectorEnv):
@@ -46,7 +49,7 @@ class VectorEnv(gymnasium.vector.VectorEnv):
 
     metadata: dict[str, Any] = {"render_modes": []}
     if GYMNASIUM_1:
-        metadata = {"render_modes": [], "autoreset_mode": _NEXT_STEP}
+        metadata = {"render_modes": [], "autoreset_mode": _MODES["next_step"]}
 
     def __init__(
         self,
@@ -54,11 +57,20 @@ class VectorEnv(gymnasium.vector.VectorEnv):
         scenario: str = "case1",
         fuel_model: str | None = None,
         copy: bool = True,
+        autoreset_mode: str | None = None,
         **kwargs: Any,
     ) -> None:
         if kwargs.get("render_mode") is not None:
             raise ValueError("the vector environment does not render; use one SeawayEnv")
         n = int(num_envs)
+        mode = str(getattr(autoreset_mode, "name", autoreset_mode or "")).lower()
+        mode = mode or ("next_step" if GYMNASIUM_1 else "same_step")
+        if mode not in _MODES or (not GYMNASIUM_1 and mode != "same_step"):
+            allowed = "next_step or same_step" if GYMNASIUM_1 else "same_step (Gymnasium 0.29)"
+            raise ValueError(f"autoreset_mode {autoreset_mode!r}: seaway's vector env does {allowed}")
+        self._same_step = mode == "same_step"
+        if GYMNASIUM_1:
+            self.metadata = {"render_modes": [], "autoreset_mode": _MODES[mode]}
         self._env = _core.VecEnv(str(scenario), n, None if fuel_model is None else str(fuel_model))
         single_obs, single_act = make_spaces(self._env.spaces())
         if GYMNASIUM_1:
@@ -146,7 +158,7 @@ class VectorEnv(gymnasium.vector.VectorEnv):
         n = self.num_envs
         a = check_action(actions, n)
         states, images, rewards, term, trunc = self._step_buffers()
-        if GYMNASIUM_1:
+        if not self._same_step:
             reset = self._ended.copy()
             seeds = self._next_seeds(reset)
             self._env.step(
@@ -158,7 +170,7 @@ class VectorEnv(gymnasium.vector.VectorEnv):
             infos = self._episode_infos(self._ended)
             self._finished += int(self._ended.sum())
             return {"state": states, "image": images}, rewards, terminated, truncated, infos
-        # Gymnasium 0.29: step every copy, then reset the ones that ended, in the same call.
+        # Same-step: step every copy, then reset the ones that ended, in the same call.
         none = [0] * n
         self._env.step(a, none, list(self._seeds), [0] * n, states, images, rewards, term, trunc)
         terminated, truncated = term.view(bool), trunc.view(bool)
@@ -175,7 +187,8 @@ class VectorEnv(gymnasium.vector.VectorEnv):
             s2, i2 = self._buffers()
             self._env.reset(done.astype(np.uint8).tolist(), seeds, [self._finished] * n, s2, i2)
             states[done], images[done] = s2[done], i2[done]
-            infos["final_observation"], infos["_final_observation"] = final, done.copy()
+            key = "final_obs" if GYMNASIUM_1 else "final_observation"
+            infos[key], infos["_" + key] = final, done.copy()
             infos["final_info"], infos["_final_info"] = final_info, done.copy()
         return {"state": states, "image": images}, rewards, terminated, truncated, infos
 

@@ -154,10 +154,16 @@ def test_seeding_follows_gymnasium():
     assert i1["traffic_seed"] == i2["traffic_seed"], "unseeded resets follow the last seed"
 
 
-@pytest.mark.skipif(GYMNASIUM_1, reason="same-step autoreset is Gymnasium 0.29's")
-def test_the_vector_environment_resets_a_finished_copy_in_the_same_step_on_gymnasium_029():
+def test_the_vector_environment_resets_a_finished_copy_in_the_same_step_when_asked():
+    # Gymnasium 0.29's only mode; on 1.x `autoreset_mode="same_step"` (SB3's way).
     n, horizon = 2, 420
-    v = seaway.VectorEnv(num_envs=n)
+    if GYMNASIUM_1:
+        v = seaway.VectorEnv(num_envs=n, autoreset_mode="same_step")
+        assert v.metadata["autoreset_mode"].name == "SAME_STEP"
+        key = "final_obs"
+    else:
+        v = seaway.VectorEnv(num_envs=n)
+        key = "final_observation"
     rng = np.random.default_rng(3)
     acts = np.stack([rng.normal(0, 3, (horizon, n)), rng.uniform(9, 14, (horizon, n))], axis=2)
     acts[:, 1, 0] = 30.0
@@ -175,8 +181,9 @@ def test_the_vector_environment_resets_a_finished_copy_in_the_same_step_on_gymna
                 assert r[i] == rr and te[i] == tte and tr[i] == ttr, (t, i)
                 if tte or ttr:
                     # The last observation is in the infos; the returned one is the reset's.
-                    assert infos["_final_observation"][i]
-                    assert np.array_equal(infos["final_observation"][i]["state"], st)
+                    assert infos["_" + key][i]
+                    assert np.array_equal(infos[key][i]["state"], st)
+                    assert infos["final_info"][i]["outcome"] == infos["outcome"][i]
                     fresh = seaway.make("case1")
                     # Its curriculum index: the episodes finished, this step's included.
                     episode = finished_before + int((te | tr).sum())
