@@ -7,6 +7,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 py=${PYTHON:-python3}
+# One wheel for both environments (abi3): built once, with maturin from PyPI.
+rm -rf target/wheels
+"$py" -m pip wheel -q --no-deps ./python -w target/wheels
+wheel=$(ls target/wheels/seaway-*.whl)
 declare -A specs=(
   [new]="gymnasium>=1,<2 numpy>=2"
   [old]="gymnasium==0.29.1 numpy<2"
@@ -16,7 +20,7 @@ for name in new old; do
   [ -x "$venv/bin/python" ] || "$py" -m venv "$venv"
   # shellcheck disable=SC2086
   "$venv/bin/pip" install -q ${specs[$name]} "pytest>=7"
-  "$venv/bin/pip" install -q ./python
+  "$venv/bin/pip" install -q --force-reinstall --no-deps "$wheel"
   echo "== pytest with $("$venv/bin/python" -c 'import gymnasium, numpy; print("gymnasium", gymnasium.__version__, "numpy", numpy.__version__)')"
   "$venv/bin/python" -m pytest -q python/tests -p no:cacheprovider --rootdir python \
     --ignore python/tests/test_ray.py

@@ -112,7 +112,7 @@ class VectorEnv(gymnasium.vector.VectorEnv):
             self._seeds[i] = int(self._rng.integers(0, 2**31 - 1))
         return list(self._seeds)
 
-    def _episodes(self, mask: np.ndarray) -> list[int]:
+    def _episode_indices(self) -> list[int]:
         # Copies reset together start at the same index: the episodes finished so far.
         return [self._finished] * self.num_envs
 
@@ -162,7 +162,7 @@ class VectorEnv(gymnasium.vector.VectorEnv):
             reset = self._ended.copy()
             seeds = self._next_seeds(reset)
             self._env.step(
-                a, reset.astype(np.uint8).tolist(), seeds, self._episodes(reset),
+                a, reset.astype(np.uint8).tolist(), seeds, self._episode_indices(),
                 states, images, rewards, term, trunc,
             )
             terminated, truncated = term.view(bool), trunc.view(bool)
