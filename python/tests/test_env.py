@@ -79,19 +79,24 @@ def run_single(seed, episode, actions):
     return steps
 
 
+def vector_actions(n, horizon, turning):
+    """Noisy actions for `n` copies, copy `turning` turning hard all the way (it ends early,
+    aground or out of the region), and each copy's episode sailed alone with them."""
+    rng = np.random.default_rng(3)
+    acts = np.stack([rng.normal(0, 3, (horizon, n)), rng.uniform(9, 14, (horizon, n))], axis=2)
+    acts[:, turning, 0] = 30.0
+    acts = acts.astype(np.float32)
+    return acts, [run_single(20 + i, 0, acts[:, i]) for i in range(n)]
+
+
 @pytest.mark.skipif(not GYMNASIUM_1, reason="next-step autoreset is Gymnasium 1.x's")
 def test_the_vector_environment_resets_a_finished_copy_on_its_next_step():
     n, horizon = 3, 420
     v = gymnasium.make_vec("seaway/Case1-v0", num_envs=n)
     assert isinstance(v, seaway.VectorEnv)
     assert v.metadata["autoreset_mode"].name == "NEXT_STEP"
-    rng = np.random.default_rng(3)
-    # Copy 2 turns hard all the way (it ends early, aground or out of the region).
-    acts = np.stack([rng.normal(0, 3, (horizon, n)), rng.uniform(9, 14, (horizon, n))], axis=2)
-    acts[:, 2, 0] = 30.0
-    acts = acts.astype(np.float32)
+    acts, singles = vector_actions(n, horizon, turning=2)
     obs, _ = v.reset(seed=20)
-    singles = [run_single(20 + i, 0, acts[:, i]) for i in range(n)]
     checked = 0
     for t in range(horizon):
         finished_before = v._finished
@@ -164,12 +169,8 @@ def test_the_vector_environment_resets_a_finished_copy_in_the_same_step_when_ask
     else:
         v = seaway.VectorEnv(num_envs=n)
         key = "final_observation"
-    rng = np.random.default_rng(3)
-    acts = np.stack([rng.normal(0, 3, (horizon, n)), rng.uniform(9, 14, (horizon, n))], axis=2)
-    acts[:, 1, 0] = 30.0
-    acts = acts.astype(np.float32)
+    acts, singles = vector_actions(n, horizon, turning=1)
     v.reset(seed=20)
-    singles = [run_single(20 + i, 0, acts[:, i]) for i in range(n)]
     checked = 0
     for t in range(horizon):
         finished_before = v._finished

@@ -133,10 +133,18 @@ fn push_str_json(out: &mut String, v: &str) {
     out.push('"');
 }
 
-/// `v` (below 100) as two digits.
-fn push2(out: &mut String, v: u8) {
-    out.push(char::from(b'0' + v / 10 % 10));
-    out.push(char::from(b'0' + v % 10));
+/// `v` with leading zeros to `width` digits (at most 4), as `format!("{v:0width$}")`.
+fn push_padded(out: &mut String, v: u64, width: usize) {
+    if width == 2 && v < 100 {
+        // The common case (dates and times), without itoa.
+        out.push(char::from(b'0' + (v / 10) as u8));
+        out.push(char::from(b'0' + (v % 10) as u8));
+        return;
+    }
+    let mut ib = itoa::Buffer::new();
+    let digits = ib.format(v);
+    out.push_str(&"0000"[..width.min(4).saturating_sub(digits.len())]);
+    out.push_str(digits);
 }
 
 /// A UTC time as `format_utc` prints it (`2010-06-11T11:46:07Z`, milliseconds when there are
@@ -157,10 +165,7 @@ fn push_utc(out: &mut String, ms: i64) {
     let day = doy - (153 * mp + 2) / 5 + 1;
     let month = if mp < 10 { mp + 3 } else { mp - 9 };
     let year = yoe + era * 400 + i64::from(month <= 2);
-    let two = |out: &mut String, v: i64| {
-        out.push((b'0' + (v / 10) as u8) as char);
-        out.push((b'0' + (v % 10) as u8) as char);
-    };
+    let two = |out: &mut String, v: i64| push_padded(out, v as u64, 2);
     out.push_str(itoa::Buffer::new().format(year));
     out.push('-');
     two(out, month);
@@ -485,12 +490,7 @@ pub fn write_json(out: &mut String, d: &Decoded) {
             o.key(k!("timestamp"));
             let out = &mut *o.out;
             out.push('"');
-            if b.year < 10_000 {
-                push2(out, (b.year / 100) as u8);
-                push2(out, (b.year % 100) as u8);
-            } else {
-                out.push_str(itoa::Buffer::new().format(b.year));
-            }
+            push_padded(out, u64::from(b.year), 4);
             for (sep, v) in [
                 ('-', b.month),
                 ('-', b.day),
@@ -499,11 +499,7 @@ pub fn write_json(out: &mut String, d: &Decoded) {
                 (':', b.second),
             ] {
                 out.push(sep);
-                if v < 100 {
-                    push2(out, v);
-                } else {
-                    out.push_str(itoa::Buffer::new().format(v));
-                }
+                push_padded(out, u64::from(v), 2);
             }
             out.push_str("Z\"");
             o.b(k!("accuracy"), b.accuracy);
@@ -529,11 +525,7 @@ pub fn write_json(out: &mut String, d: &Decoded) {
                     if i > 0 {
                         out.push(['-', 'T', ':'][i - 1]);
                     }
-                    if v < 100 {
-                        push2(out, v);
-                    } else {
-                        out.push_str(itoa::Buffer::new().format(v));
-                    }
+                    push_padded(out, u64::from(v), 2);
                 }
                 out.push_str("Z\"");
             }

@@ -21,6 +21,22 @@ fn load(scenario: &str, fuel_model: Option<&str>) -> PyResult<Arc<World>> {
     World::load(scenario, fuel_model.map(Path::new)).map_err(err)
 }
 
+/// The caller's array as a buffer of `len` values, writable in C order, or an error naming it.
+fn writable<T: pyo3::buffer::Element>(
+    dst: &Bound<'_, PyAny>,
+    len: usize,
+    what: &str,
+) -> PyResult<PyBuffer<T>> {
+    let b = PyBuffer::<T>::get(dst)?;
+    if b.item_count() != len || !b.is_c_contiguous() || b.readonly() {
+        return Err(err(format!(
+            "{what}: a writable C-contiguous array of {len} values is needed, got {} values",
+            b.item_count()
+        )));
+    }
+    Ok(b)
+}
+
 /// Copies `src` into the caller's array, which must hold exactly `src.len()` values.
 fn fill<T: pyo3::buffer::Element + Copy>(
     py: Python<'_>,
@@ -28,15 +44,7 @@ fn fill<T: pyo3::buffer::Element + Copy>(
     src: &[T],
     what: &str,
 ) -> PyResult<()> {
-    let b = PyBuffer::<T>::get(dst)?;
-    if b.item_count() != src.len() || !b.is_c_contiguous() || b.readonly() {
-        return Err(err(format!(
-            "{what}: a writable C-contiguous array of {} values is needed, got {} values",
-            src.len(),
-            b.item_count()
-        )));
-    }
-    b.copy_from_slice(py, src)
+    writable::<T>(dst, src.len(), what)?.copy_from_slice(py, src)
 }
 
 /// A caller's array, checked to hold `len` values writable in C order, as a raw pointer the
@@ -55,13 +63,7 @@ unsafe impl<T> Sync for Out<T> {}
 
 impl<T: pyo3::buffer::Element> Out<T> {
     fn new(dst: &Bound<'_, PyAny>, len: usize, what: &str) -> PyResult<Out<T>> {
-        let b = PyBuffer::<T>::get(dst)?;
-        if b.item_count() != len || !b.is_c_contiguous() || b.readonly() {
-            return Err(err(format!(
-                "{what}: a writable C-contiguous array of {len} values is needed, got {} values",
-                b.item_count()
-            )));
-        }
+        let b = writable::<T>(dst, len, what)?;
         Ok(Out {
             ptr: b.buf_ptr() as *mut T,
             len,

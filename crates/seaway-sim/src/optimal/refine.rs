@@ -180,7 +180,7 @@ impl<'a> Evaluator<'a> {
                 applied_kn: 0.0,
             });
         }
-        let (d, _) = self.solve_delta(shape, delta0, &eval)?;
+        let d = self.solve_delta(shape, delta0, &eval)?;
         let r = sail_at(d + extra_kn, true)?;
         r.arrival_step?;
         Some(Scored {
@@ -200,7 +200,7 @@ impl<'a> Evaluator<'a> {
         shape: &[f64],
         delta0: f64,
         eval: &dyn Fn(f64) -> Option<Sailed>,
-    ) -> Option<(f64, Sailed)> {
+    ) -> Option<f64> {
         let o = &self.world.scenario.own_ship;
         // Below `lo` every step is at the slowest speed, above `hi` at the fastest.
         let lo = o.stw_min_kn - shape.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
@@ -211,12 +211,12 @@ impl<'a> Evaluator<'a> {
         let (mut late, mut early) = ((lo, f64::NAN), (hi, f64::NAN));
         let mut x = delta0.clamp(lo, hi);
         let mut prev: Option<(f64, f64)> = None;
-        let mut best_early: Option<(f64, Sailed)> = None;
+        let mut best_early: Option<f64> = None;
         for _ in 0..40 {
             let r = eval(x)?;
             let f = g(&r);
             if ok(f) {
-                return Some((x, r));
+                return Some(x);
             }
             if f > 0.0 {
                 if x >= hi {
@@ -225,7 +225,7 @@ impl<'a> Evaluator<'a> {
                 late = (x, f);
             } else {
                 if x <= lo {
-                    return Some((x, r)); // early at the slowest speed: nothing to save
+                    return Some(x); // early at the slowest speed: nothing to save
                 }
                 early = (x, f);
             }
@@ -237,7 +237,7 @@ impl<'a> Evaluator<'a> {
                 _ => -r.reach_h / vbar,
             };
             if f <= 0.0 {
-                best_early = Some((x, r));
+                best_early = Some(x);
             }
             prev = Some((x, f));
             let mut nx = x - f / slope.min(-1e-9);
