@@ -1,7 +1,11 @@
 """Stable-Baselines3 PPO and a plain PyTorch PPO update on the paper's network, at the settings
 `seaway bench ppo` uses, for a side-by-side throughput figure.
 
-    python bench/ppo_sb3.py N_STEPS BATCH_SIZE EPOCHS THREADS ROLLOUTS
+    python bench/ppo_sb3.py N_STEPS BATCH_SIZE EPOCHS THREADS ROLLOUTS [ENVS]
+
+N_STEPS is per environment copy, as SB3 and `seaway bench ppo --envs` count it: a rollout holds
+N_STEPS x ENVS samples. SB3 steps ENVS copies through a `DummyVecEnv` (one batched forward per
+step for all copies), the plain loop updates on a rollout of the same size.
 
 SB3 steps a Gymnasium stand-in with the navigation task's spaces (9-value state, 3x64x64
 image, 2 actions) whose step costs nearly nothing, so the SB3 figure is an upper bound on what
@@ -17,6 +21,7 @@ import torch
 import torch.nn as nn
 
 n_steps, batch, epochs, threads, rollouts = (int(a) for a in sys.argv[1:6])
+n_envs = int(sys.argv[6]) if len(sys.argv) > 6 else 1
 torch.set_num_threads(threads)
 
 
@@ -61,6 +66,7 @@ class NavStandIn(gym.Env):
 
 def sb3():
     from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
     class Extractor(BaseFeaturesExtractor):
@@ -71,7 +77,8 @@ def sb3():
         def forward(self, obs):
             return self.trunk(obs["state"], obs["image"])
 
-    model = PPO("MultiInputPolicy", NavStandIn(), n_steps=n_steps, batch_size=batch,
+    env = DummyVecEnv([NavStandIn] * n_envs)
+    model = PPO("MultiInputPolicy", env, n_steps=n_steps, batch_size=batch,
                 n_epochs=epochs, device="cpu", verbose=0,
                 policy_kwargs=dict(features_extractor_class=Extractor,
                                    share_features_extractor=False,
@@ -86,10 +93,11 @@ def sb3():
 
     model.train = timed
     t = time.perf_counter()
-    model.learn(total_timesteps=n_steps * rollouts)
+    steps = n_steps * n_envs * rollouts
+    model.learn(total_timesteps=steps)
     total = time.perf_counter() - t
-    samples = n_steps * rollouts * epochs
-    return {"env_steps_per_s": n_steps * rollouts / total,
+    samples = steps * epochs
+    return {"env_steps_per_s": steps / total,
             "update_samples_per_s": samples / spent["train"],
             "update_share": spent["train"] / total}
 
@@ -102,7 +110,7 @@ def plain_torch():
     params = [*actor.parameters(), *critic.parameters(), *mean.parameters(),
               *value.parameters(), log_std]
     opt = torch.optim.Adam(params, lr=3e-4, eps=1e-5)
-    n = n_steps
+    n = n_steps * n_envs
     states = torch.rand(n, 9)
     images = (torch.rand(n, 3, 64, 64) > 0.995).float()
     acts, old_lp = torch.randn(n, 2), torch.randn(n)
@@ -127,7 +135,7 @@ def plain_torch():
     return {"update_samples_per_s": n * epochs / (time.perf_counter() - t)}
 
 
-out = {"torch": torch.__version__, "threads": threads, "n_steps": n_steps,
+out = {"torch": torch.__version__, "threads": threads, "n_steps": n_steps, "envs": n_envs,
        "batch_size": batch, "epochs": epochs}
 out["plain_torch"] = plain_torch()
 out["sb3"] = sb3()

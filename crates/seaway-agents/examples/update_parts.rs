@@ -61,6 +61,10 @@ fn main() {
         let x = ib.conv2.pointwise.forward(ib.conv2.depthwise.forward(x));
         let _ = x.sum().backward();
     });
+    time("image branch: both convs fused fwd+bwd", &|| {
+        let (_, i) = batch_tensors(&net, states.clone(), images.clone(), &dev);
+        let _ = ib.convs(i.unwrap()).sum().backward();
+    });
     time("image branch: depthwise2 fwd+bwd", &|| {
         let x = Tensor::<4>::ones([b, 32, 32, 16], &dev).require_grad();
         let _ = ib.conv2.depthwise.forward(x).sum().backward();

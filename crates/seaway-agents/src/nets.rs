@@ -124,7 +124,8 @@ impl SeparableConv {
             pointwise: Pointwise::new(c_in, c_out, device),
         }
     }
-    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+    /// The layer on its own (the trunk runs both as one, [`ImageBranch::convs`]).
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         self.pointwise.forward_relu(self.depthwise.forward(x))
     }
 }
@@ -134,6 +135,22 @@ pub struct ImageBranch {
     pub conv1: SeparableConv,
     pub conv2: SeparableConv,
     pub dense: Linear,
+}
+
+impl ImageBranch {
+    /// Both separable convolutions, with their ReLUs, as one operation
+    /// ([`seaway_kernels::conv_pair`]: image by image, in cache).
+    pub fn convs(&self, img: Tensor<4>) -> Tensor<4> {
+        let layer = |d: &Depthwise, p: &Pointwise| {
+            [
+                (d.weight.val(), d.bias.val()),
+                (p.weight.val(), p.bias.val()),
+            ]
+        };
+        let [l1, l2] = layer(&self.conv1.depthwise, &self.conv1.pointwise);
+        let [l3, l4] = layer(&self.conv2.depthwise, &self.conv2.pointwise);
+        seaway_kernels::conv_pair::conv_pair(img, [l1, l2, l3, l4])
+    }
 }
 
 /// State and image in, a `hidden`-wide feature out.
@@ -176,7 +193,7 @@ impl Trunk {
         let s = relu(self.state2.forward(relu(self.state1.forward(state))));
         let z = match (&self.image, image) {
             (Some(b), Some(img)) => {
-                let x = b.conv2.forward(b.conv1.forward(img));
+                let x = b.convs(img);
                 let x: Tensor<2> = x.flatten(1, 3);
                 let x = relu(b.dense.forward(x));
                 Tensor::cat(vec![s, x], 1)
@@ -247,28 +264,52 @@ pub fn batch_tensors(
     images: Vec<f32>,
     device: &Device,
 ) -> (Tensor<2>, Option<Tensor<4>>) {
+    let mut hwc = Vec::new();
+    append_channels_last(c, &images, &mut hwc);
+    tensors_hwc(c, states, hwc, device)
+}
+
+/// Appends the environment's channel-major images (`[B][C][H][W]`) to `out` channels-last
+/// (`[B][H][W][C]`), as the image branch reads them; nothing for a net without an image.
+pub fn append_channels_last(c: &NetConfig, images: &[f32], out: &mut Vec<f32>) {
+    let Some([ch, h, w]) = c.image else {
+        return;
+    };
+    let plane = h * w;
+    let start = out.len();
+    out.resize(start + images.len(), 0.0);
+    for (src, dst) in images
+        .chunks_exact(ch * plane)
+        .zip(out[start..].chunks_exact_mut(ch * plane))
+    {
+        for (k, chan) in src.chunks_exact(plane).enumerate() {
+            for (p, &v) in chan.iter().enumerate() {
+                // Most pixels are empty sea.
+                if v != 0.0 {
+                    dst[p * ch + k] = v;
+                }
+            }
+        }
+    }
+}
+
+/// [`batch_tensors`] for images already channels-last ([`append_channels_last`]).
+pub fn tensors_hwc(
+    c: &NetConfig,
+    states: Vec<f32>,
+    images_hwc: Vec<f32>,
+    device: &Device,
+) -> (Tensor<2>, Option<Tensor<4>>) {
     let b = states.len() / c.state_dim.max(1);
     let s = Tensor::from_data(
         burn::tensor::TensorData::new(states, [b, c.state_dim]),
         device,
     );
     let i = c.image.map(|[ch, h, w]| {
-        let plane = h * w;
-        let mut hwc = vec![0f32; images.len()];
-        for (src, dst) in images
-            .chunks_exact(ch * plane)
-            .zip(hwc.chunks_exact_mut(ch * plane))
-        {
-            for (k, chan) in src.chunks_exact(plane).enumerate() {
-                for (p, &v) in chan.iter().enumerate() {
-                    // Most pixels are empty sea.
-                    if v != 0.0 {
-                        dst[p * ch + k] = v;
-                    }
-                }
-            }
-        }
-        Tensor::from_data(burn::tensor::TensorData::new(hwc, [b, h, w, ch]), device)
+        Tensor::from_data(
+            burn::tensor::TensorData::new(images_hwc, [b, h, w, ch]),
+            device,
+        )
     });
     (s, i)
 }

@@ -3,7 +3,9 @@
 //! minibatches over several epochs. Defaults follow Stable-Baselines3's PPO so that the two
 //! can be compared at the same settings.
 
-use crate::nets::{batch_tensors, Actor, ActorCritic, Critic, NetConfig};
+use crate::nets::{
+    append_channels_last, batch_tensors, tensors_hwc, Actor, ActorCritic, Critic, NetConfig,
+};
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
@@ -162,10 +164,11 @@ impl RunningStat {
     }
 }
 
-/// What one rollout held.
+/// What one rollout held, laid out `[step][copy]`.
 #[derive(Debug, Clone, Default)]
 pub struct Rollout {
     pub states: Vec<f32>,
+    /// Channels-last (`[H][W][C]` per sample), as the image branch reads them.
     pub images: Vec<f32>,
     /// Unclipped Gaussian samples in the unit box.
     pub actions: Vec<f32>,
@@ -175,6 +178,25 @@ pub struct Rollout {
     pub dones: Vec<bool>,
     pub advantages: Vec<f32>,
     pub returns: Vec<f32>,
+}
+
+impl Rollout {
+    /// Empties every buffer, keeping its memory.
+    fn clear(&mut self) {
+        for v in [
+            &mut self.states,
+            &mut self.images,
+            &mut self.actions,
+            &mut self.log_probs,
+            &mut self.values,
+            &mut self.rewards,
+            &mut self.advantages,
+            &mut self.returns,
+        ] {
+            v.clear();
+        }
+        self.dones.clear();
+    }
 }
 
 /// Losses and diagnostics of one update.
@@ -198,6 +220,8 @@ pub struct Ppo {
     pub optim: ModuleOptimizer,
     pub device: Device,
     spare: Option<ActorCritic>,
+    /// The last rollout's buffers, for the next to reuse.
+    recycled: Rollout,
     /// Statistics of the discounted return, for reward normalisation (checkpointed).
     pub return_stat: RunningStat,
     discounted: Vec<f64>,
@@ -216,6 +240,7 @@ impl Ppo {
             return_stat: RunningStat::default(),
             discounted: Vec::new(),
             spare,
+            recycled: Rollout::default(),
             optim: optimiser(&cfg),
             cfg,
             net,
@@ -227,19 +252,22 @@ impl Ppo {
 
     /// Means (unit box), log std and values for a batch, without gradients.
     pub fn infer(&self, states: &[f32], images: &[f32]) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
-        self.infer_with(&self.model.valid(), states, images)
+        let mut hwc = Vec::new();
+        append_channels_last(&self.net, images, &mut hwc);
+        self.infer_hwc(&self.model.valid(), states, &hwc)
     }
 
     /// [`Ppo::infer`] with a gradient-free snapshot taken once by the caller (a rollout's
-    /// weights do not change, so it need not be taken at every step).
-    fn infer_with(
+    /// weights do not change, so it need not be taken at every step), on images already
+    /// channels-last.
+    fn infer_hwc(
         &self,
         m: &ActorCritic,
         states: &[f32],
-        images: &[f32],
+        images_hwc: &[f32],
     ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
         let dev = self.device.clone().inner();
-        let (s, i) = batch_tensors(&self.net, states.to_vec(), images.to_vec(), &dev);
+        let (s, i) = tensors_hwc(&self.net, states.to_vec(), images_hwc.to_vec(), &dev);
         let mean = to_vec(m.actor.forward(s.clone(), i.clone()));
         let log_std = to_vec(m.actor.log_std.val());
         let v = to_vec(m.critic.forward(s, i));
@@ -257,6 +285,17 @@ impl Ppo {
         to_vec(m.critic.forward(s, i))
     }
 
+    fn values_hwc(&self, m: &ActorCritic, states: &[f32], images_hwc: &[f32]) -> Vec<f32> {
+        let dev = self.device.clone().inner();
+        let (s, i) = tensors_hwc(&self.net, states.to_vec(), images_hwc.to_vec(), &dev);
+        to_vec(m.critic.forward(s, i))
+    }
+
+    /// Hands a rollout's buffers back for the next [`Ppo::collect`] to fill.
+    pub fn recycle(&mut self, r: Rollout) {
+        self.recycled = r;
+    }
+
     /// Greedy actions (the policy's means, clipped to the unit box).
     pub fn greedy(&self, states: &[f32], images: &[f32]) -> Vec<f32> {
         let m = self.model.valid();
@@ -268,7 +307,10 @@ impl Ppo {
             .collect()
     }
 
-    /// Runs `n_steps` steps of every copy with the current policy.
+    /// Runs `n_steps` steps of every copy with the current policy: one actor and one critic
+    /// forward per step for all copies together. The rollout's buffers are those of the
+    /// rollout last handed back through [`Ppo::recycle`], if any, so a training run allocates
+    /// them once.
     pub fn collect(
         &mut self,
         envs: &mut Envs,
@@ -277,14 +319,21 @@ impl Ppo {
     ) -> Result<Rollout, seaway_sim::env::EnvError> {
         let (n, a) = (envs.len(), self.action_dim);
         let gamma = self.cfg.gamma as f32;
-        let mut r = Rollout::default();
+        let mut r = std::mem::take(&mut self.recycled);
+        r.clear();
+        let samples = self.cfg.n_steps * n;
+        r.states.reserve(samples * envs.state_dim);
+        r.images.reserve(samples * envs.image_len);
         let mut unit = vec![0f32; n * a];
         let mut clipped = vec![0f32; n * a];
+        let mut hwc = Vec::with_capacity(envs.images.len());
         let m = self.model.valid();
         for _ in 0..self.cfg.n_steps {
-            let (mean, log_std, values) = self.infer_with(&m, &envs.states, &envs.images);
+            hwc.clear();
+            append_channels_last(&self.net, &envs.images, &mut hwc);
+            let (mean, log_std, values) = self.infer_hwc(&m, &envs.states, &hwc);
             r.states.extend_from_slice(&envs.states);
-            r.images.extend_from_slice(&envs.images);
+            r.images.extend_from_slice(&hwc);
             for i in 0..n {
                 let mut lp = 0f32;
                 for j in 0..a {
@@ -335,7 +384,9 @@ impl Ppo {
                 on_finished(f);
             }
         }
-        let last = self.values_with(&m, &envs.states, &envs.images);
+        hwc.clear();
+        append_channels_last(&self.net, &envs.images, &mut hwc);
+        let last = self.values_hwc(&m, &envs.states, &hwc);
         let (adv, ret) = gae(
             &r.rewards,
             &r.values,
@@ -366,7 +417,7 @@ impl Ppo {
                 if self.cfg.normalize_advantage {
                     mb.normalise_advantages();
                 }
-                self.minibatch_step(&mb, &mut st);
+                self.minibatch_step(&mut mb, &mut st);
                 batches += 1;
                 st.samples += chunk.len();
             }
@@ -391,11 +442,18 @@ impl Ppo {
 
     /// One gradient step on a minibatch: the clipped surrogate, the value loss and the entropy
     /// bonus, with the diagnostics added to `st`.
-    fn minibatch_step(&mut self, mb: &Minibatch, st: &mut UpdateStats) {
+    fn minibatch_step(&mut self, mb: &mut Minibatch, st: &mut UpdateStats) {
         let a = self.action_dim;
         let b = mb.returns.len();
         let dev = &self.device;
-        let (ts, ti) = batch_tensors(&self.net, mb.states.clone(), mb.images.clone(), dev);
+        // The minibatch's buffers move into the tensors (the next gather allocates anew,
+        // from the memory these free).
+        let (ts, ti) = tensors_hwc(
+            &self.net,
+            std::mem::take(&mut mb.states),
+            std::mem::take(&mut mb.images),
+            dev,
+        );
         let t_act = Tensor::<2>::from_data(TensorData::new(mb.actions.clone(), [b, a]), dev);
         let t_old = Tensor::<1>::from_data(TensorData::new(mb.log_probs.clone(), [b]), dev);
         let t_adv = Tensor::<1>::from_data(TensorData::new(mb.advantages.clone(), [b]), dev);

@@ -165,7 +165,9 @@ impl Agent {
                 let mut rng = update_rng(seed, k);
                 let r = a.collect(envs, &mut rng, &mut *on_finished)?;
                 a.update(&r, &mut rng);
-                Ok(r.log_probs.len() as u64)
+                let steps = r.log_probs.len() as u64;
+                a.recycle(r);
+                Ok(steps)
             }
             Agent::Ddpg(a) => {
                 let mut rng = iter_rng(seed, k);

@@ -110,7 +110,7 @@ pub mod kernel {
     /// Pixel by pixel in plain loops, unrolled for the network's channel counts:
     /// `copy_from_slice` of `c` values became a call to `memcpy` per pixel, which took more
     /// time than the convolution with three channels.
-    fn split(xb: &[f32], [h, w, c]: [usize; 3], ph: &mut [f32]) {
+    pub(crate) fn split(xb: &[f32], [h, w, c]: [usize; 3], ph: &mut [f32]) {
         match c {
             3 => split_with::<3>(xb, [h, w, c], ph),
             16 => split_with::<16>(xb, [h, w, c], ph),
@@ -144,7 +144,7 @@ pub mod kernel {
     }
 
     /// The inverse of [`split`]: the input's layout from its phases.
-    fn merge(ph: &[f32], [h, w, c]: [usize; 3], xb: &mut [f32]) {
+    pub(crate) fn merge(ph: &[f32], [h, w, c]: [usize; 3], xb: &mut [f32]) {
         let (l, plane) = ((w / 2) * c, (h / 2) * (w / 2) * c);
         for (r, row) in xb.chunks_exact_mut(w * c).enumerate() {
             let at = 2 * (r % 2) * plane + (r / 2) * l;
@@ -161,7 +161,7 @@ pub mod kernel {
     }
 
     /// Per-channel values repeated along an output row: `[k][j · c + ch] = v[k · c + ch]`.
-    fn along_row(v: &[f32], c: usize, w2: usize) -> Vec<f32> {
+    pub(crate) fn along_row(v: &[f32], c: usize, w2: usize) -> Vec<f32> {
         v.chunks_exact(c)
             .flat_map(|k| std::iter::repeat_n(k, w2).flatten().copied())
             .collect()
@@ -185,7 +185,7 @@ pub mod kernel {
 
     wide! {
         /// One batch element's output `yb` from its phases.
-        fn forward_one(ph: &[f32], hwc: [usize; 3], wrow: &[f32], brow: &[f32], yb: &mut [f32]) {
+        pub(crate) fn forward_one(ph: &[f32], hwc: [usize; 3], wrow: &[f32], brow: &[f32], yb: &mut [f32]) {
             let l = (hwc[1] / 2) * hwc[2];
             for (i, out) in yb.chunks_exact_mut(l).enumerate() {
                 out.copy_from_slice(brow);
@@ -199,7 +199,7 @@ pub mod kernel {
 
     wide! {
         /// One batch element's input gradient, in phase layout, from its output gradient.
-        fn input_grad_one(gb: &[f32], hwc: [usize; 3], wrow: &[f32], gph: &mut [f32]) {
+        pub(crate) fn input_grad_one(gb: &[f32], hwc: [usize; 3], wrow: &[f32], gph: &mut [f32]) {
             let l = (hwc[1] / 2) * hwc[2];
             gph.fill(0.0);
             for (i, go) in gb.chunks_exact(l).enumerate() {
@@ -214,7 +214,7 @@ pub mod kernel {
     wide! {
         /// One batch element's weight and bias gradients, still spread along the row:
         /// `acc[k][j · c + ch]` for taps `k` 0–8 and the bias (`k` = 9).
-        fn weight_grad_one(ph: &[f32], gb: &[f32], hwc: [usize; 3], acc: &mut [f32]) {
+        pub(crate) fn weight_grad_one(ph: &[f32], gb: &[f32], hwc: [usize; 3], acc: &mut [f32]) {
             let l = (hwc[1] / 2) * hwc[2];
             for (i, go) in gb.chunks_exact(l).enumerate() {
                 for (k, start, off) in taps(i, hwc) {

@@ -3,6 +3,8 @@
 //! - [`depthwise`]: the 3×3 stride-2 depthwise convolution on channels-last images (the
 //!   agents' image branch), forward and both gradients;
 //! - [`pointwise`]: the 1×1 convolution with its bias and ReLU as one matrix product;
+//! - [`conv_pair`]: both depthwise-separable convolutions of the image branch as one operation,
+//!   image by image in cache;
 //! - [`temporal_conv`]: the diffusion model's dilated temporal convolution;
 //! - [`tensor`]: a tensor's values, and one module's parameters averaged into another's.
 //!
@@ -10,6 +12,7 @@
 //! machine's SIMD width) and is tested against burn's autodiff of the same layer built from
 //! tensor operations, which stay the path on the GPU backend (`cuda` feature).
 
+pub mod conv_pair;
 pub mod depthwise;
 pub mod pointwise;
 mod simd;

@@ -45,7 +45,10 @@ pub mod kernel {
 
     /// One task's rows of the forward: the product by one matrix multiplication, then the
     /// bias and the ReLU in one pass.
-    fn forward_rows(xc: &[f32], c: usize, w: &[f32], bias: &[f32], yc: &mut [f32]) {
+    pub(crate) fn forward_rows(xc: &[f32], c: usize, w: &[f32], bias: &[f32], yc: &mut [f32]) {
+        if fixed::forward(xc, c, w, bias, yc) {
+            return;
+        }
         let o = bias.len();
         let r = xc.len() / c;
         // SAFETY: x is [r, c] and w is [c, o], both row-major, and yc ([r, o]) is neither.
@@ -67,6 +70,150 @@ pub mod kernel {
         }
     }
 
+    /// The paper network's two pointwise layers (3 → 16 and 16 → 32 channels) with their
+    /// sizes known at compile time: per row, the outputs (or the gradients) held in registers
+    /// across the products, bias, ReLU and mask in the same pass. `gemm` packs its operands
+    /// for every call, which on these narrow matrices (three columns, or sixteen) cost more
+    /// than the arithmetic. Multiplies and adds stay separate, and the one sum across lanes
+    /// (the 3-channel input gradient) runs in a fixed order of eight lanes, so SSE2 and AVX2
+    /// give the same bits.
+    mod fixed {
+        use crate::simd::wide;
+
+        /// Rows of a row-major `[C, O]` slice as arrays.
+        #[inline(always)]
+        fn rows<const C: usize, const O: usize>(w: &[f32]) -> [[f32; O]; C] {
+            std::array::from_fn(|c| std::array::from_fn(|o| w[c * O + o]))
+        }
+
+        #[inline(always)]
+        fn fwd<const C: usize, const O: usize>(x: &[f32], w: &[f32], bias: &[f32], y: &mut [f32]) {
+            let wr = rows::<C, O>(w);
+            let b: [f32; O] = std::array::from_fn(|o| bias[o]);
+            for (xp, yp) in x.chunks_exact(C).zip(y.chunks_exact_mut(O)) {
+                let mut acc = b;
+                for c in 0..C {
+                    let v = xp[c];
+                    for o in 0..O {
+                        acc[o] += v * wr[c][o];
+                    }
+                }
+                for o in 0..O {
+                    yp[o] = acc[o].max(0.0);
+                }
+            }
+        }
+
+        /// The input gradient into `gx`; the weights' and bias's gradients (summed over
+        /// these rows first) added into `acc` (`[C + 1, O]`).
+        #[inline(always)]
+        fn bwd<const C: usize, const O: usize>(
+            x: &[f32],
+            w: &[f32],
+            y: &[f32],
+            g: &[f32],
+            gx: &mut [f32],
+            acc: &mut [f32],
+        ) {
+            let wr = rows::<C, O>(w);
+            let wt: [[f32; C]; O] = std::array::from_fn(|o| std::array::from_fn(|c| wr[c][o]));
+            let mut aw = [[0.0f32; O]; C];
+            let mut ab = [0.0f32; O];
+            for (((xp, yp), gp), gxp) in x
+                .chunks_exact(C)
+                .zip(y.chunks_exact(O))
+                .zip(g.chunks_exact(O))
+                .zip(gx.chunks_exact_mut(C))
+            {
+                let mut gz = [0.0f32; O];
+                for o in 0..O {
+                    gz[o] = if yp[o] > 0.0 { gp[o] } else { 0.0 };
+                    ab[o] += gz[o];
+                }
+                for c in 0..C {
+                    let v = xp[c];
+                    for o in 0..O {
+                        aw[c][o] += v * gz[o];
+                    }
+                }
+                if C % 8 == 0 {
+                    // Along the channels, a whole vector at a time.
+                    let mut s = [0.0f32; C];
+                    for o in 0..O {
+                        let z = gz[o];
+                        for c in 0..C {
+                            s[c] += z * wt[o][c];
+                        }
+                    }
+                    gxp.copy_from_slice(&s);
+                } else {
+                    // Three channels: a dot product each, in eight lanes, then across them.
+                    for c in 0..C {
+                        let mut l = [0.0f32; 8];
+                        for k in 0..O / 8 {
+                            for j in 0..8 {
+                                l[j] += gz[8 * k + j] * wr[c][8 * k + j];
+                            }
+                        }
+                        gxp[c] = ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]));
+                    }
+                }
+            }
+            for (a, v) in acc.iter_mut().zip(aw.iter().flatten().chain(&ab)) {
+                *a += v;
+            }
+        }
+
+        wide! {
+            fn fwd_3_16(x: &[f32], w: &[f32], b: &[f32], y: &mut [f32]) {
+                fwd::<3, 16>(x, w, b, y)
+            }
+        }
+        wide! {
+            fn fwd_16_32(x: &[f32], w: &[f32], b: &[f32], y: &mut [f32]) {
+                fwd::<16, 32>(x, w, b, y)
+            }
+        }
+        wide! {
+            fn bwd_3_16(x: &[f32], w: &[f32], y: &[f32], g: &[f32], gx: &mut [f32], acc: &mut [f32]) {
+                bwd::<3, 16>(x, w, y, g, gx, acc)
+            }
+        }
+        wide! {
+            fn bwd_16_32(x: &[f32], w: &[f32], y: &[f32], g: &[f32], gx: &mut [f32], acc: &mut [f32]) {
+                bwd::<16, 32>(x, w, y, g, gx, acc)
+            }
+        }
+
+        /// [`super::forward_rows`] for the two shapes; false (nothing done) for any other.
+        pub(super) fn forward(x: &[f32], c: usize, w: &[f32], b: &[f32], y: &mut [f32]) -> bool {
+            match (c, b.len()) {
+                (3, 16) => fwd_3_16(x, w, b, y),
+                (16, 32) => fwd_16_32(x, w, b, y),
+                _ => return false,
+            }
+            true
+        }
+
+        /// [`super::backward_rows`] for the two shapes; false for any other.
+        pub(super) fn backward(
+            x: &[f32],
+            c: usize,
+            w: &[f32],
+            y: &[f32],
+            g: &[f32],
+            gx: &mut [f32],
+            acc: &mut [f32],
+        ) -> bool {
+            match (c, w.len() / c.max(1)) {
+                (3, 16) => bwd_3_16(x, w, y, g, gx, acc),
+                (16, 32) => bwd_16_32(x, w, y, g, gx, acc),
+                _ => return false,
+            }
+            true
+        }
+    }
+
     /// `y = relu(x · w + bias)`, `x: [n, c]`, `w: [c, o]`.
     pub fn forward(x: &[f32], c: usize, w: &[f32], bias: &[f32]) -> Vec<f32> {
         let o = bias.len();
@@ -83,23 +230,31 @@ pub mod kernel {
 
     /// One task's rows of the backward: their input gradient into `gxc` and their weight and
     /// bias gradients added into `acc` (`[c + 1, o]`). The ReLU's mask is applied once, into
-    /// `gz`; the two products are then matrix multiplications (`gz · wᵀ` and `xᵀ · gz`).
-    fn backward_rows(
+    /// `gz` (a scratch buffer the caller keeps); the two products are then matrix
+    /// multiplications (`gz · wᵀ` and `xᵀ · gz`). The input gradient overwrites `gxc`; the
+    /// weight and bias gradients add to `acc`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn backward_rows(
         xc: &[f32],
         c: usize,
         w: &[f32],
         yc: &[f32],
         gc: &[f32],
+        gz: &mut Vec<f32>,
         gxc: &mut [f32],
         acc: &mut [f32],
     ) {
+        if fixed::backward(xc, c, w, yc, gc, gxc, acc) {
+            return;
+        }
         let o = w.len() / c;
         let r = xc.len() / c;
-        let gz: Vec<f32> = yc
-            .iter()
-            .zip(gc)
-            .map(|(&yv, &gv)| if yv > 0.0 { gv } else { 0.0 })
-            .collect();
+        gz.clear();
+        gz.extend(
+            yc.iter()
+                .zip(gc)
+                .map(|(&yv, &gv)| if yv > 0.0 { gv } else { 0.0 }),
+        );
         // SAFETY: gz is [r, o], w is [c, o] (read as wᵀ, [o, c]), x is [r, c], all row-major;
         // the destinations gxc ([r, c]) and acc ([c, o] then the bias row) alias none of them.
         unsafe {
@@ -145,7 +300,7 @@ pub mod kernel {
             .zip(y.par_chunks(ROWS * o).zip(g.par_chunks(ROWS * o)))
             .map(|((gxc, xc), (yc, gc))| {
                 let mut acc = vec![0.0f32; (c + 1) * o];
-                backward_rows(xc, c, w, yc, gc, gxc, &mut acc);
+                backward_rows(xc, c, w, yc, gc, &mut Vec::new(), gxc, &mut acc);
                 acc
             })
             .collect();
@@ -275,7 +430,18 @@ mod tests {
     #[test]
     fn kernels_match_autodiff_of_the_composed_layer() {
         let dev = crate::device().autodiff();
-        let (n, c, o) = (2_500usize, 3usize, 5usize);
+        // The general path, and the network's two shapes with their own kernels.
+        for (n, c, o) in [
+            (2_500usize, 3usize, 5usize),
+            (2_100, 3, 16),
+            (1_100, 16, 32),
+        ] {
+            check_shape(&dev, n, c, o);
+        }
+    }
+
+    fn check_shape(dev: &burn::tensor::Device, n: usize, c: usize, o: usize) {
+        let dev = dev.clone();
         let (xv, wv, bv, r) = (
             values(n * c, 1),
             values(c * o, 2),

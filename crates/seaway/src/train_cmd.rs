@@ -340,6 +340,11 @@ fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
         bail!("--n-steps, --batch-size, --epochs, --envs and --rollouts must be at least 1");
     }
     let world = World::new(Scenario::load(&a.scenario)?)?;
+    // The traffic realisations are built before the clock starts, as a training run builds
+    // them once and SB3's stand-in environment has none to build: the figures are training's.
+    let t_setup = Instant::now();
+    world.prewarm(0..world.scenario.traffic.seed_pool)?;
+    let setup_s = t_setup.elapsed().as_secs_f64();
     let cfg = PpoConfig {
         n_envs: a.envs,
         n_steps: a.n_steps,
@@ -368,6 +373,7 @@ fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
         let u = ppo.update(&r, &mut rng);
         update_s += t.elapsed().as_secs_f64();
         samples += u.samples;
+        ppo.recycle(r);
     }
     let total_s = t_all.elapsed().as_secs_f64();
     let r = serde_json::json!({
@@ -384,6 +390,7 @@ fn bench_ppo(a: PpoBenchArgs) -> Result<()> {
         "collect_s": collect_s,
         "update_s": update_s,
         "total_s": total_s,
+        "setup_s": setup_s,
         "threads": rayon::current_num_threads(),
         "backend": if cfg!(feature = "cuda") { "burn cuda" } else { "burn flex (CPU)" },
     });
