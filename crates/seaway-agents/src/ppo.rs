@@ -459,27 +459,53 @@ impl Ppo {
         let t_adv = Tensor::<1>::from_data(TensorData::new(mb.advantages.clone(), [b]), dev);
         let t_ret = Tensor::<1>::from_data(TensorData::new(mb.returns.clone(), [b]), dev);
 
-        let mean = self.model.actor.forward(ts.clone(), ti.clone());
-        let log_std = self.model.actor.log_std.val();
-        let log_std_b: Tensor<2> = log_std.clone().unsqueeze_dim(0);
-        let z = (t_act - mean).div(log_std_b.clone().exp());
-        let logp: Tensor<1> = (z.square().mul_scalar(-0.5) - log_std_b)
-            .sum_dim(1)
-            .flatten(0, 1)
-            .sub_scalar(0.5 * LN_2PI * a as f32);
-        let ratio = (logp.clone() - t_old.clone()).exp();
-        let clip = self.cfg.clip_range as f32;
-        let s1 = ratio.clone() * t_adv.clone();
-        let s2 = ratio.clone().clamp(1.0 - clip, 1.0 + clip) * t_adv;
-        let policy_loss = s1.min_pair(s2).mean().neg();
-        let entropy = log_std.add_scalar(0.5 * (1.0 + LN_2PI)).sum();
-        let v = self.model.critic.forward(ts, ti);
-        let value_loss = (v - t_ret).square().mean();
-        let loss = policy_loss.clone() + value_loss.clone().mul_scalar(self.cfg.vf_coef as f32)
-            - entropy.clone().mul_scalar(self.cfg.ent_coef as f32);
+        // The actor's and the critic's losses touch disjoint weights, so each is differentiated
+        // on its own graph, the two side by side: the gradients are those of their sum (the
+        // sum passes its gradient on unchanged), and the small operations that leave one core
+        // idle in one net's pass overlap the other's.
+        let (cfg, actor, critic) = (&self.cfg, &self.model.actor, &self.model.critic);
+        let (ts_actor, ti_actor) = (ts.clone(), ti.clone());
+        let ((mut grads, diag), (critic_grads, value_loss)) = rayon::join(
+            || {
+                let mean = actor.forward(ts_actor, ti_actor);
+                let log_std = actor.log_std.val();
+                let log_std_b: Tensor<2> = log_std.clone().unsqueeze_dim(0);
+                let z = (t_act - mean).div(log_std_b.clone().exp());
+                let logp: Tensor<1> = (z.square().mul_scalar(-0.5) - log_std_b)
+                    .sum_dim(1)
+                    .flatten(0, 1)
+                    .sub_scalar(0.5 * LN_2PI * a as f32);
+                let ratio = (logp.clone() - t_old.clone()).exp();
+                let clip = cfg.clip_range as f32;
+                let s1 = ratio.clone() * t_adv.clone();
+                let s2 = ratio.clamp(1.0 - clip, 1.0 + clip) * t_adv;
+                let policy_loss = s1.min_pair(s2).mean().neg();
+                let entropy = log_std.add_scalar(0.5 * (1.0 + LN_2PI)).sum();
+                let loss = policy_loss.clone() - entropy.clone().mul_scalar(cfg.ent_coef as f32);
+                let log_ratio = to_vec(logp.detach() - t_old);
+                let diag = (
+                    log_ratio,
+                    to_vec(policy_loss.detach())[0],
+                    to_vec(entropy.detach())[0],
+                );
+                (GradientsParams::from_grads(loss.backward(), actor), diag)
+            },
+            || {
+                let v = critic.forward(ts, ti);
+                let value_loss = (v - t_ret).square().mean();
+                let loss = value_loss.clone().mul_scalar(cfg.vf_coef as f32);
+                let vl = to_vec(value_loss.detach())[0];
+                (GradientsParams::from_grads(loss.backward(), critic), vl)
+            },
+        );
+        critic.visit(&mut MoveGrads {
+            from: critic_grads,
+            into: &mut grads,
+        });
 
         // Diagnostics.
-        let log_ratio = to_vec(logp.detach() - t_old);
+        let clip = self.cfg.clip_range as f32;
+        let (log_ratio, policy_loss, entropy) = diag;
         let n = log_ratio.len() as f32;
         st.approx_kl += log_ratio
             .iter()
@@ -491,10 +517,9 @@ impl Ppo {
             .filter(|lr| (lr.exp() - 1.0).abs() > clip)
             .count() as f32
             / n;
-        st.policy_loss += to_vec(policy_loss.detach())[0];
-        st.value_loss += to_vec(value_loss.detach())[0];
-        st.entropy += to_vec(entropy.detach())[0];
-        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        st.policy_loss += policy_loss;
+        st.value_loss += value_loss;
+        st.entropy += entropy;
         // The optimiser takes the model by value; hand it over without a second
         // reference to its weights, so burn can update them in place.
         let spare = self
@@ -504,6 +529,20 @@ impl Ppo {
         let model = std::mem::replace(&mut self.model, spare);
         let model = self.optim.step(self.cfg.learning_rate, model, grads);
         self.spare = Some(std::mem::replace(&mut self.model, model));
+    }
+}
+
+/// Moves a module's parameters' gradients from one set into another.
+struct MoveGrads<'a> {
+    from: GradientsParams,
+    into: &'a mut GradientsParams,
+}
+
+impl burn::module::ModuleVisitor for MoveGrads<'_> {
+    fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<Tensor<D>>) {
+        if let Some(g) = self.from.remove::<D>(p.id) {
+            self.into.register::<D>(p.id, g);
+        }
     }
 }
 

@@ -32,7 +32,8 @@ pub use workers::run_worker;
 
 use crate::methods::method;
 use crate::metrics::training_curve;
-use crate::metrics::{metrics_json, StageTimes};
+use crate::metrics::{metrics_json, CoreUse, StageTimes};
+use crate::plan::cores;
 use crate::report::build_report;
 use crate::runs::case_scenario;
 use crate::runs::eval_seeds;
@@ -45,7 +46,7 @@ use crate::stages::env_fuel_model;
 use crate::stages::env_speed_curve;
 use crate::stages::fuel_stage;
 use crate::stages::traffic_stage;
-use crate::workers::train_in_workers;
+use crate::workers::{cpu_s, train_in_workers};
 use anyhow::Context;
 use anyhow::Result;
 use seaway_core::io::write_atomic;
@@ -124,8 +125,15 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
         done: 0,
         wall_s: 0.0,
     };
+    let mut core_use = CoreUse::default();
     if jobs > 1 && runs.n > 1 {
+        let (t, cpu) = (Instant::now(), cpu_s());
         train_in_workers(cfg, out, jobs.min(runs.n), &mut bar)?;
+        let wall = t.elapsed().as_secs_f64();
+        core_use.workers_wall_s = Some(wall);
+        core_use.workers_idle_core_s = cpu
+            .zip(cpu_s())
+            .map(|(a, b)| (cores() as f64 * wall - (b - a)).max(0.0));
     }
     let mut cases = Vec::new();
     for case in &cfg.agents.cases {
@@ -150,15 +158,21 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
         Some(case) => env_speed_curve(&case_scenario(cfg, out, case)?, fuel_model.as_deref())?,
         None => Value::Null,
     };
-    let metrics = metrics_json(
+    let wall_s = t0.elapsed().as_secs_f64();
+    core_use.cpu_s = cpu_s();
+    core_use.idle_core_s = core_use
+        .cpu_s
+        .map(|c| (cores() as f64 * wall_s - c).max(0.0));
+    let mut metrics = metrics_json(
         cfg,
         &fuel,
         &traffic,
         &cases,
-        t0.elapsed().as_secs_f64(),
+        wall_s,
         stage_s,
         speed_curve,
     );
+    metrics.meta.core_use = core_use;
     write_atomic(
         out.join("metrics.json"),
         &serde_json::to_vec_pretty(&metrics)?,

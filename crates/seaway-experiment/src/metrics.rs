@@ -128,6 +128,9 @@ pub struct Meta {
     /// The fuel split's sizes: `by`, `repeats`, `train`, `valid`, `test` rows.
     pub fuel_split: Value,
     pub machine: Machine,
+    /// How busy the machine's cores were in this invocation.
+    #[serde(default)]
+    pub core_use: CoreUse,
     pub seaway_version: String,
     /// Each stage's own time, summed over the invocations that did its work.
     pub stage_wall_s: StageTimes,
@@ -150,6 +153,21 @@ pub struct Machine {
     /// The CPU's model name (`/proc/cpuinfo` on Linux).
     pub cpu: String,
     pub os: String,
+}
+
+/// CPU time against the cores' time (cores × wall time) of one invocation, and of its training
+/// runs in worker processes; each `None` where it was not measured (no workers ran, or a
+/// platform without `getrusage`).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct CoreUse {
+    /// CPU time of the invocation, its workers' included, s.
+    pub cpu_s: Option<f64>,
+    /// cores × wall time − CPU time: core-seconds no thread of the plan ran on.
+    pub idle_core_s: Option<f64>,
+    /// Wall time while the training runs went in worker processes, s.
+    pub workers_wall_s: Option<f64>,
+    /// Idle core-seconds over that time.
+    pub workers_idle_core_s: Option<f64>,
 }
 
 /// Seconds of each stage's own work.
@@ -307,6 +325,8 @@ pub(crate) fn metrics_json(
             env_fuel_speed_curve: speed_curve,
             fuel_split: fuel["split"].clone(),
             machine: machine(),
+            // Measured by the caller, around all of this.
+            core_use: CoreUse::default(),
             seaway_version: env!("CARGO_PKG_VERSION").into(),
             stage_wall_s: stage_s,
             threads: rayon::current_num_threads(),

@@ -166,8 +166,34 @@ fn setup_section(cfg: &ExperimentConfig, metrics: &Value) -> Section {
             stage["traffic"].as_f64().unwrap_or(0.0),
             stage["training_runs"].as_f64().unwrap_or(0.0),
             stage["jobs"],
-        ))],
+        ) + &core_use_text(metrics))],
     }
+}
+
+/// How much of the cores' time the invocation left idle (`meta.core_use`), if measured.
+fn core_use_text(metrics: &Value) -> String {
+    let m = &metrics["meta"];
+    let u = &m["core_use"];
+    let cores = m["machine"]["cores"].as_f64().unwrap_or(1.0);
+    let Some(idle) = u["idle_core_s"].as_f64() else {
+        return String::new();
+    };
+    let all = cores * m["wall_s"].as_f64().unwrap_or(0.0);
+    let mut t = format!(
+        " Idle core-time: {idle:.0} of its {all:.0} core-seconds ({:.0} %)",
+        100.0 * idle / all.max(1e-9)
+    );
+    if let (Some(wi), Some(ww)) = (
+        u["workers_idle_core_s"].as_f64(),
+        u["workers_wall_s"].as_f64(),
+    ) {
+        t += &format!(
+            ", {wi:.0} of {:.0} ({:.0} %) while the training runs went in worker processes",
+            cores * ww,
+            100.0 * wi / (cores * ww).max(1e-9)
+        );
+    }
+    t + "."
 }
 
 /// Table 1, the GBDT's scatter, and the fuel rate the environment charges at each speed.

@@ -11,11 +11,13 @@ use crate::runs::eval_seeds;
 use crate::runs::evaluate_run;
 use crate::runs::planned_runs;
 use crate::runs::train_agent;
+use crate::runs::PlannedRun;
 use crate::stages::env_fuel_model;
 use anyhow::bail;
 use anyhow::Context;
 use anyhow::Result;
 use seaway_core::progress::ProgressLine;
+use seaway_sim::scenario::Scenario;
 use std::path::Path;
 use std::path::PathBuf;
 
@@ -33,7 +35,6 @@ pub(crate) fn train_in_workers(
     let runs = planned_runs(cfg, out)?;
     let total = (runs.len() as u64 * cfg.agents.episodes).max(1);
     let threads = (cores() / jobs).max(1).to_string();
-    let mut pending: std::collections::VecDeque<usize> = (0..runs.len()).collect();
     let mut running: Vec<(usize, std::process::Child, PathBuf)> = Vec::new();
     let mut failed: Option<(String, PathBuf, std::process::ExitStatus)> = None;
     // Finished episodes per run, counted once, then again only while a worker writes them.
@@ -41,6 +42,8 @@ pub(crate) fn train_in_workers(
         .iter()
         .map(|r| episodes_done(&r.dir).min(cfg.agents.episodes))
         .collect();
+    let mut pending: std::collections::VecDeque<usize> =
+        longest_first(&runs, &done, cfg.agents.episodes)?.into();
     loop {
         while failed.is_none() && running.len() < jobs {
             let Some(k) = pending.pop_front() else { break };
@@ -110,6 +113,51 @@ pub(crate) fn train_in_workers(
         );
     }
     Ok(())
+}
+
+/// The order to start the runs in: the most work left first (longest-processing-time first),
+/// so that the runs still going when the queue empties are the short ones and no core waits
+/// long at the end for one long run. The work of a run is its episodes left times its
+/// voyage's steps (the deadline's window over the step: case 2's 46 h voyage is twice case
+/// 1's); ties keep the plan's order.
+fn longest_first(runs: &[PlannedRun], done: &[u64], episodes: u64) -> Result<Vec<usize>> {
+    let mut steps = std::collections::HashMap::new();
+    let mut work = Vec::with_capacity(runs.len());
+    for (r, &d) in runs.iter().zip(done) {
+        let s = match steps.get(&r.case) {
+            Some(&s) => s,
+            None => {
+                let t = Scenario::load(&r.case)?.time;
+                let s = (t.window_h * 60.0 / t.step_min).max(1.0);
+                steps.insert(r.case.clone(), s);
+                s
+            }
+        };
+        work.push(episodes.saturating_sub(d) as f64 * s);
+    }
+    let mut order: Vec<usize> = (0..runs.len()).collect();
+    order.sort_by(|&a, &b| work[b].total_cmp(&work[a]));
+    Ok(order)
+}
+
+/// CPU time of this process and of its waited-for children (the workers), s; `None` where the
+/// platform does not say.
+pub(crate) fn cpu_s() -> Option<f64> {
+    #[cfg(unix)]
+    {
+        let used = |who| {
+            // SAFETY: getrusage writes one rusage into the zeroed struct it is given.
+            let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+            let ok = unsafe { libc::getrusage(who, &mut u) } == 0;
+            let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+            ok.then(|| tv(u.ru_utime) + tv(u.ru_stime))
+        };
+        Some(used(libc::RUSAGE_SELF)? + used(libc::RUSAGE_CHILDREN)?)
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
 }
 
 /// `--worker case/method-sN`: trains that one run of the plan, nothing else.

@@ -271,7 +271,7 @@ pub mod kernel {
     pub fn forward(x: &[f32], wt: &Weights) -> Vec<f32> {
         let d = wt.d;
         let (li, lo) = (d.input(), d.output());
-        let b = if li == 0 { 0 } else { x.len() / li };
+        let b = x.len().checked_div(li).unwrap_or(0);
         let mut y = vec![0.0f32; b * lo];
         if y.is_empty() {
             return y;
@@ -301,7 +301,7 @@ pub mod kernel {
     ) -> (Vec<f32>, Vec<f32>) {
         let d = wt.d;
         let (li, lo) = (d.input(), d.output());
-        let b = if li == 0 { 0 } else { x.len() / li };
+        let b = x.len().checked_div(li).unwrap_or(0);
         let mut gx = vec![0.0f32; if input_grad { b * li } else { 0 }];
         let tasks = b.div_ceil(IMAGES);
         let gx_tasks: Vec<Option<&mut [f32]>> = if input_grad {
@@ -387,7 +387,7 @@ mod ext {
         let s = x.shape();
         assert_eq!(s.num_dims(), 4, "conv_pair input must be [B, H, W, C]");
         assert!(
-            s[1] % 4 == 0 && s[2] % 4 == 0,
+            s[1].is_multiple_of(4) && s[2].is_multiple_of(4),
             "conv_pair needs sides divisible by 4"
         );
         Dims {

@@ -136,7 +136,7 @@ pub mod kernel {
                         aw[c][o] += v * gz[o];
                     }
                 }
-                if C % 8 == 0 {
+                if C.is_multiple_of(8) {
                     // Along the channels, a whole vector at a time.
                     let mut s = [0.0f32; C];
                     for o in 0..O {

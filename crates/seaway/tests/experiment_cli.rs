@@ -130,12 +130,38 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     for k in ["fuel", "traffic", "training_runs"] {
         assert!(stage[k].as_f64().is_some_and(|s| s > 0.0), "{k}: {stage}");
     }
+    // How busy the cores were: CPU time within cores × wall time, over the invocation and
+    // over its worker processes' training, and the report says it.
+    let u = &m["meta"]["core_use"];
+    let cores = m["meta"]["machine"]["cores"].as_f64().unwrap();
+    let (cpu_s, wall_s) = (
+        u["cpu_s"].as_f64().unwrap(),
+        m["meta"]["wall_s"].as_f64().unwrap(),
+    );
+    assert!(cpu_s > 0.0 && cpu_s <= cores * wall_s * 1.05, "{u}");
+    let idle = u["idle_core_s"].as_f64().unwrap();
+    assert!(
+        (idle - (cores * wall_s - cpu_s).max(0.0)).abs() < 1e-6,
+        "{u}"
+    );
+    let (wi, ww) = (
+        u["workers_idle_core_s"].as_f64().unwrap(),
+        u["workers_wall_s"].as_f64().unwrap(),
+    );
+    assert!(
+        ww > 0.0 && ww <= wall_s && (0.0..=cores * ww).contains(&wi),
+        "{u}"
+    );
     // The machine it ran on is named, in metrics.json and in the report's set-up.
     let cpu = m["meta"]["machine"]["cpu"]
         .as_str()
         .expect("meta.machine.cpu");
     assert!(!cpu.is_empty() && m["meta"]["machine"]["cores"].as_u64() >= Some(1));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains(&format!("Idle core-time: {idle:.0} of its")),
+        "{md}"
+    );
     assert!(
         md.contains(&format!("threads of {cpu}")),
         "set-up names {cpu}"
