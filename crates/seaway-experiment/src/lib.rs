@@ -163,15 +163,7 @@ pub fn run_plan(cfg: &ExperimentConfig, out: &Path, jobs: usize) -> Result<PathB
     core_use.idle_core_s = core_use
         .cpu_s
         .map(|c| (cores() as f64 * wall_s - c).max(0.0));
-    let mut metrics = metrics_json(
-        cfg,
-        &fuel,
-        &traffic,
-        &cases,
-        wall_s,
-        stage_s,
-        speed_curve,
-    );
+    let mut metrics = metrics_json(cfg, &fuel, &traffic, &cases, wall_s, stage_s, speed_curve);
     metrics.meta.core_use = core_use;
     write_atomic(
         out.join("metrics.json"),

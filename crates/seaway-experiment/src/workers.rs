@@ -198,3 +198,46 @@ pub fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
     bar.done(&format!("{key} trained and evaluated"));
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(case: &str, method: &str) -> PlannedRun {
+        PlannedRun {
+            case: case.into(),
+            method: method.into(),
+            seed: 0,
+            dir: PathBuf::from(format!("runs/{case}/{method}-s0")),
+        }
+    }
+
+    /// The 46-h voyage's runs go first, a run nearly done last, equal work in plan order.
+    #[test]
+    fn the_runs_with_most_work_left_start_first() {
+        let runs = [
+            run("case1", "crl"),
+            run("case3", "crl"),
+            run("case1", "ddpg"),
+            run("case2", "crl"),
+            run("case2", "ddpg"),
+        ];
+        let done = [0, 0, 900, 0, 600];
+        let order = longest_first(&runs, &done, 1000).unwrap();
+        // case2/crl 1000·276, case2/ddpg 400·276, case1/crl and case3/crl 1000·126 (plan
+        // order), case1/ddpg 100·126.
+        assert_eq!(order, vec![3, 4, 0, 1, 2]);
+    }
+
+    #[test]
+    fn cpu_time_is_measured_and_grows_with_work() {
+        let Some(a) = cpu_s() else { return };
+        let mut x = 0u64;
+        for i in 0..30_000_000u64 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(i);
+        }
+        std::hint::black_box(x);
+        let b = cpu_s().expect("measured before, measured after");
+        assert!(b > a, "{a} → {b}");
+    }
+}

@@ -147,10 +147,11 @@ pub mod kernel {
                     }
                     gxp.copy_from_slice(&s);
                 } else {
-                    // Three channels: a dot product each, in eight lanes, then across them.
+                    // Three channels: a dot product each, in eight lanes, then across them
+                    // (the order of [`bwd_3_16_avx2`]'s horizontal adds).
                     for c in 0..C {
-                        let mut l = [0.0f32; 8];
-                        for k in 0..O / 8 {
+                        let mut l: [f32; 8] = std::array::from_fn(|j| gz[j] * wr[c][j]);
+                        for k in 1..O / 8 {
                             for j in 0..8 {
                                 l[j] += gz[8 * k + j] * wr[c][8 * k + j];
                             }
@@ -174,14 +175,112 @@ pub mod kernel {
                 fwd::<16, 32>(x, w, b, y)
             }
         }
-        wide! {
-            fn bwd_3_16(x: &[f32], w: &[f32], y: &[f32], g: &[f32], gx: &mut [f32], acc: &mut [f32]) {
-                bwd::<3, 16>(x, w, y, g, gx, acc)
+        /// [`bwd`] for 3 → 16, with AVX2 where the CPU has it.
+        fn bwd_3_16(x: &[f32], w: &[f32], y: &[f32], g: &[f32], gx: &mut [f32], acc: &mut [f32]) {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2.
+                return unsafe { bwd_3_16_avx2(x, w, y, g, gx, acc) };
+            }
+            bwd::<3, 16>(x, w, y, g, gx, acc)
+        }
+
+        /// The 3 → 16 backward in AVX2 registers: the generic loop's three dot products per
+        /// row left the compiler scalar sums and spilled accumulators, the most expensive
+        /// kernel of a training run. The same multiplies and adds in the same order as
+        /// [`bwd`] (the sums across lanes by pairs, as `hadd` takes them).
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn bwd_3_16_avx2(
+            x: &[f32],
+            w: &[f32],
+            y: &[f32],
+            g: &[f32],
+            gx: &mut [f32],
+            acc: &mut [f32],
+        ) {
+            use std::arch::x86_64::*;
+            let n = x.len() / 3;
+            assert!(
+                w.len() >= 48 && y.len() >= 16 * n && g.len() >= 16 * n && gx.len() >= 3 * n,
+                "pointwise 3 → 16 backward: operand sizes"
+            );
+            assert!(
+                acc.len() >= 64,
+                "pointwise 3 → 16 backward: accumulator size"
+            );
+            // SAFETY (every load and store below): the sizes were checked above; unaligned
+            // loads and stores throughout.
+            unsafe {
+                let ld = |p: *const f32| _mm256_loadu_ps(p);
+                let wp = w.as_ptr();
+                let wv: [__m256; 6] = std::array::from_fn(|k| ld(wp.add(8 * k)));
+                let zero = _mm256_setzero_ps();
+                let mut aw = [zero; 6];
+                let mut ab = [zero; 2];
+                let mut out = [0.0f32; 4];
+                for p in 0..n {
+                    let (yp, gp) = (y.as_ptr().add(16 * p), g.as_ptr().add(16 * p));
+                    let mask = |k: usize| {
+                        let keep = _mm256_cmp_ps::<_CMP_GT_OQ>(ld(yp.add(8 * k)), zero);
+                        _mm256_and_ps(keep, ld(gp.add(8 * k)))
+                    };
+                    let gz = [mask(0), mask(1)];
+                    ab[0] = _mm256_add_ps(ab[0], gz[0]);
+                    ab[1] = _mm256_add_ps(ab[1], gz[1]);
+                    let mut s = [zero; 3];
+                    for c in 0..3 {
+                        let xv = _mm256_set1_ps(*x.get_unchecked(3 * p + c));
+                        aw[2 * c] = _mm256_add_ps(aw[2 * c], _mm256_mul_ps(xv, gz[0]));
+                        aw[2 * c + 1] = _mm256_add_ps(aw[2 * c + 1], _mm256_mul_ps(xv, gz[1]));
+                        s[c] = _mm256_add_ps(
+                            _mm256_mul_ps(gz[0], wv[2 * c]),
+                            _mm256_mul_ps(gz[1], wv[2 * c + 1]),
+                        );
+                    }
+                    // Lane pairs, then pairs of pairs, within each half; then the halves.
+                    let h01 = _mm256_hadd_ps(s[0], s[1]);
+                    let h22 = _mm256_hadd_ps(s[2], s[2]);
+                    let h = _mm256_hadd_ps(h01, h22);
+                    let r = _mm_add_ps(_mm256_castps256_ps128(h), _mm256_extractf128_ps::<1>(h));
+                    _mm_storeu_ps(out.as_mut_ptr(), r);
+                    gx.get_unchecked_mut(3 * p..3 * p + 3)
+                        .copy_from_slice(&out[..3]);
+                }
+                let mut sums = [0.0f32; 64];
+                for (k, v) in aw.iter().chain(&ab).enumerate() {
+                    _mm256_storeu_ps(sums.as_mut_ptr().add(8 * k), *v);
+                }
+                for (a, v) in acc.iter_mut().zip(sums) {
+                    *a += v;
+                }
             }
         }
         wide! {
             fn bwd_16_32(x: &[f32], w: &[f32], y: &[f32], g: &[f32], gx: &mut [f32], acc: &mut [f32]) {
                 bwd::<16, 32>(x, w, y, g, gx, acc)
+            }
+        }
+
+        #[cfg(test)]
+        mod tests {
+            /// The AVX2 kernel gives the generic loop's bits (where the CPU has AVX2).
+            #[test]
+            fn the_avx2_backward_gives_the_generic_bits() {
+                let n = 300;
+                let v = |k: usize, s: usize| crate::testing::values(k, s);
+                let (x, w, y, g) = (v(3 * n, 1), v(48, 2), v(16 * n, 3), v(16 * n, 4));
+                assert!(y.iter().any(|&t| t <= 0.0) && y.iter().any(|&t| t > 0.0));
+                let run = |f: &dyn Fn(&mut [f32], &mut [f32])| {
+                    let (mut gx, mut acc) = (vec![0.0; 3 * n], vec![0.5; 64]);
+                    f(&mut gx, &mut acc);
+                    (gx, acc)
+                };
+                let generic = run(&|gx, acc| super::bwd::<3, 16>(&x, &w, &y, &g, gx, acc));
+                let fast = run(&|gx, acc| super::bwd_3_16(&x, &w, &y, &g, gx, acc));
+                let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&generic.0), bits(&fast.0), "input gradient");
+                assert_eq!(bits(&generic.1), bits(&fast.1), "weight and bias gradients");
             }
         }
 

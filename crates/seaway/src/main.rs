@@ -60,7 +60,12 @@ enum Command {
 /// with glibc's defaults each one came back as fresh pages that the kernel zeroes and faults in,
 /// about a fifth of a diffusion-model training step and a quarter of a PPO update
 /// (docs/benchmarks.md). Allocations below 64 MiB now come from the heap, and up to 512 MiB of
-/// free heap stays mapped. Users' own `MALLOC_MMAP_THRESHOLD_` / `MALLOC_TRIM_THRESHOLD_` win.
+/// free heap stays mapped. All threads share the main heap (one arena): the commands run on
+/// rayon's threads (see `main`), and glibc's per-thread arenas, built of 64 MiB heaps that
+/// shrink as soon as their top is free, gave the pages back and faulted them in again: 734,000
+/// page faults and a tenth of a one-thread `bench ppo` in the kernel, against 84,000 with one
+/// arena. Users' own `MALLOC_MMAP_THRESHOLD_` / `MALLOC_TRIM_THRESHOLD_` / `MALLOC_ARENA_MAX`
+/// win.
 fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
@@ -74,20 +79,13 @@ fn keep_freed_memory() {
         };
         set("MALLOC_MMAP_THRESHOLD_", libc::M_MMAP_THRESHOLD, 64 << 20);
         set("MALLOC_TRIM_THRESHOLD_", libc::M_TRIM_THRESHOLD, 512 << 20);
+        set("MALLOC_ARENA_MAX", libc::M_ARENA_MAX, 1);
     }
 }
 
-fn main() -> ExitCode {
-    // Die quietly on a closed pipe (`seaway … | head`), as command-line tools do, instead of
-    // panicking inside println!.
-    #[cfg(unix)]
-    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
-    keep_freed_memory();
-    let cli = Cli::parse();
-    let res = match cli.command {
+/// The command the arguments name.
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
         Command::Ais(c) => ais_cmd::run(c),
         Command::Fuel(c) => fuel_cmd::run(c),
         Command::Env(c) => env_cmd::run(c),
@@ -108,6 +106,30 @@ fn main() -> ExitCode {
             );
             Ok(())
         }
+    }
+}
+
+fn main() -> ExitCode {
+    // Die quietly on a closed pipe (`seaway … | head`), as command-line tools do, instead of
+    // panicking inside println!.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+    keep_freed_memory();
+    let cli = Cli::parse();
+    // The command runs on a thread of rayon's pool, not beside it: every parallel loop then
+    // starts from a worker, which keeps its share of the work and steals the rest, instead of
+    // the main thread handing each loop over and sleeping until it is done. With the PPO
+    // update's thousands of loops a second that handing over cost a tenth of a one-thread
+    // training run in futex and sched_yield system calls (`strace -c`).
+    let pool = rayon::ThreadPoolBuilder::new()
+        .stack_size(16 << 20)
+        .build_global();
+    let res = match pool {
+        Ok(()) => rayon::scope(move |_| run(cli)),
+        Err(e) => Err(anyhow::anyhow!("cannot start the worker threads: {e}")),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,
