@@ -195,7 +195,15 @@ impl Trunk {
             (Some(b), Some(img)) => {
                 let x = b.convs(img);
                 let x: Tensor<2> = x.flatten(1, 3);
-                let x = relu(b.dense.forward(x));
+                // Product, bias and ReLU as one operation (the pointwise kernel's wide path).
+                let x = match &b.dense.bias {
+                    Some(bias) => seaway_kernels::pointwise::pointwise_relu(
+                        x,
+                        b.dense.weight.val(),
+                        bias.val(),
+                    ),
+                    None => relu(b.dense.forward(x)),
+                };
                 Tensor::cat(vec![s, x], 1)
             }
             _ => s,

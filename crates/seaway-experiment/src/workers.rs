@@ -222,9 +222,9 @@ mod tests {
             run("case2", "crl"),
             run("case2", "ddpg"),
         ];
-        let done = [0, 0, 900, 0, 600];
+        let done = [0, 0, 900, 0, 300];
         let order = longest_first(&runs, &done, 1000).unwrap();
-        // case2/crl 1000·276, case2/ddpg 400·276, case1/crl and case3/crl 1000·126 (plan
+        // case2/crl 1000·276, case2/ddpg 700·276, case1/crl and case3/crl 1000·126 (plan
         // order), case1/ddpg 100·126.
         assert_eq!(order, vec![3, 4, 0, 1, 2]);
     }

@@ -8,6 +8,9 @@
 //! weights' and the bias's gradients together), in fixed chunks of rows whose partial sums are
 //! added in order.
 //!
+//! The image branch's dense 8192 → 64 layer with its ReLU runs here too (a 1×1 convolution of
+//! one pixel with 8,192 channels), with its own split of the work (`kernel::backward_wide`).
+//!
 //! With the `cuda` feature [`pointwise_relu`] is the composition of tensor operations.
 
 use burn::tensor::Tensor;
@@ -321,10 +324,81 @@ pub mod kernel {
         if y.is_empty() {
             return y;
         }
-        y.par_chunks_mut(ROWS * o)
-            .zip(x.par_chunks(ROWS * c))
+        let rows = if c >= WIDE { WIDE_ROWS } else { ROWS };
+        y.par_chunks_mut(rows * o)
+            .zip(x.par_chunks(rows * c))
             .for_each(|(yc, xc)| forward_rows(xc, c, w, bias, yc));
         y
+    }
+
+    /// Inputs this wide (the dense 8192 → 64 layer after the image branch's convolutions) are
+    /// split finer: a minibatch of 256 rows would be one task of [`ROWS`], one core.
+    const WIDE: usize = 1024;
+    /// Rows per task of a wide layer's forward and input gradient.
+    const WIDE_ROWS: usize = 64;
+    /// Input columns per task of a wide layer's weight gradient.
+    const WIDE_COLS: usize = 512;
+
+    /// [`backward`] of a wide layer: the input gradient `gz · wᵀ` in tasks of rows, the weight
+    /// gradient `xᵀ · gz` in tasks of input columns (each a whole sum over the rows, so nothing
+    /// is reduced across tasks), the bias gradient in one pass.
+    fn backward_wide(
+        x: &[f32],
+        [n, c, o]: [usize; 3],
+        w: &[f32],
+        y: &[f32],
+        g: &[f32],
+    ) -> (Vec<f32>, Vec<f32>) {
+        let gz: Vec<f32> = y
+            .iter()
+            .zip(g)
+            .map(|(&yv, &gv)| if yv > 0.0 { gv } else { 0.0 })
+            .collect();
+        let mut gx = vec![0.0f32; n * c];
+        gx.par_chunks_mut(WIDE_ROWS * c)
+            .zip(gz.par_chunks(WIDE_ROWS * o))
+            .for_each(|(gxc, gzc)| {
+                let r = gzc.len() / o;
+                // SAFETY: gz is [r, o] and w is [c, o] (read as wᵀ), row-major; gxc ([r, c])
+                // aliases neither.
+                unsafe {
+                    gemm_acc(
+                        gxc,
+                        [r, c, o],
+                        false,
+                        gzc.as_ptr(),
+                        (1, o as isize),
+                        w.as_ptr(),
+                        (o as isize, 1),
+                    );
+                }
+            });
+        let mut gw = vec![0.0f32; (c + 1) * o];
+        let (gwc, gb) = gw.split_at_mut(c * o);
+        gwc.par_chunks_mut(WIDE_COLS * o)
+            .enumerate()
+            .for_each(|(t, dst)| {
+                let (c0, m) = (t * WIDE_COLS, dst.len() / o);
+                // SAFETY: columns c0..c0 + m of x ([n, c], read as xᵀ) and gz ([n, o]) lie
+                // inside their buffers; dst ([m, o]) aliases neither.
+                unsafe {
+                    gemm_acc(
+                        dst,
+                        [m, o, n],
+                        false,
+                        x.as_ptr().add(c0),
+                        (c as isize, 1),
+                        gz.as_ptr(),
+                        (1, o as isize),
+                    );
+                }
+            });
+        for zr in gz.chunks_exact(o) {
+            for (a, &z) in gb.iter_mut().zip(zr) {
+                *a += z;
+            }
+        }
+        (gx, gw)
     }
 
     /// One task's rows of the backward: their input gradient into `gxc` and their weight and
@@ -389,10 +463,13 @@ pub mod kernel {
     pub fn backward(x: &[f32], c: usize, w: &[f32], y: &[f32], g: &[f32]) -> (Vec<f32>, Vec<f32>) {
         let o = w.len() / c.max(1);
         let n = x.len() / c.max(1);
-        let mut gx = vec![0.0f32; n * c];
         if n == 0 || o == 0 {
-            return (gx, vec![0.0; (c + 1) * o]);
+            return (vec![0.0; n * c], vec![0.0; (c + 1) * o]);
         }
+        if c >= WIDE {
+            return backward_wide(x, [n, c, o], w, y, g);
+        }
+        let mut gx = vec![0.0f32; n * c];
         let partial: Vec<Vec<f32>> = gx
             .par_chunks_mut(ROWS * c)
             .zip(x.par_chunks(ROWS * c))
@@ -529,11 +606,13 @@ mod tests {
     #[test]
     fn kernels_match_autodiff_of_the_composed_layer() {
         let dev = crate::device().autodiff();
-        // The general path, and the network's two shapes with their own kernels.
+        // The general path, the network's two shapes with their own kernels, and a wide one
+        // (the dense layer's path: tasks of rows and of columns).
         for (n, c, o) in [
             (2_500usize, 3usize, 5usize),
             (2_100, 3, 16),
             (1_100, 16, 32),
+            (150, 1_300, 7),
         ] {
             check_shape(&dev, n, c, o);
         }
