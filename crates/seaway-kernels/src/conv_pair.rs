@@ -94,7 +94,7 @@ pub mod kernel {
 
     /// The weights and biases in the order of [`super::conv_pair`]'s `layers`, with the
     /// depthwise layers' taps and biases repeated along their output rows as
-    /// [`dw::forward_one`] reads them.
+    /// the depthwise kernel reads them.
     pub struct Weights<'a> {
         d: Dims,
         dw1: (Vec<f32>, Vec<f32>),

@@ -265,28 +265,6 @@ pub mod kernel {
             }
         }
 
-        #[cfg(test)]
-        mod tests {
-            /// The AVX2 kernel gives the generic loop's bits (where the CPU has AVX2).
-            #[test]
-            fn the_avx2_backward_gives_the_generic_bits() {
-                let n = 300;
-                let v = |k: usize, s: usize| crate::testing::values(k, s);
-                let (x, w, y, g) = (v(3 * n, 1), v(48, 2), v(16 * n, 3), v(16 * n, 4));
-                assert!(y.iter().any(|&t| t <= 0.0) && y.iter().any(|&t| t > 0.0));
-                let run = |f: &dyn Fn(&mut [f32], &mut [f32])| {
-                    let (mut gx, mut acc) = (vec![0.0; 3 * n], vec![0.5; 64]);
-                    f(&mut gx, &mut acc);
-                    (gx, acc)
-                };
-                let generic = run(&|gx, acc| super::bwd::<3, 16>(&x, &w, &y, &g, gx, acc));
-                let fast = run(&|gx, acc| super::bwd_3_16(&x, &w, &y, &g, gx, acc));
-                let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&generic.0), bits(&fast.0), "input gradient");
-                assert_eq!(bits(&generic.1), bits(&fast.1), "weight and bias gradients");
-            }
-        }
-
         /// [`super::forward_rows`] for the two shapes; false (nothing done) for any other.
         pub(super) fn forward(x: &[f32], c: usize, w: &[f32], b: &[f32], y: &mut [f32]) -> bool {
             match (c, b.len()) {
@@ -313,6 +291,28 @@ pub mod kernel {
                 _ => return false,
             }
             true
+        }
+
+        #[cfg(test)]
+        mod tests {
+            /// The AVX2 kernel gives the generic loop's bits (where the CPU has AVX2).
+            #[test]
+            fn the_avx2_backward_gives_the_generic_bits() {
+                let n = 300;
+                let v = |k: usize, s: usize| crate::testing::values(k, s);
+                let (x, w, y, g) = (v(3 * n, 1), v(48, 2), v(16 * n, 3), v(16 * n, 4));
+                assert!(y.iter().any(|&t| t <= 0.0) && y.iter().any(|&t| t > 0.0));
+                let run = |f: &dyn Fn(&mut [f32], &mut [f32])| {
+                    let (mut gx, mut acc) = (vec![0.0; 3 * n], vec![0.5; 64]);
+                    f(&mut gx, &mut acc);
+                    (gx, acc)
+                };
+                let generic = run(&|gx, acc| super::bwd::<3, 16>(&x, &w, &y, &g, gx, acc));
+                let fast = run(&|gx, acc| super::bwd_3_16(&x, &w, &y, &g, gx, acc));
+                let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&generic.0), bits(&fast.0), "input gradient");
+                assert_eq!(bits(&generic.1), bits(&fast.1), "weight and bias gradients");
+            }
         }
     }
 
