@@ -9,7 +9,9 @@
 //!   ckpt-000042/     model.bpk, optim.bpk, state.json (updates, env steps, episode counters)
 //! ```
 //!
-//! A checkpoint is taken after every `checkpoint_every` updates. Resuming loads the latest one,
+//! A checkpoint is taken after every `checkpoint_every` updates, but no sooner than
+//! [`CHECKPOINT_MIN_S`] after the last one (the first due update of an invocation and the last
+//! update of the run always write one). Resuming loads the latest one,
 //! cuts `episodes.csv` back to the episodes that checkpoint had counted (rows of a killed
 //! rollout would otherwise be counted twice) and starts fresh episodes from the saved episode
 //! counters, so no episode is counted twice or lost.
@@ -66,6 +68,7 @@ pub struct RunConfig {
     /// Stop after this many finished episodes.
     pub episodes: u64,
     pub seed: u64,
+    /// Updates between checkpoints (at most one per [`CHECKPOINT_MIN_S`]).
     pub checkpoint_every: u64,
     /// The algorithm's settings.
     pub agent: AgentConfig,
@@ -635,6 +638,7 @@ pub fn train(
     )?;
     let t0 = std::time::Instant::now();
     let wall0 = state.wall_s;
+    let mut last_checkpoint: Option<std::time::Instant> = None;
     while state.episodes_finished < cfg.episodes {
         let mut rows = Vec::new();
         let mut finished_now = state.episodes_finished;
@@ -661,14 +665,21 @@ pub fn train(
         state.wall_s = wall0 + t0.elapsed().as_secs_f64();
         agent.export_state(&mut state);
         progress.update(&state);
-        if state.updates % cfg.checkpoint_every.max(1) == 0
-            || state.episodes_finished >= cfg.episodes
-        {
+        let due = state.updates % cfg.checkpoint_every.max(1) == 0
+            && last_checkpoint.is_none_or(|t| t.elapsed().as_secs_f64() >= CHECKPOINT_MIN_S);
+        if due || state.episodes_finished >= cfg.episodes {
             save_checkpoint(dir, &agent, &state)?;
+            last_checkpoint = Some(std::time::Instant::now());
         }
     }
     Ok(state)
 }
+
+/// The least training time between two checkpoints, s. Checkpoints change no result (a resumed
+/// run continues as the uninterrupted one would), only how much a kill loses; written after
+/// every update, CL-A2C's runs (an update per 40 steps) wrote 4,725 checkpoints of 9 MB each,
+/// with an fsync apiece, and spent more of their time waiting on the disk than training.
+pub const CHECKPOINT_MIN_S: f64 = 30.0;
 
 fn latest_checkpoint(dir: &Path) -> Result<Option<PathBuf>, TrainError> {
     Ok(seaway_core::checkpoint::latest(dir)?)
