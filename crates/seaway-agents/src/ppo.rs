@@ -280,9 +280,9 @@ impl Ppo {
     }
 
     fn values_with(&self, m: &ActorCritic, states: &[f32], images: &[f32]) -> Vec<f32> {
-        let dev = self.device.clone().inner();
-        let (s, i) = batch_tensors(&self.net, states.to_vec(), images.to_vec(), &dev);
-        to_vec(m.critic.forward(s, i))
+        let mut hwc = Vec::new();
+        append_channels_last(&self.net, images, &mut hwc);
+        self.values_hwc(m, states, &hwc)
     }
 
     fn values_hwc(&self, m: &ActorCritic, states: &[f32], images_hwc: &[f32]) -> Vec<f32> {

@@ -677,7 +677,7 @@ pub fn train(
 
 /// The least training time between two checkpoints, s. Checkpoints change no result (a resumed
 /// run continues as the uninterrupted one would), only how much a kill loses; written after
-/// every update, CL-A2C's runs (an update per 40 steps) wrote 4,725 checkpoints of 9 MB each,
+/// every update, CL-A2C's runs (an update per 40 steps) wrote 4,725 checkpoints of 13 MB each,
 /// with an fsync apiece, and spent more of their time waiting on the disk than training.
 pub const CHECKPOINT_MIN_S: f64 = 30.0;
 

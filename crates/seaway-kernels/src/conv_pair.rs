@@ -247,23 +247,13 @@ pub mod kernel {
 
         /// The packed `[dw1 | pw1 | dw2 | pw2]` gradients, the depthwise rows summed along.
         fn packed(&self, d: Dims) -> Vec<f32> {
-            let mut out = Vec::with_capacity(d.grad_blocks().iter().sum());
-            let along = |acc: &[f32], c: usize, out: &mut Vec<f32>| {
-                for tap in acc.chunks_exact(acc.len() / 10) {
-                    let mut s = vec![0.0f32; c];
-                    for px in tap.chunks_exact(c) {
-                        for (v, &p) in s.iter_mut().zip(px) {
-                            *v += p;
-                        }
-                    }
-                    out.extend_from_slice(&s);
-                }
-            };
-            along(&self.dw1, d.c0, &mut out);
-            out.extend_from_slice(&self.pw1);
-            along(&self.dw2, d.c1, &mut out);
-            out.extend_from_slice(&self.pw2);
-            out
+            [
+                dw::row_sums(&self.dw1, d.c0),
+                self.pw1.clone(),
+                dw::row_sums(&self.dw2, d.c1),
+                self.pw2.clone(),
+            ]
+            .concat()
         }
     }
 
@@ -326,13 +316,10 @@ pub mod kernel {
                 },
             )
             .collect();
-        let mut gw = vec![0.0f32; d.grad_blocks().iter().sum()];
-        for p in &partial {
-            for (a, v) in gw.iter_mut().zip(p) {
-                *a += v;
-            }
-        }
-        (gx, gw)
+        (
+            gx,
+            crate::sum_in_order(&partial, d.grad_blocks().iter().sum()),
+        )
     }
 }
 

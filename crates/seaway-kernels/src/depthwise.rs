@@ -286,23 +286,23 @@ pub mod kernel {
                     split(xb, [h, w, c], ph);
                     let mut acc = vec![0.0f32; 10 * l];
                     weight_grad_one(ph, gb, [h, w, c], &mut acc);
-                    // Along the row, in order: `[10, c]`.
-                    let mut out = vec![0.0f32; 10 * c];
-                    for (o, a) in out.chunks_exact_mut(c).zip(acc.chunks_exact(l)) {
-                        for px in a.chunks_exact(c) {
-                            for (v, &p) in o.iter_mut().zip(px) {
-                                *v += p;
-                            }
-                        }
-                    }
-                    out
+                    row_sums(&acc, c)
                 },
             )
             .collect();
+        crate::sum_in_order(&partial, 10 * c)
+    }
+
+    /// The inverse of [`along_row`] for gradients: each row of `acc` (`[k][j · c + ch]`, as
+    /// [`weight_grad_one`] spreads them) summed along, in order: `[k][ch]`.
+    pub(crate) fn row_sums(acc: &[f32], c: usize) -> Vec<f32> {
+        let l = (acc.len() / 10).max(1);
         let mut out = vec![0.0f32; 10 * c];
-        for p in &partial {
-            for (o, v) in out.iter_mut().zip(p) {
-                *o += v;
+        for (o, a) in out.chunks_exact_mut(c).zip(acc.chunks_exact(l)) {
+            for px in a.chunks_exact(c) {
+                for (v, &p) in o.iter_mut().zip(px) {
+                    *v += p;
+                }
             }
         }
         out

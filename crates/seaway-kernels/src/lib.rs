@@ -32,6 +32,18 @@ pub fn device() -> burn::tensor::Device {
     }
 }
 
+/// Per-task partial sums (of `len` values each) added in task order: the kernels' fixed
+/// reduction, so that a gradient does not depend on the thread count.
+pub(crate) fn sum_in_order(partial: &[Vec<f32>], len: usize) -> Vec<f32> {
+    let mut out = vec![0.0f32; len];
+    for p in partial {
+        for (o, v) in out.iter_mut().zip(p) {
+            *o += v;
+        }
+    }
+    out
+}
+
 /// Helpers of the kernels' tests against burn's autodiff, for the model crates' tests too.
 #[doc(hidden)]
 pub mod testing {

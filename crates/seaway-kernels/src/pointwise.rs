@@ -349,56 +349,86 @@ pub mod kernel {
         y: &[f32],
         g: &[f32],
     ) -> (Vec<f32>, Vec<f32>) {
-        let gz: Vec<f32> = y
-            .iter()
-            .zip(g)
-            .map(|(&yv, &gv)| if yv > 0.0 { gv } else { 0.0 })
-            .collect();
+        let mut gz = Vec::new();
+        relu_mask(y, g, &mut gz);
         let mut gx = vec![0.0f32; n * c];
         gx.par_chunks_mut(WIDE_ROWS * c)
             .zip(gz.par_chunks(WIDE_ROWS * o))
-            .for_each(|(gxc, gzc)| {
-                let r = gzc.len() / o;
-                // SAFETY: gz is [r, o] and w is [c, o] (read as wᵀ), row-major; gxc ([r, c])
-                // aliases neither.
-                unsafe {
-                    gemm_acc(
-                        gxc,
-                        [r, c, o],
-                        false,
-                        gzc.as_ptr(),
-                        (1, o as isize),
-                        w.as_ptr(),
-                        (o as isize, 1),
-                    );
-                }
-            });
+            .for_each(|(gxc, gzc)| input_grad(gzc, w, c, gxc));
         let mut gw = vec![0.0f32; (c + 1) * o];
         let (gwc, gb) = gw.split_at_mut(c * o);
         gwc.par_chunks_mut(WIDE_COLS * o)
             .enumerate()
-            .for_each(|(t, dst)| {
-                let (c0, m) = (t * WIDE_COLS, dst.len() / o);
-                // SAFETY: columns c0..c0 + m of x ([n, c], read as xᵀ) and gz ([n, o]) lie
-                // inside their buffers; dst ([m, o]) aliases neither.
-                unsafe {
-                    gemm_acc(
-                        dst,
-                        [m, o, n],
-                        false,
-                        x.as_ptr().add(c0),
-                        (c as isize, 1),
-                        gz.as_ptr(),
-                        (1, o as isize),
-                    );
-                }
-            });
-        for zr in gz.chunks_exact(o) {
+            .for_each(|(t, dst)| weight_grad(x, c, t * WIDE_COLS, &gz, false, dst));
+        bias_grad(&gz, gb);
+        (gx, gw)
+    }
+
+    /// `gz = g` where `y > 0`, else 0: the gradient through the ReLU, from its output.
+    fn relu_mask(y: &[f32], g: &[f32], gz: &mut Vec<f32>) {
+        gz.clear();
+        gz.extend(
+            y.iter()
+                .zip(g)
+                .map(|(&yv, &gv)| if yv > 0.0 { gv } else { 0.0 }),
+        );
+    }
+
+    /// `gx = gz · wᵀ` for `gz: [r, o]`, `w: [c, o]`: `gx: [r, c]`, overwritten.
+    fn input_grad(gz: &[f32], w: &[f32], c: usize, gx: &mut [f32]) {
+        let o = w.len() / c.max(1);
+        let r = gz.len() / o.max(1);
+        assert!(
+            gx.len() >= r * c && w.len() == c * o,
+            "pointwise input gradient sizes"
+        );
+        // SAFETY: gz is [r, o] and w is [c, o] (read as wᵀ, [o, c]), row-major, inside their
+        // buffers (checked); gx ([r, c]) aliases neither.
+        unsafe {
+            gemm_acc(
+                gx,
+                [r, c, o],
+                false,
+                gz.as_ptr(),
+                (1, o as isize),
+                w.as_ptr(),
+                (o as isize, 1),
+            );
+        }
+    }
+
+    /// `dst (+)= x[:, c0..c0 + m]ᵀ · gz` for `x: [r, c]`, `gz: [r, o]`, `dst: [m, o]`: the
+    /// weight gradient of input columns `c0..c0 + m` (all of them from `c0 = 0`, `m = c`).
+    fn weight_grad(x: &[f32], c: usize, c0: usize, gz: &[f32], accumulate: bool, dst: &mut [f32]) {
+        let r = x.len() / c.max(1);
+        let o = gz.len() / r.max(1);
+        let m = dst.len() / o.max(1);
+        assert!(
+            c0 + m <= c && gz.len() == r * o,
+            "pointwise weight gradient sizes"
+        );
+        // SAFETY: columns c0..c0 + m of x ([r, c], read as xᵀ) and gz ([r, o]) lie inside their
+        // buffers (checked); dst ([m, o]) aliases neither.
+        unsafe {
+            gemm_acc(
+                dst,
+                [m, o, r],
+                accumulate,
+                x.as_ptr().add(c0),
+                (c as isize, 1),
+                gz.as_ptr(),
+                (1, o as isize),
+            );
+        }
+    }
+
+    /// `gb += Σ_rows gz`, in row order.
+    fn bias_grad(gz: &[f32], gb: &mut [f32]) {
+        for zr in gz.chunks_exact(gb.len().max(1)) {
             for (a, &z) in gb.iter_mut().zip(zr) {
                 *a += z;
             }
         }
-        (gx, gw)
     }
 
     /// One task's rows of the backward: their input gradient into `gxc` and their weight and
@@ -420,41 +450,11 @@ pub mod kernel {
         if fixed::backward(xc, c, w, yc, gc, gxc, acc) {
             return;
         }
-        let o = w.len() / c;
-        let r = xc.len() / c;
-        gz.clear();
-        gz.extend(
-            yc.iter()
-                .zip(gc)
-                .map(|(&yv, &gv)| if yv > 0.0 { gv } else { 0.0 }),
-        );
-        // SAFETY: gz is [r, o], w is [c, o] (read as wᵀ, [o, c]), x is [r, c], all row-major;
-        // the destinations gxc ([r, c]) and acc ([c, o] then the bias row) alias none of them.
-        unsafe {
-            gemm_acc(
-                gxc,
-                [r, c, o],
-                false,
-                gz.as_ptr(),
-                (1, o as isize),
-                w.as_ptr(),
-                (o as isize, 1),
-            );
-            gemm_acc(
-                &mut acc[..c * o],
-                [c, o, r],
-                true,
-                xc.as_ptr(),
-                (c as isize, 1),
-                gz.as_ptr(),
-                (1, o as isize),
-            );
-        }
-        for zr in gz.chunks_exact(o) {
-            for (a, &z) in acc[c * o..].iter_mut().zip(zr) {
-                *a += z;
-            }
-        }
+        relu_mask(yc, gc, gz);
+        input_grad(gz, w, c, gxc);
+        let (aw, ab) = acc.split_at_mut(w.len());
+        weight_grad(xc, c, 0, gz, true, aw);
+        bias_grad(gz, ab);
     }
 
     /// From the input `x`, the output `y` (its positive entries are the ReLU's mask) and the
@@ -480,13 +480,7 @@ pub mod kernel {
                 acc
             })
             .collect();
-        let mut gw = vec![0.0f32; (c + 1) * o];
-        for p in &partial {
-            for (a, v) in gw.iter_mut().zip(p) {
-                *a += v;
-            }
-        }
-        (gx, gw)
+        (gx, crate::sum_in_order(&partial, (c + 1) * o))
     }
 }
 
