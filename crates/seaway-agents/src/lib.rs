@@ -6,6 +6,7 @@
 //!   one-epoch, full-batch special case;
 //! - [`ddpg`]: DDPG (deterministic actor, Q critic, target networks, Gaussian exploration);
 //! - [`bdq`]: the action-branching dueling double DQN of CL-ABDDQN;
+//! - [`pilot`]: seaway's navigator, PPO correcting the least-fuel plan;
 //! - [`replay`]: the off-policy replay buffer (sparse images) and step bookkeeping;
 //! - [`train`]: one [`train::Agent`] over the four algorithms, run folders with checkpoints
 //!   and resume, greedy evaluation.
@@ -16,6 +17,7 @@
 pub mod bdq;
 pub mod ddpg;
 pub mod nets;
+pub mod pilot;
 pub mod ppo;
 pub mod replay;
 pub mod train;

@@ -527,7 +527,7 @@ pub fn attach_fuel_model(dir: &Path, model: &Path) -> Result<String, TrainError>
 /// The paper's network for a scenario's observation (its state size and image side).
 pub fn net_for(scenario: &Scenario) -> NetConfig {
     let o = &scenario.observation;
-    NetConfig::new(o.state_dim(), Some([3, o.pixels, o.pixels]))
+    NetConfig::new(scenario.state_dim(), Some([3, o.pixels, o.pixels]))
 }
 
 /// A fresh run configuration for `scenario`.

@@ -16,6 +16,9 @@ pub(crate) struct Method {
     /// Beyond the paper: trained with potential-based progress (`reward.progress_discount` =
     /// the agent's γ), judged with the paper's reward like every other method.
     pub(crate) potential: bool,
+    /// seaway's navigator: the action corrects the least-fuel plan, trained as
+    /// [`seaway_agents::pilot`] says (its scenario and PPO settings).
+    pub(crate) pilot: bool,
     pub(crate) label: &'static str,
 }
 
@@ -31,12 +34,13 @@ const fn m(
         algo,
         curriculum,
         potential,
+        pilot: false,
         label,
     }
 }
 
-/// The paper's five methods, then seaway's own; the default plan has all six.
-pub(crate) const METHODS: [Method; 6] = [
+/// The paper's five methods, then seaway's own; the default plan has all seven.
+pub(crate) const METHODS: [Method; 7] = [
     m("crl", Algo::Ppo, true, false, "CRL (PPO + curriculum)"),
     m("cl_abddqn", Algo::Abddqn, true, false, "CL-ABDDQN"),
     m("cl_a2c", Algo::A2c, true, false, "CL-A2C"),
@@ -49,6 +53,16 @@ pub(crate) const METHODS: [Method; 6] = [
         true,
         "CRL, potential progress",
     ),
+    Method {
+        pilot: true,
+        ..m(
+            "pilot",
+            Algo::Ppo,
+            true,
+            false,
+            "Pilot (PPO correcting the least-fuel plan)",
+        )
+    },
 ];
 
 pub(crate) fn method(name: &str) -> Result<&'static Method> {

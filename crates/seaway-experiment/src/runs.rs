@@ -76,10 +76,11 @@ pub(crate) fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetri
 }
 
 /// The scenario every policy of the plan is judged in: traffic training never met, and the
-/// paper's reward whatever progress term a method trained with.
+/// paper's reward whatever progress, safety weight or close-quarters charge a method trained
+/// with (what its action means stays the method's own).
 pub(crate) fn judged(scenario: Scenario) -> Scenario {
     let mut s = scenario.held_out_traffic();
-    s.reward.progress_discount = None;
+    s.reward = s.reward.papers();
     s
 }
 
@@ -115,10 +116,14 @@ pub(crate) fn train_agent(
         envs: cfg.agents.envs,
         ..Overrides::default()
     };
-    let agent = nav_config(me.algo, &overrides)?;
+    let mut agent = nav_config(me.algo, &overrides)?;
     let mut scenario = scenario.clone();
     if me.potential {
         scenario.reward.progress_discount = Some(agent.gamma());
+    }
+    if me.pilot {
+        seaway_agents::pilot::agent(&mut agent);
+        scenario = seaway_agents::pilot::scenario(scenario, agent.gamma());
     }
     let mut want = new_run_config(
         me.algo,

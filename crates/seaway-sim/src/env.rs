@@ -4,10 +4,13 @@
 //! because bootstrapping differs. Observations live in buffers reused from step to step.
 
 use crate::currents::{Current, CurrentField, MonthlyGrid, NoCurrent};
+use crate::guide::PlanGuide;
 use crate::motion::{advance, OwnShipState};
 use crate::reward::{step_reward, RewardCase};
 use crate::safety::{cpa, encounter, local_nm, risk, safe_distance_nm, Encounter, ShipKinematics};
-use crate::scenario::{CurrentSource, DestinationSlots, PositionFrame, Scenario, TrafficSource};
+use crate::scenario::{
+    ActionMode, CurrentSource, DestinationSlots, PositionFrame, Scenario, TrafficSource,
+};
 use crate::traffic::TrafficFrames;
 use seaway_core::geo::{normalize_deg, LatLon, MS_PER_KN};
 use seaway_core::land::{Land, LandMask};
@@ -32,6 +35,8 @@ pub enum EnvError {
     /// A caller broke the interface: an action or observation of the wrong shape.
     #[error("{0}")]
     Interface(String),
+    #[error("{0}")]
+    Plan(String),
     #[error("loading the fuel model {path}: {source}")]
     FuelModel {
         path: String,
@@ -56,6 +61,8 @@ pub struct World {
     pub route: Vec<LatLon>,
     /// Length of the route from each of its points to the destination, nm.
     pub route_rest_nm: Vec<f64>,
+    /// The least-fuel plan an action corrects in the `plan` action mode (none otherwise).
+    pub guide: Option<PlanGuide>,
 }
 
 impl World {
@@ -151,7 +158,7 @@ impl World {
         for i in (0..route.len().saturating_sub(1)).rev() {
             route_rest_nm[i] = route_rest_nm[i + 1] + route[i].distance_nm(route[i + 1]);
         }
-        Ok(Arc::new(World {
+        let mut world = World {
             scenario,
             mask,
             currents,
@@ -162,7 +169,18 @@ impl World {
             route,
             route_rest_nm,
             max_steps,
-        }))
+            guide: None,
+        };
+        if world.scenario.action.mode == ActionMode::Plan {
+            // Planned with the world's own currents and fuel model, before any copy exists.
+            world.guide = Some(PlanGuide::plan(&world).map_err(|e| {
+                EnvError::Plan(format!(
+                    "{}: action.mode = \"plan\" needs the least-fuel plan: {e}",
+                    world.scenario.name
+                ))
+            })?);
+        }
+        Ok(Arc::new(world))
     }
 
     /// Heap bytes shared by every copy: the land mask and the traffic built so far.
@@ -415,6 +433,10 @@ pub struct NavEnv {
     waypoint: usize,
     /// γ for `metrics.discounted_ar`, and γ^k for the current step.
     discount: Option<(f64, f64)>,
+    /// This copy's follower of the world's plan (`plan` action mode), and its command for the
+    /// coming step, which the action corrects.
+    guide: Option<PlanGuide>,
+    command: Action,
 }
 
 /// Sea states of the own ship at the start: heading along the route's first leg (towards the
@@ -446,7 +468,7 @@ impl NavEnv {
             episode: 0,
             omega_nm: world.scenario.curriculum.omega_nm(0),
             obs: Observation {
-                state: vec![0.0; world.scenario.observation.state_dim()],
+                state: vec![0.0; world.scenario.state_dim()],
                 image: vec![0.0; 3 * p * p],
                 pixels: p,
             },
@@ -458,6 +480,11 @@ impl NavEnv {
             profile: None,
             waypoint: 1,
             discount: None,
+            guide: world.guide.clone(),
+            command: Action {
+                dpsi_deg: 0.0,
+                stw_kn: 0.0,
+            },
             world,
         })
     }
@@ -483,6 +510,9 @@ impl NavEnv {
             self.metrics.discounted_ar = Some(0.0);
         }
         self.advance_waypoint();
+        if let Some(g) = &mut self.guide {
+            g.restart();
+        }
         self.observe();
         Ok(&self.obs)
     }
@@ -580,7 +610,7 @@ impl NavEnv {
 
         let (fcr, fuel_term) = self.charge_fuel(&w, dist, stw, cur);
         laps.lap(&mut prof.fuel_ns);
-        let (safety, collision) = self.assess_traffic(&w);
+        let (safety, collision, new_situations) = self.assess_traffic(&w);
         laps.lap(&mut prof.safety_ns);
 
         // Reward and episode end.
@@ -598,7 +628,8 @@ impl NavEnv {
             d_cur,
             d_arrive,
             fuel_term,
-            safety,
+            s.reward.safety_weight * safety
+                + s.reward.close_quarters_penalty * f64::from(new_situations),
             late,
             self.omega_nm,
         );
@@ -650,8 +681,9 @@ impl NavEnv {
 
     /// The traffic within the observation window after the step: the paper's safety term (the
     /// mean risk over those vessels) and whether one is hit; updates the closest approach,
-    /// ASS and the close-quarters count (each situation counted once, when it begins).
-    fn assess_traffic(&mut self, w: &World) -> (f64, bool) {
+    /// ASS and the close-quarters count (each situation counted once, when it begins; the
+    /// number begun in this step is the third value).
+    fn assess_traffic(&mut self, w: &World) -> (f64, bool, u32) {
         let s = &w.scenario;
         let own = self.own_kin();
         let half = s.observation.window_nm / 2.0;
@@ -660,6 +692,7 @@ impl NavEnv {
         let frame = self.traffic.frame(self.k);
         let (mut sum, mut n) = (0.0, 0usize);
         let mut collision = false;
+        let mut begun = 0;
         let mut now_in = std::mem::take(&mut self.now_in);
         now_in.clear();
         for &i in &near {
@@ -690,6 +723,7 @@ impl NavEnv {
             if c.dcpa_nm < d_safe && (0.0..=s.safety.t_max_min).contains(&c.tcpa_min) {
                 now_in.insert(t.track);
                 if !self.in_situation.contains(&t.track) {
+                    begun += 1;
                     *self
                         .metrics
                         .close_quarters
@@ -702,7 +736,7 @@ impl NavEnv {
         self.now_in = std::mem::replace(&mut self.in_situation, now_in);
         let safety = if n > 0 { sum / n as f64 } else { 0.0 };
         self.metrics.ass += safety;
-        (safety, collision)
+        (safety, collision, begun)
     }
 
     /// How the step ends the episode, if it does: a casualty (grounding or collision) overrides
@@ -762,6 +796,12 @@ impl NavEnv {
         (r[i], i)
     }
 
+    /// The plan's command for the coming step in the `plan` action mode, which an agent's
+    /// action corrects (`None` in the paper's mode).
+    pub fn plan_command(&self) -> Option<Action> {
+        self.guide.as_ref().map(|_| self.command)
+    }
+
     /// The distance to go, nm: to the next waypoint, then along the remaining legs (with no
     /// turning points, the distance to the destination).
     pub fn to_go_nm(&self) -> f64 {
@@ -810,6 +850,14 @@ impl NavEnv {
             self.obs
                 .state
                 .push((left_ms / window_ms).clamp(-1.0, 1.0) as f32);
+        }
+        if let Some(g) = &mut self.guide {
+            self.command = g.command(s, cur, &self.state, self.k);
+            let o = &s.own_ship;
+            self.obs.state.extend([
+                (self.command.dpsi_deg / o.max_turn_deg).clamp(-1.0, 1.0) as f32,
+                (self.command.stw_kn / o.stw_max_kn).clamp(0.0, 1.0) as f32,
+            ]);
         }
         render_image(
             &mut self.obs.image,

@@ -158,6 +158,11 @@ impl Env for NavEnv {
             low.push(-1.0);
             high.push(1.0);
         }
+        if self.plan_command().is_some() {
+            // The plan's heading change (of the largest turn) and speed (of the top speed).
+            low.extend([-1.0, 0.0]);
+            high.extend([1.0, 1.0]);
+        }
         ObservationSpace {
             state: BoxSpace { low, high },
             image_shape: Some([3, p, p]),
@@ -165,8 +170,18 @@ impl Env for NavEnv {
             image_high: 1.0,
         }
     }
+    /// The heading change (deg) and speed through water (kn); in the `plan` action mode the
+    /// corrections to the plan's, ±`max_turn_deg` and ±`speed_range_kn`.
     fn action_space(&self) -> BoxSpace {
-        let o = &self.world.scenario.own_ship;
+        let s = &self.world.scenario;
+        let o = &s.own_ship;
+        if self.plan_command().is_some() {
+            let dv = s.action.speed_range_kn as f32;
+            return BoxSpace {
+                low: vec![-o.max_turn_deg as f32, -dv],
+                high: vec![o.max_turn_deg as f32, dv],
+            };
+        }
         BoxSpace {
             low: vec![-o.max_turn_deg as f32, o.stw_min_kn as f32],
             high: vec![o.max_turn_deg as f32, o.stw_max_kn as f32],
@@ -184,13 +199,19 @@ impl Env for NavEnv {
                 "action {action:?} holds {v}: the heading change and speed must be finite"
             )));
         }
-        let st = NavEnv::step(
-            self,
-            Action {
-                dpsi_deg: action[0] as f64,
-                stw_kn: action[1] as f64,
-            },
-        );
+        let mut a = Action {
+            dpsi_deg: action[0] as f64,
+            stw_kn: action[1] as f64,
+        };
+        if let Some(plan) = self.plan_command() {
+            // The correction, clipped to its own range, on the plan's command; `step` clips
+            // the sum to the ship's.
+            let space = Env::action_space(self);
+            a.dpsi_deg =
+                plan.dpsi_deg + a.dpsi_deg.clamp(space.low[0] as f64, space.high[0] as f64);
+            a.stw_kn = plan.stw_kn + a.stw_kn.clamp(space.low[1] as f64, space.high[1] as f64);
+        }
+        let st = NavEnv::step(self, a);
         Ok(Transition {
             reward: st.reward,
             terminated: st.terminated,

@@ -11,6 +11,7 @@
 //!   copies share; [`render`]: the traffic image and scene pictures;
 //! - [`gym`]: the Gymnasium-style `Env` trait, spaces and wrappers; [`vec_env`]: the vectorised
 //!   environment (copies stepped in parallel, auto-reset, the curriculum's episode counter);
+//! - [`guide`]: the `plan` action mode, where an action corrects the least-fuel plan;
 //! - [`route`]: the shortest sea route around land; [`optimal`]: the least-fuel voyage
 //!   (weather routing) the `optimal` reference policy sails; [`policy`]: the `Policy` trait
 //!   and the reference policies.
@@ -21,6 +22,7 @@ pub const ENV_VERSION: u32 = 2;
 
 pub mod currents;
 pub mod env;
+pub mod guide;
 pub mod gym;
 pub mod motion;
 pub mod optimal;

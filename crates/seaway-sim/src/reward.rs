@@ -25,6 +25,23 @@ pub struct RewardConfig {
     /// default): the paper's `g = d_pre − d_cur`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub progress_discount: Option<f64>,
+    /// Beyond the paper: the safety term is `safety_weight · s` (the paper's: 1). The paper's
+    /// `s` is a mean risk over the vessels in view, about 0.7 over a whole voyage of the
+    /// least-fuel plan against some 32 of fuel term, too faint to teach giving way.
+    #[serde(skip_serializing_if = "is_one")]
+    pub safety_weight: f64,
+    /// Beyond the paper: charged once for each close-quarters situation as it begins (a
+    /// vessel whose DCPA falls under the safe distance within t_max; the report counts them).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub close_quarters_penalty: f64,
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for RewardConfig {
@@ -37,6 +54,22 @@ impl Default for RewardConfig {
             fuel_alpha: 8_000.0,
             casualty_penalty: -30.0,
             progress_discount: None,
+            safety_weight: 1.0,
+            close_quarters_penalty: 0.0,
+        }
+    }
+}
+
+impl RewardConfig {
+    /// The paper's reward with these constants: the terms beyond the paper (potential-based
+    /// progress, the safety weight, the close-quarters charge) back at their paper values.
+    /// Every method of a plan is judged by it.
+    pub fn papers(&self) -> RewardConfig {
+        RewardConfig {
+            progress_discount: None,
+            safety_weight: 1.0,
+            close_quarters_penalty: 0.0,
+            ..self.clone()
         }
     }
 }

@@ -261,9 +261,55 @@ pub enum DestinationSlots {
 }
 
 impl Observation {
-    /// Values in the state vector: the paper's nine, plus the time left when asked for.
+    /// Values in the state vector from this section: the paper's nine, plus the time left when
+    /// asked for ([`Scenario::state_dim`] adds the plan's command in the `plan` action mode).
     pub fn state_dim(&self) -> usize {
         9 + usize::from(self.time_to_deadline)
+    }
+}
+
+/// What an agent's action means (`[action]`, beyond the paper).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActionConfig {
+    pub mode: ActionMode,
+    /// `plan` mode: the least-fuel plan enters the arrival circle this many minutes before
+    /// the deadline, so that a few minutes lost giving way still arrive in time.
+    pub plan_margin_min: f64,
+    /// `plan` mode: the largest speed correction, kn (the heading correction's is
+    /// `own_ship.max_turn_deg`).
+    pub speed_range_kn: f64,
+}
+
+/// `action.mode`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ActionMode {
+    /// The paper's: heading change (deg) and speed through water (kn).
+    Direct,
+    /// Corrections to the least-fuel plan ([`crate::optimal`], planned once per scenario with
+    /// the environment's fuel model): the heading change and speed the plan's follower would
+    /// command, plus the action's heading change (±`own_ship.max_turn_deg`) and speed
+    /// (±`speed_range_kn`); the state gains the plan's command (two values). An action of zero
+    /// sails the plan, catching up on it when the ship falls behind.
+    Plan,
+}
+
+impl Default for ActionConfig {
+    fn default() -> Self {
+        Self {
+            mode: ActionMode::Direct,
+            plan_margin_min: 10.0,
+            speed_range_kn: 2.0,
+        }
+    }
+}
+
+impl ActionConfig {
+    /// The paper's action (left out of a serialised scenario, so older run configs compare
+    /// equal).
+    pub fn is_default(&self) -> bool {
+        *self == ActionConfig::default()
     }
 }
 
@@ -328,6 +374,8 @@ pub struct Scenario {
     pub observation: Observation,
     #[serde(default)]
     pub episode: Episode,
+    #[serde(default, skip_serializing_if = "ActionConfig::is_default")]
+    pub action: ActionConfig,
 }
 
 /// The three instance cases of docs/design/spec.md section 7 (coordinates are seaway's choice).
@@ -369,6 +417,7 @@ impl Scenario {
             safety: Safety::default(),
             observation: Observation::default(),
             episode: Episode::default(),
+            action: ActionConfig::default(),
         };
         s.validate(n)?;
         Ok(s)
@@ -397,6 +446,17 @@ impl Scenario {
 
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a scenario serialises")
+    }
+
+    /// Values in the state vector: [`Observation::state_dim`], plus the plan's heading change
+    /// and speed in the `plan` action mode.
+    pub fn state_dim(&self) -> usize {
+        self.observation.state_dim()
+            + if self.action.mode == ActionMode::Plan {
+                2
+            } else {
+                0
+            }
     }
 
     pub fn start_ms(&self) -> UnixMs {
@@ -537,6 +597,15 @@ impl Scenario {
                 );
             }
         }
+        let r = &self.reward;
+        for (field, v) in [
+            ("reward.safety_weight", r.safety_weight),
+            ("reward.close_quarters_penalty", r.close_quarters_penalty),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(field, format!("must be at least 0 and finite, got {v}"));
+            }
+        }
         if !(o.max_turn_deg > 0.0 && o.max_turn_deg <= 180.0) {
             return bad(
                 "own_ship.max_turn_deg",
@@ -546,9 +615,25 @@ impl Scenario {
         Ok(())
     }
 
-    /// Checks the observation's scales.
+    /// Checks the observation's scales and the plan mode's margins.
     fn validate_observation(&self, source_name: &str) -> Result<(), ScenarioError> {
         let bad = |field: &str, msg: String| field_error(source_name, field, msg);
+        let a = &self.action;
+        if !(a.plan_margin_min >= 0.0 && a.plan_margin_min < self.time.window_h * 60.0) {
+            return bad(
+                "action.plan_margin_min",
+                format!(
+                    "must be at least 0 and shorter than the window ({} h), got {}",
+                    self.time.window_h, a.plan_margin_min
+                ),
+            );
+        }
+        if !(a.speed_range_kn > 0.0 && a.speed_range_kn.is_finite()) {
+            return bad(
+                "action.speed_range_kn",
+                format!("must be positive, got {}", a.speed_range_kn),
+            );
+        }
         if !(self.observation.destination_scale_nm > 0.0) {
             return bad(
                 "observation.destination_scale_nm",

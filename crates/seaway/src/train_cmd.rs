@@ -29,6 +29,11 @@ pub struct TrainArgs {
     /// Train with ω fixed at ω_f (the paper's "CRL w/o CL").
     #[arg(long)]
     pub no_curriculum: bool,
+    /// Train seaway's navigator (the plan's `pilot` method, with PPO): the action corrects the
+    /// least-fuel plan (`action.mode = "plan"`), with potential-based progress, the time to the
+    /// deadline in the state and a stronger safety term (docs/notes/agents.md).
+    #[arg(long)]
+    pub pilot: bool,
     #[arg(long, default_value = "case1")]
     pub scenario: String,
     /// Finished episodes to train for (default 1000; the last update may finish a few more,
@@ -59,7 +64,7 @@ pub struct TrainArgs {
     /// Continue the run in this folder from its latest checkpoint.
     /// (The agent's settings are the run's own: the flags above that set them are refused.)
     #[arg(long, conflicts_with_all = [
-        "out", "scenario", "no_curriculum", "fuel_model", "envs", "n_steps", "batch_size",
+        "out", "scenario", "no_curriculum", "pilot", "fuel_model", "envs", "n_steps", "batch_size",
         "epochs", "learning_rate", "gamma",
     ])]
     pub resume: Option<PathBuf>,
@@ -136,8 +141,14 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
         _ => bail!("give --out runs/NAME, or --resume runs/NAME"),
     };
     if !resume {
-        let scenario = Scenario::load(&a.scenario)?;
-        let agent = agent_config(&a)?;
+        let mut scenario = Scenario::load(&a.scenario)?;
+        let mut agent = agent_config(&a)?;
+        if a.pilot {
+            if !seaway_agents::pilot::agent(&mut agent) {
+                bail!("--pilot trains with PPO: leave --algo out (or give --algo ppo)");
+            }
+            scenario = seaway_agents::pilot::scenario(scenario, agent.gamma());
+        }
         let mut cfg = new_run_config(
             a.algo,
             scenario,

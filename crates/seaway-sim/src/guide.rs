@@ -1,0 +1,112 @@
+//! The `plan` action mode (`action.mode = "plan"`, beyond the paper): an agent's action
+//! corrects the least-fuel plan instead of steering from scratch.
+//!
+//! An open-loop plan is the cheapest way to make the voyage and sails blind through the
+//! traffic; a policy that learns everything from the paper's reward burns 50 % more than it
+//! (docs/results.md). Here the plan is the base: each step the [`PlanGuide`] gives the heading
+//! change and speed through water that keep the ship on the plan's track and time, and the
+//! agent adds its correction. A zero action sails the plan; a turn to give way is undone by
+//! the guide steering back for the plan's next waypoint, and the time lost is made up by
+//! [`PlanGuide::command`]'s pace, which spreads it evenly over the rest of the voyage (the
+//! cheapest way to catch up when fuel rises faster than speed).
+
+use crate::currents::Current;
+use crate::env::{Action, World};
+use crate::motion::OwnShipState;
+use crate::optimal::sail::{sail, Follower};
+use crate::optimal::{plan_voyage, PlanError, PlanOptions, VoyagePlan};
+use crate::scenario::Scenario;
+use seaway_core::geo::LatLon;
+
+/// The pace's bounds: the schedule's speed is scaled by at most this much either way.
+const PACE_MIN: f64 = 0.8;
+const PACE_MAX: f64 = 1.3;
+
+/// Below this distance left in the plan's voyage, the schedule's speed is kept as it is: the
+/// ratio of two small distances says nothing.
+const PACE_FLOOR_NM: f64 = 1.0;
+
+/// Follows a voyage plan with a pace: the plan's follower, and how far the plan had still to
+/// sail at the start of each of its steps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanGuide {
+    follower: Follower,
+    /// Distance along the track still to sail at the start of each step of the plan's own
+    /// voyage, nm, measured as [`PlanGuide::command`] measures the ship's.
+    pace_nm: Vec<f64>,
+    /// The track's length from each of its waypoints to the destination, nm.
+    rest_nm: Vec<f64>,
+}
+
+impl PlanGuide {
+    /// Plans the least-fuel voyage of `world` (entering the arrival circle
+    /// `action.plan_margin_min` before the deadline) and sails it once to learn its pace.
+    pub fn plan(world: &World) -> Result<PlanGuide, PlanError> {
+        let opts = PlanOptions {
+            margin_s: world.scenario.action.plan_margin_min * 60.0,
+            ..PlanOptions::default()
+        };
+        Ok(PlanGuide::new(world, &plan_voyage(world, &opts)?))
+    }
+
+    /// The guide of `plan` in `world`.
+    pub fn new(world: &World, plan: &VoyagePlan) -> PlanGuide {
+        let mut follower = plan.follower();
+        let w = &follower.waypoints;
+        let mut rest_nm = vec![0.0; w.len()];
+        for i in (0..w.len().saturating_sub(1)).rev() {
+            rest_nm[i] = rest_nm[i + 1] + w[i].distance_nm(w[i + 1]);
+        }
+        let sailed = sail(world, &mut follower, true);
+        follower.restart();
+        let mut from = crate::env::initial_state(&world.scenario, &world.route).pos;
+        let mut pace_nm = Vec::with_capacity(sailed.steps.len());
+        for st in &sailed.steps {
+            pace_nm.push(rest_of(&follower.waypoints, &rest_nm, st.waypoint, from));
+            from = st.state.pos;
+        }
+        PlanGuide {
+            follower,
+            pace_nm,
+            rest_nm,
+        }
+    }
+
+    /// Back to the plan's first leg, for a new episode.
+    pub fn restart(&mut self) {
+        self.follower.restart();
+    }
+
+    /// The plan's command for step `k` from `state` (`cur` the current there and then): the
+    /// follower's heading change, and its scheduled speed scaled by how far the ship has left
+    /// to sail against how far the plan had at this step (clamped to [0.8, 1.3]; at the ship's
+    /// top speed once the plan's own voyage is over). On the plan's own voyage the scale is
+    /// exactly 1, and the command is the follower's to the bit.
+    pub fn command(
+        &mut self,
+        s: &Scenario,
+        cur: Current,
+        state: &OwnShipState,
+        k: usize,
+    ) -> Action {
+        let mut a = self.follower.act(s, cur, state, k);
+        if self.follower.is_planner_law() {
+            // The planner's own law already sails for the deadline from wherever it is.
+            return a;
+        }
+        let next = self.follower.next_waypoint();
+        let left = rest_of(&self.follower.waypoints, &self.rest_nm, next, state.pos);
+        a.stw_kn = match self.pace_nm.get(k) {
+            Some(&p) if p > PACE_FLOOR_NM => a.stw_kn * (left / p).clamp(PACE_MIN, PACE_MAX),
+            Some(_) => a.stw_kn,
+            None => s.own_ship.stw_max_kn,
+        };
+        a
+    }
+}
+
+/// Distance to sail from `pos` along `waypoints`, steering for waypoint `next`.
+fn rest_of(waypoints: &[LatLon], rest_nm: &[f64], next: usize, pos: LatLon) -> f64 {
+    let i = next.min(waypoints.len() - 1);
+    pos.distance_nm(waypoints[i]) + rest_nm[i]
+}

@@ -1,0 +1,149 @@
+//! The `plan` action mode: an action of zero sails the least-fuel plan, a correction is
+//! caught up on by the deadline, and the state and spaces say what the action means.
+
+use seaway_sim::env::{NavEnv, World};
+use seaway_sim::gym::{Env, ResetOptions};
+use seaway_sim::optimal::{plan_voyage, PlanOptions};
+use seaway_sim::policy::{run_episode, Planner};
+use seaway_sim::scenario::{ActionMode, Scenario};
+
+fn plan_case1() -> Scenario {
+    let mut s = Scenario::named("case1").expect("case1").held_out_traffic();
+    s.action.mode = ActionMode::Plan;
+    s
+}
+
+/// Sails an episode through `Env::step` with `correction(k)` as the action.
+fn sail(env: &mut NavEnv, seed: u64, correction: impl Fn(usize) -> [f32; 2]) {
+    let e = env.world.scenario.curriculum.episodes;
+    Env::reset(env, seed, ResetOptions { episode: e }).expect("reset");
+    for k in 0.. {
+        if Env::step(env, &correction(k)).expect("a step").done() {
+            break;
+        }
+    }
+}
+
+#[test]
+fn a_zero_correction_sails_the_plan_and_arrives_inside_the_margin() {
+    let s = plan_case1();
+    let margin_min = s.action.plan_margin_min;
+    let w = World::new(s).expect("world");
+    let opts = PlanOptions {
+        margin_s: margin_min * 60.0,
+        ..PlanOptions::default()
+    };
+    let plan = plan_voyage(&w, &opts).expect("a plan");
+    let mut env = NavEnv::new(w.clone()).expect("env");
+    // A realisation the plan sails through without a casualty (the guide is blind too).
+    sail(&mut env, 1_000_000, |_| [0.0, 0.0]);
+    let m = env.metrics.clone();
+    assert!(m.arrived, "{:?}", m.outcome);
+    assert_eq!(
+        m.afc, plan.fuel_t,
+        "the environment charges the plan's fuel"
+    );
+    assert_eq!(m.steps, plan.steps.len());
+    let early = m.arrival_vs_deadline_min.expect("arrived");
+    assert!(
+        (-margin_min - 10.0..=0.0).contains(&early),
+        "arrival {early} min against the deadline, margin {margin_min} min"
+    );
+}
+
+#[test]
+fn a_turn_away_is_caught_up_on_by_the_deadline() {
+    let w = World::new(plan_case1()).expect("world");
+    let mut env = NavEnv::new(w.clone()).expect("env");
+    sail(&mut env, 1_000_000, |_| [0.0, 0.0]);
+    let on_plan = env.metrics.clone();
+    // Three steps 30° to starboard of the plan an hour out, then back to the plan: the guide
+    // steers back for its waypoint and speeds up for the rest of the voyage.
+    sail(&mut env, 1_000_000, |k| {
+        if (6..9).contains(&k) {
+            [30.0, 0.0]
+        } else {
+            [0.0, 0.0]
+        }
+    });
+    let turned = env.metrics.clone();
+    assert!(turned.arrived, "{:?}", turned.outcome);
+    let t = turned.arrival_vs_deadline_min.expect("arrived");
+    assert!(t <= 0.0, "caught up by the deadline: {t} min");
+    assert!(turned.distance_nm > on_plan.distance_nm);
+    assert!(turned.afc > on_plan.afc, "the detour costs fuel");
+    assert!(
+        turned.afc < on_plan.afc * 1.05,
+        "and not much: {} t against {} t",
+        turned.afc,
+        on_plan.afc
+    );
+}
+
+#[test]
+fn the_state_carries_the_plans_command_and_the_action_space_is_a_correction() {
+    let s = plan_case1();
+    let direct = s.observation.state_dim();
+    assert_eq!(s.state_dim(), direct + 2);
+    let w = World::new(s).expect("world");
+    let mut env = NavEnv::new(w.clone()).expect("env");
+    Env::reset(&mut env, 0, ResetOptions::default()).expect("reset");
+    let space = Env::observation_space(&env);
+    assert_eq!(space.state.dim(), direct + 2);
+    let o = Env::observation(&env);
+    assert_eq!(o.state.len(), direct + 2);
+    assert!(space.state.contains(o.state));
+    let cmd = env.plan_command().expect("plan mode");
+    let own = &w.scenario.own_ship;
+    assert_eq!(o.state[direct + 1], (cmd.stw_kn / own.stw_max_kn) as f32);
+    let a = Env::action_space(&env);
+    assert_eq!(a.low, vec![-own.max_turn_deg as f32, -2.0]);
+    assert_eq!(a.high, vec![own.max_turn_deg as f32, 2.0]);
+    // The paper's mode has neither.
+    let paper = NavEnv::new(World::new(Scenario::named("case1").unwrap()).unwrap()).unwrap();
+    assert!(paper.plan_command().is_none());
+    assert_eq!(Env::action_space(&paper).low[1], own.stw_min_kn as f32);
+}
+
+#[test]
+fn bad_plan_settings_name_their_field() {
+    let base = Scenario::named("case1").unwrap().to_toml();
+    for (line, field) in [
+        ("plan_margin_min = -5.0", "action.plan_margin_min"),
+        ("plan_margin_min = 5000.0", "action.plan_margin_min"),
+        ("speed_range_kn = 0.0", "action.speed_range_kn"),
+    ] {
+        let text = format!("{base}\n[action]\nmode = \"plan\"\n{line}\n");
+        let e = Scenario::from_toml(&text, "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(field), "{e}");
+    }
+    let text = format!("{base}\n[reward.extra]\n");
+    assert!(Scenario::from_toml(&text, "x.toml").is_err());
+}
+
+#[test]
+fn the_safety_weight_and_close_quarters_charge_change_the_reward_by_their_terms() {
+    let paper = Scenario::named("case1").unwrap().held_out_traffic();
+    let mut heavy = paper.clone();
+    heavy.reward.safety_weight = 10.0;
+    heavy.reward.close_quarters_penalty = 2.0;
+    assert_eq!(heavy.reward.papers(), paper.reward);
+    let run = |s: Scenario| {
+        let w = World::new(s).unwrap();
+        let mut env = NavEnv::new(w.clone()).unwrap();
+        run_episode(&mut env, &mut Planner::default(), 1_000_003, 500).unwrap()
+    };
+    let (a, b) = (run(paper), run(heavy));
+    assert_eq!(a.afc, b.afc, "the same voyage");
+    let cq: u32 = a.close_quarters.values().sum();
+    assert!(a.ass > 0.0 && cq > 0, "the voyage meets traffic");
+    let want = 9.0 * a.ass + 2.0 * f64::from(cq);
+    assert!(
+        ((a.ar - b.ar) - want).abs() < 1e-6,
+        "AR {} − {} against 9·ASS + 2·close quarters = {want}",
+        a.ar,
+        b.ar
+    );
+}
