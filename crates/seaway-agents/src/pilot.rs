@@ -5,35 +5,75 @@
 //! whole voyage from the reward and burn half as much again as the plan, arriving hours early;
 //! the plan is blind to the traffic. Here the plan does what a plan does well (track, speeds,
 //! the deadline) and the agent learns only what it cannot: when and how far to give way.
-//! Trained with
-//! - potential-based progress (`reward.progress_discount` = γ), so that haste does not pay;
-//! - the time left to the deadline in the state, and the plan's command;
-//! - a safety term [`SAFETY_WEIGHT`] times the paper's, and [`CLOSE_QUARTERS_PENALTY`] for each
-//!   close-quarters situation it enters, so that giving way is worth its fuel;
+//! It trains with
+//! - the plan reached [`PLAN_MARGIN_MIN`] before the deadline, corrections of up to the
+//!   ship's turn and [`SPEED_RANGE_KN`], and a dead band ([`DEADBAND`]) so that "no correction"
+//!   is an action a Gaussian policy can take;
+//! - the time left to the deadline and the [`THREATS`] riskiest vessels (bearing, range, DCPA,
+//!   TCPA) in the state, beside the paper's nine values, the plan's command and the image;
+//! - potential-based progress (haste does not pay) and a discount [`GAMMA`] that sees the
+//!   whole voyage;
+//! - shaping terms ([`shaping`]): fuel weighed [`FUEL_WEIGHT`] times, the risks summed over the
+//!   vessels in view, a charge per close-quarters situation, per late step and per casualty;
 //! - a narrow first exploration ([`LOG_STD_INIT`]): the plan is already a good voyage.
 //!
 //! It is judged, like every method, by the paper's reward.
 
 use crate::train::AgentConfig;
+use seaway_sim::reward::Shaping;
 use seaway_sim::scenario::{ActionMode, Scenario};
 
-/// The safety term's weight in training (the paper's: 1).
-pub const SAFETY_WEIGHT: f64 = 10.0;
+/// The plan reaches the destination this many minutes before the deadline, so that time lost
+/// giving way near the end still arrives in time (about 1.6 % more fuel on a 21-h voyage).
+pub const PLAN_MARGIN_MIN: f64 = 10.0;
 
-/// Charged for each close-quarters situation as it begins.
-pub const CLOSE_QUARTERS_PENALTY: f64 = 1.0;
+/// The largest speed correction, kn. Slowing down or speeding up costs fuel as speed cubed;
+/// a turn costs only the distance, so the speed range is narrow.
+pub const SPEED_RANGE_KN: f64 = 1.0;
 
-/// log σ of the first policy, in the action space's unit scale (σ ≈ 0.22: about 7° of
-/// heading and 0.4 kn of speed correction).
+/// Corrections within this fraction of their range are none.
+pub const DEADBAND: f64 = 0.1;
+
+/// Vessels described in the state (`observation.threats`).
+pub const THREATS: usize = 3;
+
+/// The discount per 10-minute step: a 21-h voyage is 126 steps, a 46-h one 276. With the
+/// paper's 0.99 the last hour's fuel counts a third of the first's, and the policy learned to
+/// idle early and hurry late, which burns more (docs/notes/agents.md).
+pub const GAMMA: f64 = 0.999;
+
+/// The fuel term's weight: without it, giving way wide of every vessel costs less reward than
+/// the risk it removes, and the fuel rises above the planner's.
+pub const FUEL_WEIGHT: f64 = 6.0;
+
+/// log σ of the first policy, in the action space's unit scale (σ ≈ 0.22).
 pub const LOG_STD_INIT: f32 = -1.5;
+
+/// The training terms beyond the paper's reward.
+pub fn shaping() -> Shaping {
+    Shaping {
+        fuel_weight: FUEL_WEIGHT,
+        // The paper's mean risk stays; the sum does the teaching (the mean rewards company).
+        safety_weight: 1.0,
+        risk_sum_weight: 10.0,
+        close_quarters_penalty: 1.0,
+        late_step_penalty: 5.0,
+        // The fuel weight makes a tonne cost 9 of reward; the paper's 30 for a collision would
+        // then be worth about 3 t. 100 in all.
+        casualty_extra: 70.0,
+    }
+}
 
 /// `scenario` as `pilot` trains in it, with the agent's discount `gamma`.
 pub fn scenario(mut s: Scenario, gamma: f64) -> Scenario {
     s.action.mode = ActionMode::Plan;
+    s.action.plan_margin_min = PLAN_MARGIN_MIN;
+    s.action.speed_range_kn = SPEED_RANGE_KN;
+    s.action.deadband = DEADBAND;
     s.observation.time_to_deadline = true;
+    s.observation.threats = THREATS;
     s.reward.progress_discount = Some(gamma);
-    s.reward.safety_weight = SAFETY_WEIGHT;
-    s.reward.close_quarters_penalty = CLOSE_QUARTERS_PENALTY;
+    s.reward.shaping = shaping();
     s
 }
 
@@ -43,6 +83,7 @@ pub fn agent(agent: &mut AgentConfig) -> bool {
     match agent {
         AgentConfig::Ppo(c) => {
             c.log_std_init = LOG_STD_INIT;
+            c.gamma = GAMMA;
             true
         }
         _ => false,

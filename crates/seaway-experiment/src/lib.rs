@@ -17,6 +17,7 @@ pub mod cache;
 pub mod figures;
 pub mod methods;
 pub mod metrics;
+pub mod navigator;
 pub mod pack;
 pub mod paper;
 pub mod plan;
@@ -368,6 +369,54 @@ mod tests {
         };
         assert_eq!(eps[0].ar, judge(None), "the paper's reward");
         assert_ne!(eps[0].ar, judge(Some(0.99)), "not the training reward");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// `pilot` trains on the plan with its shaping and discount, and is judged in the plan
+    /// mode (what its action means) by the paper's reward.
+    #[test]
+    fn pilot_trains_on_the_plan_and_is_judged_by_the_papers_reward() {
+        let dir = std::env::temp_dir().join(format!("seaway-pilot-run-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut cfg = ExperimentConfig::default();
+        cfg.agents.episodes = 1;
+        cfg.agents.envs = Some(2);
+        let scenario = Scenario::load("case1").unwrap();
+        train_agent(
+            &cfg,
+            &dir,
+            method("pilot").unwrap(),
+            &scenario,
+            0,
+            None,
+            &mut |_, _| {},
+        )
+        .unwrap();
+        let r = load_run(&dir).unwrap();
+        let s = &r.config.scenario;
+        assert_eq!(s.action.mode, seaway_sim::scenario::ActionMode::Plan);
+        assert_eq!(s.reward.shaping, seaway_agents::pilot::shaping());
+        assert_eq!(r.config.agent.gamma(), seaway_agents::pilot::GAMMA);
+        assert_eq!(
+            s.reward.progress_discount,
+            Some(seaway_agents::pilot::GAMMA)
+        );
+        let seeds = [7];
+        let eps = evaluate_run(&dir, &seeds).unwrap();
+        let judge = |paper: bool| {
+            let mut c = r.config.clone();
+            c.scenario = c.scenario.held_out_traffic();
+            if paper {
+                c.scenario.reward = c.scenario.reward.papers();
+            }
+            let world = run_world(&c, &dir).unwrap();
+            let ep = c.scenario.curriculum.episodes;
+            evaluate(&r.agent, world, &seeds, ep, None).unwrap()[0].clone()
+        };
+        let (paper, own) = (judge(true), judge(false));
+        assert_eq!(eps[0].ar, paper.ar, "the paper's reward");
+        assert_ne!(eps[0].ar, own.ar, "not the training reward");
+        assert_eq!(eps[0].afc, own.afc, "the same voyage, in the plan mode");
         let _ = std::fs::remove_dir_all(&dir);
     }
 

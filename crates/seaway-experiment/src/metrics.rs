@@ -30,6 +30,12 @@ pub struct Metrics {
     pub fuel: BTreeMap<String, FuelScores>,
     /// How, where and how long the plan ran.
     pub meta: Meta,
+    /// seaway's claims for its navigator `pilot` against `planner` and `optimal` on each case
+    /// ([`crate::navigator::claims`]): `claims`, each with `id` (`caseK.…`), `claim`, `here`,
+    /// `holds` and `clear` (the decisive gap exceeds its standard error); `judged` and `hold`
+    /// count them. Null in a plan without `pilot`.
+    #[serde(default, skip_serializing_if = "Value::is_null")]
+    pub navigator: Value,
     /// The paper's 23 findings from its Tables 1–5 and its training-reward figure checked
     /// against this run ([`crate::paper::findings`]): `findings`, each with `id`, `finding`,
     /// `paper` and `here` (the values that decide it), `agrees` (`null` where the run lacks a
@@ -63,6 +69,10 @@ pub struct MethodSummary {
     pub arrival_rate: Option<Stat>,
     /// Arrival time minus the deadline, min (negative: early), over the arrivals.
     pub arrival_vs_deadline_min: Option<Stat>,
+    /// The earliest and the latest arrival against the deadline, min (`null` without
+    /// arrivals).
+    #[serde(default)]
+    pub arrival_window_min: Option<[f64; 2]>,
     /// ASS: the paper's accumulated safety score (higher is riskier).
     pub ass: Option<Stat>,
     /// Close-quarters situations met (COLREGs encounters inside the safe distance).
@@ -83,6 +93,9 @@ pub struct MethodSummary {
     pub fuel_above_planner_pct: Option<f64>,
     /// The closest approach to another vessel, nm.
     pub min_cpa_nm: Option<Stat>,
+    /// The smallest closest approach of any episode, nm.
+    #[serde(default)]
+    pub min_cpa_worst_nm: Option<f64>,
     /// Episodes by how they ended (`arrival`, `time_limit`, `collision`, …).
     pub outcomes: BTreeMap<String, u64>,
     /// Learning methods only: the mean training return of the first quarter of each seed's
@@ -293,6 +306,12 @@ pub(crate) fn summarize(eps: &[EpisodeMetrics]) -> MethodSummary {
         ar: f(&|e| Some(e.ar)),
         arrival_rate: f(&|e| Some(if e.arrived { 1.0 } else { 0.0 })),
         arrival_vs_deadline_min: f(&|e| e.arrival_vs_deadline_min),
+        arrival_window_min: eps
+            .iter()
+            .filter_map(|e| e.arrival_vs_deadline_min)
+            .fold(None, |w: Option<[f64; 2]>, t| {
+                Some(w.map_or([t, t], |[lo, hi]| [lo.min(t), hi.max(t)]))
+            }),
         ass: f(&|e| Some(e.ass)),
         close_quarters: f(&|e| Some(e.close_quarters.values().sum::<u32>() as f64)),
         co2_t: f(&|e| Some(e.co2_t)),
@@ -300,6 +319,7 @@ pub(crate) fn summarize(eps: &[EpisodeMetrics]) -> MethodSummary {
         fuel_above_optimal_pct: None,
         fuel_above_planner_pct: None,
         min_cpa_nm: f(&|e| e.min_cpa_nm),
+        min_cpa_worst_nm: eps.iter().filter_map(|e| e.min_cpa_nm).reduce(f64::min),
         outcomes,
         training_early: None,
         training_late: None,
@@ -337,6 +357,7 @@ pub(crate) fn metrics_json(
             },
             wall_s,
         },
+        navigator: Value::Null,
         paper: Value::Null,
         traffic: traffic_quality(traffic),
     };
@@ -361,7 +382,16 @@ pub(crate) fn metrics_json(
         }
         m.cases.insert(c.key.clone(), rows);
     }
-    m.paper = crate::paper::findings(&m.to_value());
+    let v = m.to_value();
+    m.paper = crate::paper::findings(&v);
+    if cfg
+        .agents
+        .methods
+        .iter()
+        .any(|k| k == crate::navigator::NAVIGATOR)
+    {
+        m.navigator = crate::navigator::claims(&v);
+    }
     m
 }
 

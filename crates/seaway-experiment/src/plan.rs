@@ -89,8 +89,9 @@ pub struct TrafficPlan {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AgentPlan {
-    /// Of crl, cl_abddqn, cl_a2c, ddpg, crl_wo_cl (the paper's), and crl_potential (CRL
-    /// trained with potential-based progress).
+    /// Of crl, cl_abddqn, cl_a2c, ddpg, crl_wo_cl (the paper's), crl_potential (CRL trained
+    /// with potential-based progress) and pilot (seaway's navigator: PPO correcting the
+    /// least-fuel plan).
     pub methods: Vec<String>,
     /// Built-in cases or scenario files.
     pub cases: Vec<String>,

@@ -125,10 +125,9 @@ pub(crate) fn build_report(
     cases: &[CaseResult],
     out: &Path,
 ) -> Report {
-    let mut sections = vec![
-        setup_section(cfg, metrics),
-        fuel_section(cfg, metrics, fuel),
-    ];
+    let mut sections = vec![setup_section(cfg, metrics)];
+    sections.extend(navigator_section(metrics));
+    sections.push(fuel_section(cfg, metrics, fuel));
     sections.extend(case_sections(cfg, metrics, cases));
     sections.extend(ablation_section(metrics));
     sections.push(traffic_section(cfg, metrics, traffic, out));
@@ -400,6 +399,94 @@ fn traffic_section(
         title: "Traffic diffusion model".into(),
         blocks: tb,
     }
+}
+
+/// seaway's navigator beside the two voyages it must beat, and its claims judged (`metrics.json`
+/// key `navigator`); none in a plan without `pilot`.
+fn navigator_section(metrics: &Value) -> Option<Section> {
+    use crate::navigator::NAVIGATOR;
+    let claims = &metrics["navigator"];
+    if claims.is_null() {
+        return None;
+    }
+    let mut cases: Vec<&String> = metrics
+        .as_object()?
+        .keys()
+        .filter(|k| metrics[k.as_str()][NAVIGATOR].is_object())
+        .collect();
+    cases.sort();
+    let cols = [
+        ("afc_arrived", "AFC of arrivals (t)"),
+        ("fuel_above_planner_pct", "vs planner (%)"),
+        ("fuel_above_optimal_pct", "vs optimal (%)"),
+        ("arrived", "arrived"),
+        ("arrival_window_min", "arrival vs deadline (min)"),
+        ("close_quarters", "close-quarters situations"),
+        ("min_cpa_nm", "closest approach (nm)"),
+        ("min_cpa_worst_nm", "closest of all (nm)"),
+        ("casualties", "collisions, groundings"),
+        ("ar", "AR"),
+    ];
+    let cell = |r: &Value, k: &str| -> String {
+        let count = |o: &str| r["outcomes"][o].as_u64().unwrap_or(0);
+        match k {
+            "arrived" => format!("{} of {}", count("arrival"), r["episodes"]),
+            "casualties" => format!("{}, {}", count("collision"), count("grounding")),
+            "arrival_window_min" => match r[k].as_array().map(|w| (w[0].as_f64(), w[1].as_f64())) {
+                Some((Some(lo), Some(hi))) => format!("{lo:+.0} to {hi:+.0}"),
+                _ => "–".into(),
+            },
+            "min_cpa_worst_nm" => fmt_num(&r[k], 2),
+            "fuel_above_planner_pct" | "fuel_above_optimal_pct" => stat_cell(r, k, 1),
+            _ => stat_cell(r, k, 2),
+        }
+    };
+    let mut rows = Vec::new();
+    for c in &cases {
+        for who in [NAVIGATOR, "planner", "optimal"] {
+            let r = &metrics[c.as_str()][who];
+            if r.is_object() {
+                rows.push((
+                    format!("{c}.{who}"),
+                    cols.iter().map(|k| cell(r, k.0)).collect(),
+                ));
+            }
+        }
+    }
+    let table = Table {
+        id: "navigator".into(),
+        caption: "seaway's navigator (pilot) against the planner and the least-fuel plan, on the same held-out traffic".into(),
+        row_heading: "case.method".into(),
+        columns: cols.iter().map(|c| (c.0.to_string(), c.1.to_string())).collect(),
+        rows,
+    };
+    let ccols: Vec<(&str, &str, usize)> = ["claim", "here", "holds", "clear"]
+        .iter()
+        .map(|c| (*c, *c, 0))
+        .collect();
+    let mut ct = value_table(
+        "navigator_claims",
+        "The navigator's claims, judged on this run",
+        &ccols,
+        claims["claims"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|r| (r["id"].as_str().unwrap_or("").to_string(), r)),
+        text_cell,
+    );
+    ct.row_heading = "id".into();
+    Some(Section {
+        title: "seaway's navigator".into(),
+        blocks: vec![
+            Block::Text(format!(
+                "`pilot` is PPO whose action corrects the least-fuel plan (`action.mode = \"plan\"`): the plan keeps the track, the speeds and the deadline, the agent learns when and how far to give way. Its training seeds' greedy policies and the two references sail the same held-out traffic realisations (not met in training); `planner` and `optimal` sail blind. {} of its {} claims that this run can judge hold. `clear`: the decisive gap exceeds its standard error over the evaluation episodes.",
+                claims["hold"], claims["judged"]
+            )),
+            Block::Table(table),
+            Block::Table(ct),
+        ],
+    })
 }
 
 /// The paper's findings against this run (`metrics.json` key `paper`).

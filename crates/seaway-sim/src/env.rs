@@ -610,7 +610,7 @@ impl NavEnv {
 
         let (fcr, fuel_term) = self.charge_fuel(&w, dist, stw, cur);
         laps.lap(&mut prof.fuel_ns);
-        let (safety, collision, new_situations) = self.assess_traffic(&w);
+        let (safety, risk_sum, collision, new_situations) = self.assess_traffic(&w);
         laps.lap(&mut prof.safety_ns);
 
         // Reward and episode end.
@@ -627,12 +627,18 @@ impl NavEnv {
             d_pre,
             d_cur,
             d_arrive,
-            fuel_term,
-            s.reward.safety_weight * safety
-                + s.reward.close_quarters_penalty * f64::from(new_situations),
+            s.reward.shaping.fuel_weight * fuel_term,
+            s.reward.shaping.safety_weight * safety
+                + s.reward.shaping.risk_sum_weight * risk_sum
+                + s.reward.shaping.close_quarters_penalty * f64::from(new_situations),
             late,
             self.omega_nm,
         );
+        let reward = if late {
+            reward - s.reward.shaping.late_step_penalty
+        } else {
+            reward
+        };
         let (outcome, reward, case) =
             self.outcome_of(&w, reward, case, grounded || collision, grounded);
         let terminated = matches!(
@@ -681,9 +687,9 @@ impl NavEnv {
 
     /// The traffic within the observation window after the step: the paper's safety term (the
     /// mean risk over those vessels) and whether one is hit; updates the closest approach,
-    /// ASS and the close-quarters count (each situation counted once, when it begins; the
-    /// number begun in this step is the third value).
-    fn assess_traffic(&mut self, w: &World) -> (f64, bool, u32) {
+    /// ASS and the close-quarters count (each situation counted once, when it begins). Returns
+    /// the safety term, the risks' sum, whether a vessel is hit and the situations begun.
+    fn assess_traffic(&mut self, w: &World) -> (f64, f64, bool, u32) {
         let s = &w.scenario;
         let own = self.own_kin();
         let half = s.observation.window_nm / 2.0;
@@ -736,7 +742,7 @@ impl NavEnv {
         self.now_in = std::mem::replace(&mut self.in_situation, now_in);
         let safety = if n > 0 { sum / n as f64 } else { 0.0 };
         self.metrics.ass += safety;
-        (safety, collision, begun)
+        (safety, sum, collision, begun)
     }
 
     /// How the step ends the episode, if it does: a casualty (grounding or collision) overrides
@@ -755,7 +761,7 @@ impl NavEnv {
         let mut outcome = Outcome::Running;
         let mut case = Some(case);
         if casualty {
-            reward = s.reward.casualty_penalty;
+            reward = s.reward.casualty_penalty - s.reward.shaping.casualty_extra;
             outcome = if grounded {
                 Outcome::Grounding
             } else {
@@ -851,6 +857,24 @@ impl NavEnv {
                 .state
                 .push((left_ms / window_ms).clamp(-1.0, 1.0) as f32);
         }
+        if s.observation.threats > 0 {
+            let own = ShipKinematics {
+                pos: self.state.pos,
+                sog_kn: self.state.sog_kn,
+                cog_deg: self.state.cog_deg,
+                loa_m: s.own_ship.loa_m,
+                beam_m: s.own_ship.beam_m,
+            };
+            threat_features(
+                &mut self.obs.state,
+                s,
+                &self.traffic,
+                self.k,
+                &own,
+                self.state.heading_deg,
+                &mut self.near,
+            );
+        }
         if let Some(g) = &mut self.guide {
             self.command = g.command(s, cur, &self.state, self.k);
             let o = &s.own_ship;
@@ -868,6 +892,72 @@ impl NavEnv {
             &self.state,
             &mut self.near,
         );
+    }
+}
+
+/// How far ahead the threat slots look, in multiples of the safety term's t_max: a situation
+/// begins when a vessel's DCPA falls under the safe distance within t_max, so a policy that
+/// saw only that far would learn of each one as it began.
+const THREAT_HORIZON: f64 = 4.0;
+
+/// Appends `observation.threats` × 5 values to `out`: the vessels in view of `own` that threaten
+/// most (the safety term's risk with twice the safe distance and four times t_max), then the
+/// nearest, each as the sine and cosine of its bearing relative to the own `heading_deg`, range
+/// over half the window, signed DCPA over twice the safe distance, and TCPA over four times
+/// t_max; empty slots read 0, 0, 1, 1, 1.
+fn threat_features(
+    out: &mut Vec<f32>,
+    s: &Scenario,
+    traffic: &TrafficFrames,
+    k: usize,
+    own: &ShipKinematics,
+    heading_deg: f64,
+    near: &mut Vec<u32>,
+) {
+    let half = s.observation.window_nm / 2.0;
+    let horizon_min = THREAT_HORIZON * s.safety.t_max_min;
+    traffic.near(k, own.pos, half, near);
+    let frame = traffic.frame(k);
+    // (threat, range, features) of each vessel in the square window.
+    let mut seen: Vec<(f64, f64, [f32; 5])> = Vec::with_capacity(near.len());
+    for &i in near.iter() {
+        let t = &frame.ships[i as usize];
+        let (x, y) = local_nm(own.pos, t.pos);
+        if x.abs() > half || y.abs() > half {
+            continue;
+        }
+        let tk = ShipKinematics {
+            pos: t.pos,
+            sog_kn: t.sog_kn,
+            cog_deg: t.cog_deg,
+            loa_m: t.loa_m,
+            beam_m: t.beam_m,
+        };
+        let c = cpa(own, &tk);
+        let d_safe = safe_distance_nm(own, &tk, s.safety.tau, s.safety.d_safe_floor_nm);
+        // The sense of the relative motion: r × v_rel (east, north), positive clockwise.
+        let (ov, tv) = (own.velocity_kn(), tk.velocity_kn());
+        let (vx, vy) = (tv.0 - ov.0, tv.1 - ov.1);
+        let sense = if x * vy - y * vx > 0.0 { -1.0 } else { 1.0 };
+        let rel = (own.pos.bearing_deg(t.pos) - heading_deg).to_radians();
+        seen.push((
+            risk(&c, 2.0 * d_safe, horizon_min),
+            c.range_nm,
+            [
+                rel.sin() as f32,
+                rel.cos() as f32,
+                (c.range_nm / half).min(1.0) as f32,
+                (sense * c.dcpa_nm / (2.0 * d_safe)).clamp(-1.0, 1.0) as f32,
+                (c.tcpa_min / horizon_min).clamp(-1.0, 1.0) as f32,
+            ],
+        ));
+    }
+    seen.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.total_cmp(&b.1)));
+    for slot in 0..s.observation.threats {
+        match seen.get(slot) {
+            Some(v) => out.extend(v.2),
+            None => out.extend([0.0, 0.0, 1.0, 1.0, 1.0]),
+        }
     }
 }
 

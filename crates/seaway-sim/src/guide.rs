@@ -36,14 +36,38 @@ pub struct PlanGuide {
     pace_nm: Vec<f64>,
     /// The track's length from each of its waypoints to the destination, nm.
     rest_nm: Vec<f64>,
+    /// The plan's own voyage in the world without traffic: its fuel (t) and steps.
+    pub fuel_t: f64,
+    pub steps: usize,
 }
 
 impl PlanGuide {
-    /// Plans the least-fuel voyage of `world` (entering the arrival circle
-    /// `action.plan_margin_min` before the deadline) and sails it once to learn its pace.
+    /// Plans the least-fuel voyage of `world` that reaches the destination itself
+    /// `action.plan_margin_min` before the deadline, and sails it once to learn its pace.
+    ///
+    /// The optimiser's margin is to the arrival circle (ω_f around the destination), where
+    /// the environment's arrival begins; a plan timed to the circle ends its last step on it,
+    /// ω_f short of the destination, and the paper's reward pays progress to the destination.
+    /// So the plan is made twice: once to learn its final speed, then with the time to sail
+    /// ω_f at that speed added to the margin.
     pub fn plan(world: &World) -> Result<PlanGuide, PlanError> {
+        let s = &world.scenario;
+        let margin_s = s.action.plan_margin_min * 60.0;
+        let first = plan_voyage(
+            world,
+            &PlanOptions {
+                margin_s,
+                ..PlanOptions::default()
+            },
+        )?;
+        let last_kn = first
+            .stw_schedule_kn
+            .last()
+            .copied()
+            .unwrap_or(s.own_ship.stw_max_kn);
+        let circle_s = s.curriculum.omega_final_nm / last_kn.max(s.own_ship.stw_min_kn) * 3600.0;
         let opts = PlanOptions {
-            margin_s: world.scenario.action.plan_margin_min * 60.0,
+            margin_s: margin_s + circle_s,
             ..PlanOptions::default()
         };
         Ok(PlanGuide::new(world, &plan_voyage(world, &opts)?))
@@ -69,6 +93,8 @@ impl PlanGuide {
             follower,
             pace_nm,
             rest_nm,
+            fuel_t: sailed.fuel_t,
+            steps: sailed.steps.len(),
         }
     }
 

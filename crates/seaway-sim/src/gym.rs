@@ -137,6 +137,18 @@ impl<E: Env + ?Sized> Env for Box<E> {
     }
 }
 
+/// A correction `x` clipped to ±`range`, with the dead band: none within `band · range` of
+/// zero, and from zero at the band's edge to `range` at the range's.
+fn correction(x: f64, range: f64, band: f64) -> f64 {
+    let x = x.clamp(-range, range);
+    let edge = band * range;
+    if x.abs() <= edge {
+        0.0
+    } else {
+        x.signum() * (x.abs() - edge) / (1.0 - band)
+    }
+}
+
 fn bad_action(n: usize, want: usize) -> EnvError {
     EnvError::Interface(format!("action has {n} values, the action space {want}"))
 }
@@ -157,6 +169,10 @@ impl Env for NavEnv {
         if self.world.scenario.observation.time_to_deadline {
             low.push(-1.0);
             high.push(1.0);
+        }
+        for _ in 0..self.world.scenario.observation.threats {
+            low.extend([-1.0, -1.0, 0.0, -1.0, -1.0]);
+            high.extend([1.0; 5]);
         }
         if self.plan_command().is_some() {
             // The plan's heading change (of the largest turn) and speed (of the top speed).
@@ -206,10 +222,10 @@ impl Env for NavEnv {
         if let Some(plan) = self.plan_command() {
             // The correction, clipped to its own range, on the plan's command; `step` clips
             // the sum to the ship's.
+            let band = self.world.scenario.action.deadband;
             let space = Env::action_space(self);
-            a.dpsi_deg =
-                plan.dpsi_deg + a.dpsi_deg.clamp(space.low[0] as f64, space.high[0] as f64);
-            a.stw_kn = plan.stw_kn + a.stw_kn.clamp(space.low[1] as f64, space.high[1] as f64);
+            a.dpsi_deg = plan.dpsi_deg + correction(a.dpsi_deg, space.high[0] as f64, band);
+            a.stw_kn = plan.stw_kn + correction(a.stw_kn, space.high[1] as f64, band);
         }
         let st = NavEnv::step(self, a);
         Ok(Transition {

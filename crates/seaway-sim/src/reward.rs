@@ -25,23 +25,70 @@ pub struct RewardConfig {
     /// default): the paper's `g = d_pre − d_cur`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub progress_discount: Option<f64>,
-    /// Beyond the paper: the safety term is `safety_weight · s` (the paper's: 1). The paper's
-    /// `s` is a mean risk over the vessels in view, about 0.7 over a whole voyage of the
-    /// least-fuel plan against some 32 of fuel term, too faint to teach giving way.
-    #[serde(skip_serializing_if = "is_one")]
+    /// Beyond the paper: terms a method may train with; the judged reward has none.
+    #[serde(skip_serializing_if = "Shaping::is_none")]
+    pub shaping: Shaping,
+}
+
+/// Training terms beyond the paper (`[reward.shaping]`); the defaults leave the paper's reward
+/// as it is, and [`RewardConfig::papers`] sets them back.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Shaping {
+    /// The fuel term is `fuel_weight · f`.
+    pub fuel_weight: f64,
+    /// The safety term is `safety_weight · s`. The paper's `s` is a mean risk over the vessels
+    /// in view, about 0.7 over a whole voyage of the least-fuel plan against some 32 of fuel
+    /// term: too faint to teach giving way.
     pub safety_weight: f64,
-    /// Beyond the paper: charged once for each close-quarters situation as it begins (a
-    /// vessel whose DCPA falls under the safe distance within t_max; the report counts them).
-    #[serde(skip_serializing_if = "is_zero")]
+    /// Charged per unit of the risks summed over the vessels in view (each in [0, 1], as in
+    /// the paper's `s`). The paper's term is their mean, which a second, harmless vessel in
+    /// view halves: a policy trained hard on it learns to seek company.
+    pub risk_sum_weight: f64,
+    /// Charged once for each close-quarters situation as it begins (a vessel whose DCPA falls
+    /// under the safe distance within t_max; the report counts them).
     pub close_quarters_penalty: f64,
+    /// Charged for every step that ends past the deadline, the arrival step included. The
+    /// paper's lateness term (`late_per_nm` times the distance to go) fades as the ship nears
+    /// the destination, so ten minutes late at the end cost almost nothing.
+    pub late_step_penalty: f64,
+    /// Charged on top of `casualty_penalty` for a collision or grounding.
+    pub casualty_extra: f64,
 }
 
-fn is_one(x: &f64) -> bool {
-    *x == 1.0
+impl Default for Shaping {
+    fn default() -> Self {
+        Self {
+            fuel_weight: 1.0,
+            safety_weight: 1.0,
+            risk_sum_weight: 0.0,
+            close_quarters_penalty: 0.0,
+            late_step_penalty: 0.0,
+            casualty_extra: 0.0,
+        }
+    }
 }
 
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
+impl Shaping {
+    /// No shaping: the paper's reward.
+    pub fn is_none(&self) -> bool {
+        *self == Shaping::default()
+    }
+
+    /// The fields by name, for validation.
+    pub fn fields(&self) -> [(&'static str, f64); 6] {
+        [
+            ("reward.shaping.fuel_weight", self.fuel_weight),
+            ("reward.shaping.safety_weight", self.safety_weight),
+            ("reward.shaping.risk_sum_weight", self.risk_sum_weight),
+            (
+                "reward.shaping.close_quarters_penalty",
+                self.close_quarters_penalty,
+            ),
+            ("reward.shaping.late_step_penalty", self.late_step_penalty),
+            ("reward.shaping.casualty_extra", self.casualty_extra),
+        ]
+    }
 }
 
 impl Default for RewardConfig {
@@ -54,21 +101,18 @@ impl Default for RewardConfig {
             fuel_alpha: 8_000.0,
             casualty_penalty: -30.0,
             progress_discount: None,
-            safety_weight: 1.0,
-            close_quarters_penalty: 0.0,
+            shaping: Shaping::default(),
         }
     }
 }
 
 impl RewardConfig {
-    /// The paper's reward with these constants: the terms beyond the paper (potential-based
-    /// progress, the safety weight, the close-quarters charge) back at their paper values.
-    /// Every method of a plan is judged by it.
+    /// The paper's reward with these constants: potential-based progress and the shaping
+    /// terms off. Every method of a plan is judged by it.
     pub fn papers(&self) -> RewardConfig {
         RewardConfig {
             progress_discount: None,
-            safety_weight: 1.0,
-            close_quarters_penalty: 0.0,
+            shaping: Shaping::default(),
             ..self.clone()
         }
     }

@@ -18,7 +18,8 @@ pub struct ShipKinematics {
 }
 
 impl ShipKinematics {
-    fn velocity_kn(&self) -> (f64, f64) {
+    /// East and north velocity over ground, kn.
+    pub fn velocity_kn(&self) -> (f64, f64) {
         let c = self.cog_deg.to_radians();
         (self.sog_kn * c.sin(), self.sog_kn * c.cos())
     }

@@ -236,6 +236,16 @@ pub struct Observation {
     /// paper's reward charges lateness, but its nine values do not say what time it is, so a
     /// policy cannot tell whether it is late; with this it can sail to arrive on time.
     pub time_to_deadline: bool,
+    /// Beyond the paper: the state also describes this many vessels in view, the most
+    /// threatening first (the safety term's risk with twice the safe distance and four times
+    /// t_max, then the nearest), five values each: the sine and cosine of the bearing relative
+    /// to the own heading, the range over half the window, the DCPA over twice the safe
+    /// distance, signed by the sense of the relative motion (positive: the vessel moves
+    /// clockwise round the own ship; −1..1), and the TCPA over four times t_max (−1..1). A slot
+    /// with no vessel reads 0, 0, 1, 1, 1 (far and clear). The image shows the traffic too,
+    /// but a policy learns to react to a few numbers far sooner than to a picture.
+    #[serde(skip_serializing_if = "is_zero_usize")]
+    pub threats: usize,
 }
 
 /// How the state's positions are normalised (`observation.position_frame`).
@@ -264,9 +274,16 @@ impl Observation {
     /// Values in the state vector from this section: the paper's nine, plus the time left when
     /// asked for ([`Scenario::state_dim`] adds the plan's command in the `plan` action mode).
     pub fn state_dim(&self) -> usize {
-        9 + usize::from(self.time_to_deadline)
+        9 + usize::from(self.time_to_deadline) + THREAT_VALUES * self.threats
     }
 }
+
+fn is_zero_usize(n: &usize) -> bool {
+    *n == 0
+}
+
+/// State values per vessel of `observation.threats`.
+pub const THREAT_VALUES: usize = 5;
 
 /// What an agent's action means (`[action]`, beyond the paper).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -279,6 +296,10 @@ pub struct ActionConfig {
     /// `plan` mode: the largest speed correction, kn (the heading correction's is
     /// `own_ship.max_turn_deg`).
     pub speed_range_kn: f64,
+    /// `plan` mode: corrections smaller than this fraction of their range are none, and larger
+    /// ones start from zero at its edge, so that a policy can sail the plan exactly where
+    /// nothing needs correcting (a Gaussian policy's mean is never exactly zero).
+    pub deadband: f64,
 }
 
 /// `action.mode`.
@@ -301,6 +322,7 @@ impl Default for ActionConfig {
             mode: ActionMode::Direct,
             plan_margin_min: 10.0,
             speed_range_kn: 2.0,
+            deadband: 0.0,
         }
     }
 }
@@ -324,6 +346,7 @@ impl Default for Observation {
             destination: DestinationSlots::Waypoint,
             destination_scale_nm: 20.0,
             time_to_deadline: false,
+            threats: 0,
         }
     }
 }
@@ -598,10 +621,7 @@ impl Scenario {
             }
         }
         let r = &self.reward;
-        for (field, v) in [
-            ("reward.safety_weight", r.safety_weight),
-            ("reward.close_quarters_penalty", r.close_quarters_penalty),
-        ] {
+        for (field, v) in r.shaping.fields() {
             if !(v >= 0.0 && v.is_finite()) {
                 return bad(field, format!("must be at least 0 and finite, got {v}"));
             }
@@ -626,6 +646,12 @@ impl Scenario {
                     "must be at least 0 and shorter than the window ({} h), got {}",
                     self.time.window_h, a.plan_margin_min
                 ),
+            );
+        }
+        if !(0.0..1.0).contains(&a.deadband) {
+            return bad(
+                "action.deadband",
+                format!("must be in [0, 1), got {}", a.deadband),
             );
         }
         if !(a.speed_range_kn > 0.0 && a.speed_range_kn.is_finite()) {

@@ -29,25 +29,36 @@ fn a_zero_correction_sails_the_plan_and_arrives_inside_the_margin() {
     let s = plan_case1();
     let margin_min = s.action.plan_margin_min;
     let w = World::new(s).expect("world");
-    let opts = PlanOptions {
-        margin_s: margin_min * 60.0,
-        ..PlanOptions::default()
-    };
-    let plan = plan_voyage(&w, &opts).expect("a plan");
+    let guide = w.guide.clone().expect("plan mode plans");
     let mut env = NavEnv::new(w.clone()).expect("env");
     // A realisation the plan sails through without a casualty (the guide is blind too).
     sail(&mut env, 1_000_000, |_| [0.0, 0.0]);
     let m = env.metrics.clone();
     assert!(m.arrived, "{:?}", m.outcome);
     assert_eq!(
-        m.afc, plan.fuel_t,
+        m.afc, guide.fuel_t,
         "the environment charges the plan's fuel"
     );
-    assert_eq!(m.steps, plan.steps.len());
-    let early = m.arrival_vs_deadline_min.expect("arrived");
+    assert_eq!(m.steps, guide.steps);
+    assert_eq!(
+        m.arrival_vs_deadline_min,
+        Some(-margin_min),
+        "the plan reaches the destination at the deadline less the margin"
+    );
+    let end = m.track.last().unwrap();
+    let to = w.scenario.to();
+    let left = seaway_core::geo::LatLon::new(end[0], end[1]).distance_nm(to);
     assert!(
-        (-margin_min - 10.0..=0.0).contains(&early),
-        "arrival {early} min against the deadline, margin {margin_min} min"
+        left < 0.3,
+        "the last step ends {left} nm from the destination"
+    );
+    // Against the least-fuel plan timed to the deadline, the margin costs a little fuel.
+    let best = plan_voyage(&w, &PlanOptions::default()).expect("a plan");
+    assert!(
+        m.afc > best.fuel_t && m.afc < best.fuel_t * 1.04,
+        "{} t against {} t",
+        m.afc,
+        best.fuel_t
     );
 }
 
@@ -127,8 +138,8 @@ fn bad_plan_settings_name_their_field() {
 fn the_safety_weight_and_close_quarters_charge_change_the_reward_by_their_terms() {
     let paper = Scenario::named("case1").unwrap().held_out_traffic();
     let mut heavy = paper.clone();
-    heavy.reward.safety_weight = 10.0;
-    heavy.reward.close_quarters_penalty = 2.0;
+    heavy.reward.shaping.safety_weight = 10.0;
+    heavy.reward.shaping.close_quarters_penalty = 2.0;
     assert_eq!(heavy.reward.papers(), paper.reward);
     let run = |s: Scenario| {
         let w = World::new(s).unwrap();

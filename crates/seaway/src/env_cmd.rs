@@ -700,7 +700,13 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         }
     }
     // A run that trained with a fuel model is judged with it unless --fuel-model says otherwise.
-    let scn = Scenario::load(&a.scenario)?.held_out_traffic();
+    let mut scn = Scenario::load(&a.scenario)?.held_out_traffic();
+    if let Some((_, r)) = &run {
+        // The policy acts and observes as it trained (what its action means, what its state
+        // holds); the reward is the scenario's own, the paper's for the built-in cases.
+        scn.action = r.config.scenario.action.clone();
+        scn.observation = r.config.scenario.observation.clone();
+    }
     let world = match (&run, &a.fuel_model) {
         (Some((dir, r)), None) => match seaway_agents::train::run_fuel_model(&r.config, dir)? {
             Some(m) => World::with_fuel(scn, Box::new(m))?,

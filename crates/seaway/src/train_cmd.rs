@@ -147,6 +147,10 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
             if !seaway_agents::pilot::agent(&mut agent) {
                 bail!("--pilot trains with PPO: leave --algo out (or give --algo ppo)");
             }
+            // The pilot's own γ unless the command line gives one.
+            if let (Some(g), AgentConfig::Ppo(c)) = (a.gamma, &mut agent) {
+                c.gamma = g;
+            }
             scenario = seaway_agents::pilot::scenario(scenario, agent.gamma());
         }
         let mut cfg = new_run_config(
