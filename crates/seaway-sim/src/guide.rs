@@ -48,29 +48,66 @@ impl PlanGuide {
     /// The optimiser's margin is to the arrival circle (ω_f around the destination), where
     /// the environment's arrival begins; a plan timed to the circle ends its last step on it,
     /// ω_f short of the destination, and the paper's reward pays progress to the destination.
-    /// So the plan is made twice: once to learn its final speed, then with the time to sail
-    /// ω_f at that speed added to the margin.
+    /// So the time to sail ω_f at the last speed of a plan with the bare margin is added to it.
+    /// Two plans are made with that, and the cheaper kept: a fresh search, and the speeds alone
+    /// planned again along the least-fuel plan's own track (the optimiser's refinement is a
+    /// local search: on case 2 the fresh search with a 10-min margin burned 2.5 % more than
+    /// the least-fuel plan, its own track re-timed 0.8 %).
     pub fn plan(world: &World) -> Result<PlanGuide, PlanError> {
         let s = &world.scenario;
         let margin_s = s.action.plan_margin_min * 60.0;
-        let first = plan_voyage(
-            world,
-            &PlanOptions {
-                margin_s,
-                ..PlanOptions::default()
+        let (first, best) = rayon::join(
+            || {
+                plan_voyage(
+                    world,
+                    &PlanOptions {
+                        margin_s,
+                        ..PlanOptions::default()
+                    },
+                )
             },
-        )?;
+            || plan_voyage(world, &PlanOptions::default()),
+        );
+        let (first, best) = (first?, best?);
         let last_kn = first
             .stw_schedule_kn
             .last()
             .copied()
             .unwrap_or(s.own_ship.stw_max_kn);
         let circle_s = s.curriculum.omega_final_nm / last_kn.max(s.own_ship.stw_min_kn) * 3600.0;
-        let opts = PlanOptions {
+        let timed = PlanOptions {
             margin_s: margin_s + circle_s,
             ..PlanOptions::default()
         };
-        Ok(PlanGuide::new(world, &plan_voyage(world, &opts)?))
+        let track: Vec<LatLon> = best
+            .waypoints
+            .iter()
+            .map(|w| LatLon::new(w.lat_deg, w.lon_deg))
+            .collect();
+        let (fresh, retimed) = rayon::join(
+            || plan_voyage(world, &timed),
+            || {
+                plan_voyage(
+                    world,
+                    &PlanOptions {
+                        fixed_track: Some(track),
+                        ..timed.clone()
+                    },
+                )
+            },
+        );
+        let plan = match (fresh, retimed) {
+            (Ok(a), Ok(b)) => {
+                if b.fuel_t < a.fuel_t {
+                    b
+                } else {
+                    a
+                }
+            }
+            (Ok(a), Err(_)) | (Err(_), Ok(a)) => a,
+            (Err(e), Err(_)) => return Err(e),
+        };
+        Ok(PlanGuide::new(world, &plan))
     }
 
     /// The guide of `plan` in `world`.

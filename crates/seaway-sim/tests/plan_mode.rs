@@ -158,3 +158,32 @@ fn the_safety_weight_and_close_quarters_charge_change_the_reward_by_their_terms(
         b.ar
     );
 }
+
+#[test]
+fn a_correction_inside_the_dead_band_is_none_and_one_outside_starts_from_zero() {
+    let mut s = plan_case1();
+    s.action.deadband = 0.5;
+    let w = World::new(s).expect("world");
+    let mut env = NavEnv::new(w.clone()).expect("env");
+    sail(&mut env, 1_000_000, |_| [0.0, 0.0]);
+    let on_plan = env.metrics.clone();
+    // 14° of a 30° range, 0.9 of 2 kn: inside the band of 15° and 1 kn.
+    sail(&mut env, 1_000_000, |_| [14.0, -0.9]);
+    assert_eq!(
+        env.metrics.track, on_plan.track,
+        "the plan's voyage, step for step"
+    );
+    // Just past the band's edge the correction is small: the first step turns by 0.2°
+    // ((15.1 − 15) / 0.5) more than the plan's.
+    let e = w.scenario.curriculum.episodes;
+    Env::reset(&mut env, 1_000_000, ResetOptions { episode: e }).unwrap();
+    let plan = env.plan_command().unwrap();
+    let h0 = env.state.heading_deg;
+    Env::step(&mut env, &[15.1, 0.0]).unwrap();
+    let turned = seaway_core::geo::angle_diff_deg(h0, env.state.heading_deg);
+    assert!(
+        (turned - (plan.dpsi_deg + 0.2)).abs() < 1e-3,
+        "{turned} vs {}",
+        plan.dpsi_deg
+    );
+}

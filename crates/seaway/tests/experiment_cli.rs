@@ -27,7 +27,7 @@ samples = 12
 sampler_steps = 4
 lanes = "auto"
 [agents]
-methods = ["crl", "cl_abddqn", "cl_a2c", "ddpg", "crl_wo_cl", "crl_potential"]
+methods = ["crl", "cl_abddqn", "cl_a2c", "ddpg", "crl_wo_cl", "crl_potential", "pilot"]
 cases = ["case1"]
 episodes = 1
 seeds = [0]
@@ -36,14 +36,15 @@ envs = 2
 "#;
 
 /// The rows of a case table: the paper's five methods, seaway's CRL with potential-based
-/// progress, and the three reference policies.
-const ROWS: [&str; 9] = [
+/// progress and its navigator, and the three reference policies.
+const ROWS: [&str; 10] = [
     "crl",
     "cl_abddqn",
     "cl_a2c",
     "ddpg",
     "crl_wo_cl",
     "crl_potential",
+    "pilot",
     "straight",
     "planner",
     "optimal",
@@ -240,6 +241,22 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
         potential["scenario"]["reward"]["progress_discount"], 0.99,
         "crl_potential trains with potential-based progress"
     );
+    // seaway's navigator: trained in the plan mode, its section's cells are metrics.json's, and
+    // its seven claims are judged.
+    let pilot = read_json(&out.join("runs/case1/pilot-s0/config.json"));
+    assert_eq!(pilot["scenario"]["action"]["mode"], "plan");
+    assert_eq!(m["navigator"]["judged"], 7, "{}", m["navigator"]);
+    for who in ["pilot", "planner", "optimal"] {
+        let row = html_row(&html, "navigator", &format!("case1.{who}"))
+            .unwrap_or_else(|| panic!("navigator row {who}"));
+        for (col, text) in row {
+            if let Some(want) = m["case1"][who][&col]["mean"].as_f64() {
+                assert!(close(cell_numbers(&text)[0], want), "navigator {who}.{col}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(md.contains("seaway's navigator"), "the report's section");
     for (col, text) in html_row(&html, "traffic", "random_walk").unwrap() {
         if let Some(want) = m["traffic"]["random_walk"][&col].as_f64() {
             assert!(close(cell_numbers(&text)[0], want), "traffic.{col}");
