@@ -245,7 +245,7 @@ fn method_result(
     bar: &mut ProgressLine,
 ) -> Result<MethodResult> {
     let me = method(name)?;
-    let (mut episodes, mut curves) = (Vec::new(), Vec::new());
+    let (mut episodes, mut curves, mut walls) = (Vec::new(), Vec::new(), Vec::new());
     for &seed in &cfg.agents.seeds {
         let dir = run_dir(out, &scenario.name, name, seed);
         let (frac0, span) = runs.frac();
@@ -260,7 +260,9 @@ fn method_result(
             bar.show(frac0 + span * f.min(1.0), &format!("{what}: {msg}"))
         })?;
         episodes.extend(evaluate_run(&dir, seeds)?);
-        runs.wall_s += run_wall_s(&dir);
+        let wall = run_wall_s(&dir);
+        runs.wall_s += wall;
+        walls.push(wall);
         curves.push(training_curve(&dir.join("episodes.csv"))?);
         runs.done += 1;
     }
@@ -269,6 +271,7 @@ fn method_result(
         label: me.label.into(),
         curves,
         episodes,
+        run_wall_s: walls,
     })
 }
 
@@ -297,6 +300,7 @@ fn reference_result(
         label: format!("reference: {p}"),
         curves: Vec::new(),
         episodes,
+        run_wall_s: Vec::new(),
     })
 }
 
@@ -307,6 +311,8 @@ pub(crate) struct MethodResult {
     pub(crate) curves: Vec<Vec<(f64, f64)>>,
     /// Every evaluation episode of every training seed.
     pub(crate) episodes: Vec<EpisodeMetrics>,
+    /// Per training seed: the run's training time, s, over every resume.
+    pub(crate) run_wall_s: Vec<f64>,
 }
 
 pub(crate) struct CaseResult {
@@ -330,7 +336,11 @@ mod tests {
     #[test]
     fn the_shipped_plans_parse_and_the_paper_plan_is_the_default() {
         let demo = ExperimentConfig::parse(DEMO_TOML, "demo.toml").unwrap();
-        assert_eq!(demo.agents.methods.len(), 5);
+        assert_eq!(demo.agents.methods.len(), 6);
+        assert_eq!(
+            demo.agents.methods[0], "pilot",
+            "the demo shows the navigator first"
+        );
         let paper = ExperimentConfig::parse(
             include_str!("../../../experiments/paper.toml"),
             "paper.toml",

@@ -105,6 +105,10 @@ pub struct MethodSummary {
     /// Learning methods only: the same for the last quarter.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub training_late: Option<Option<Stat>>,
+    /// Learning methods only: each training seed's run time, s, over every resume (what one
+    /// run costs; the plan's budget per run is its episodes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub training_wall_s: Option<Vec<f64>>,
 }
 
 /// One fuel model's row of Table 1: means over the `n` splits, with their standard deviations.
@@ -323,6 +327,7 @@ pub(crate) fn summarize(eps: &[EpisodeMetrics]) -> MethodSummary {
         outcomes,
         training_early: None,
         training_late: None,
+        training_wall_s: None,
     }
 }
 
@@ -369,6 +374,7 @@ pub(crate) fn metrics_json(
                 let (early, late) = training_quarters(&r.curves);
                 v.training_early = Some(early);
                 v.training_late = Some(late);
+                v.training_wall_s = Some(r.run_wall_s.clone());
             }
             rows.insert(r.name.clone(), v);
         }

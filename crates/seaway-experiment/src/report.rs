@@ -476,11 +476,36 @@ fn navigator_section(metrics: &Value) -> Option<Section> {
         text_cell,
     );
     ct.row_heading = "id".into();
+    // What one run costs, against the paper's CRL on the same case.
+    let span = |v: &Value| -> Option<String> {
+        let w: Vec<f64> = v.as_array()?.iter().filter_map(Value::as_f64).collect();
+        let lo = w.iter().copied().reduce(f64::min)?;
+        let hi = w.iter().copied().reduce(f64::max)?;
+        Some(format!("{lo:.0}–{hi:.0} s"))
+    };
+    let times: Vec<String> = cases
+        .iter()
+        .filter_map(|c| {
+            let me = span(&metrics[c.as_str()][NAVIGATOR]["training_wall_s"])?;
+            Some(match span(&metrics[c.as_str()]["crl"]["training_wall_s"]) {
+                Some(crl) => format!("{c} {me} (CRL {crl})"),
+                None => format!("{c} {me}"),
+            })
+        })
+        .collect();
+    let times = if times.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " Its training runs took {} (`training_wall_s`), with the same episode budget as every method.",
+            times.join(", ")
+        )
+    };
     Some(Section {
         title: "seaway's navigator".into(),
         blocks: vec![
             Block::Text(format!(
-                "`pilot` is PPO whose action corrects the least-fuel plan (`action.mode = \"plan\"`): the plan keeps the track, the speeds and the deadline, the agent learns when and how far to give way. Its training seeds' greedy policies and the two references sail the same held-out traffic realisations (not met in training); `planner` and `optimal` sail blind. {} of its {} claims that this run can judge hold. `clear`: the decisive gap exceeds its standard error over the evaluation episodes.",
+                "`pilot` is PPO whose action corrects the least-fuel plan (`action.mode = \"plan\"`): the plan keeps the track, the speeds and the deadline, the agent learns when and how far to give way. Its training seeds' greedy policies and the two references sail the same held-out traffic realisations (not met in training); `planner` and `optimal` sail blind. {} of its {} claims that this run can judge hold. `clear`: the decisive gap exceeds its standard error over the evaluation episodes.{times}",
                 claims["hold"], claims["judged"]
             )),
             Block::Table(table),
