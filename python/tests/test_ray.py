@@ -65,7 +65,14 @@ def free_port() -> int:
 def results(path: pathlib.Path) -> dict:
     m = json.loads((path / "metrics.json").read_text())
     m.pop("meta")  # wall times, the machine: not results
-    return m
+    return untimed(m)
+
+
+def untimed(v):
+    """`v` without the rows' `training_wall_s` (each run's training time: measured)."""
+    if isinstance(v, dict):
+        return {k: untimed(x) for k, x in v.items() if k != "training_wall_s"}
+    return v
 
 
 def test_the_plan_on_a_two_node_ray_cluster_equals_the_local_pipeline(tmp_path, seaway_bin):

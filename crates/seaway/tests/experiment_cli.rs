@@ -85,6 +85,15 @@ fn read_json(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
+/// A case table without its rows' training times (measured, so never the same twice).
+fn untimed(case: &Value) -> Value {
+    let mut c = case.clone();
+    for row in c.as_object_mut().unwrap().values_mut() {
+        row.as_object_mut().unwrap().remove("training_wall_s");
+    }
+    c
+}
+
 /// "a ± b" or "a" as numbers ("–" as none).
 fn cell_numbers(c: &str) -> Vec<f64> {
     c.split('±').filter_map(|x| x.trim().parse().ok()).collect()
@@ -363,8 +372,8 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     let o = experiment(&plan, &one, &["--jobs", "1"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
-        read_json(&one.join("metrics.json"))["case1"],
-        m["case1"],
+        untimed(&read_json(&one.join("metrics.json"))["case1"]),
+        untimed(&m["case1"]),
         "--jobs 1 and --jobs 2 agree"
     );
 
@@ -430,7 +439,7 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     let o = experiment(&plan, &out, &["--pack", packed.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
-        String::from_utf8_lossy(&o.stdout).contains("6/6 runs finished"),
+        String::from_utf8_lossy(&o.stdout).contains("7/7 runs finished"),
         "{}",
         String::from_utf8_lossy(&o.stdout)
     );
