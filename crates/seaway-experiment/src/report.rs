@@ -481,7 +481,11 @@ fn navigator_section(metrics: &Value) -> Option<Section> {
         let w: Vec<f64> = v.as_array()?.iter().filter_map(Value::as_f64).collect();
         let lo = w.iter().copied().reduce(f64::min)?;
         let hi = w.iter().copied().reduce(f64::max)?;
-        Some(format!("{lo:.0}–{hi:.0} s"))
+        Some(if (hi - lo).abs() < 0.5 {
+            format!("{lo:.0} s")
+        } else {
+            format!("{lo:.0}–{hi:.0} s")
+        })
     };
     let times: Vec<String> = cases
         .iter()
