@@ -119,7 +119,8 @@ pub struct EvalArgs {
     /// plan`, followed without traffic avoidance).
     #[arg(long, required_unless_present = "run", conflicts_with = "run")]
     pub policy: Option<String>,
-    /// A trained run folder (from `seaway train`): its greedy policy.
+    /// A trained run folder (from `seaway train`): its greedy policy, acting and observing as it
+    /// trained (the run's `[action]` and `[observation]` replace the scenario's).
     #[arg(long)]
     pub run: Option<PathBuf>,
     #[arg(long, default_value = "case1")]
