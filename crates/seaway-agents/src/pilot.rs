@@ -24,7 +24,8 @@ use seaway_sim::reward::Shaping;
 use seaway_sim::scenario::{ActionMode, Scenario};
 
 /// The plan reaches the destination this many minutes before the deadline, so that time lost
-/// giving way near the end still arrives in time (about 1.6 % more fuel on a 21-h voyage).
+/// giving way near the end still arrives in time (the plan alone: 1.2 % above the least-fuel
+/// plan's fuel in case 1, 21.85 t against 21.59).
 pub const PLAN_MARGIN_MIN: f64 = 10.0;
 
 /// The largest speed correction, kn. Slowing down or speeding up costs fuel as speed cubed;

@@ -353,19 +353,26 @@ mod tests {
         assert_eq!(paper, d, "experiments/paper.toml states the defaults");
     }
 
-    /// `crl_potential` trains with potential-based progress (its run says so) and, like every
-    /// method, is judged by the paper's reward.
-    #[test]
-    fn crl_potential_trains_with_potential_progress_and_is_judged_by_the_papers_reward() {
-        let dir = std::env::temp_dir().join(format!("seaway-potential-{}", std::process::id()));
+    /// One run of `name` trained for one episode on case 1 in a fresh folder, as the plan
+    /// trains it; the folder and the loaded run.
+    fn one_episode_run(name: &str) -> (std::path::PathBuf, seaway_agents::train::TrainedRun) {
+        let dir = std::env::temp_dir().join(format!("seaway-{name}-run-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let mut cfg = ExperimentConfig::default();
         cfg.agents.episodes = 1;
         cfg.agents.envs = Some(2);
         let scenario = Scenario::load("case1").unwrap();
-        let me = method("crl_potential").unwrap();
+        let me = method(name).unwrap();
         train_agent(&cfg, &dir, me, &scenario, 0, None, &mut |_, _| {}).unwrap();
         let r = load_run(&dir).unwrap();
+        (dir, r)
+    }
+
+    /// `crl_potential` trains with potential-based progress (its run says so) and, like every
+    /// method, is judged by the paper's reward.
+    #[test]
+    fn crl_potential_trains_with_potential_progress_and_is_judged_by_the_papers_reward() {
+        let (dir, r) = one_episode_run("crl_potential");
         assert_eq!(r.config.scenario.reward.progress_discount, Some(0.99));
         let seeds = [7];
         let eps = evaluate_run(&dir, &seeds).unwrap();
@@ -386,23 +393,7 @@ mod tests {
     /// mode (what its action means) by the paper's reward.
     #[test]
     fn pilot_trains_on_the_plan_and_is_judged_by_the_papers_reward() {
-        let dir = std::env::temp_dir().join(format!("seaway-pilot-run-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let mut cfg = ExperimentConfig::default();
-        cfg.agents.episodes = 1;
-        cfg.agents.envs = Some(2);
-        let scenario = Scenario::load("case1").unwrap();
-        train_agent(
-            &cfg,
-            &dir,
-            method("pilot").unwrap(),
-            &scenario,
-            0,
-            None,
-            &mut |_, _| {},
-        )
-        .unwrap();
-        let r = load_run(&dir).unwrap();
+        let (dir, r) = one_episode_run("pilot");
         let s = &r.config.scenario;
         assert_eq!(s.action.mode, seaway_sim::scenario::ActionMode::Plan);
         assert_eq!(s.reward.shaping, seaway_agents::pilot::shaping());

@@ -6,6 +6,7 @@
 //! whether the gap exceeds their combined standard error (`clear`), so that the report itself
 //! says whether a claim holds and how firmly.
 
+use crate::paper::run_value;
 use serde_json::{json, Value};
 
 /// The method the claims are about.
@@ -20,17 +21,6 @@ const ARRIVAL_SHARE: f64 = 14.0 / 15.0;
 
 /// The fuel of the arrivals may exceed the least-fuel plan's by this much, per cent.
 const OPTIMAL_SLACK_PCT: f64 = 5.0;
-
-/// (mean, standard error) of `row[key]`'s `{"mean", "sd", "n"}`.
-fn mean_se(row: &Value, key: &str) -> Option<(f64, Option<f64>)> {
-    let v = &row[key];
-    let mean = v["mean"].as_f64()?;
-    let se = match (v["sd"].as_f64(), v["n"].as_u64()) {
-        (Some(sd), Some(n)) if n > 1 => Some(sd / (n as f64).sqrt()),
-        _ => None,
-    };
-    Some((mean, se))
-}
 
 fn combined(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     match (a, b) {
@@ -60,9 +50,11 @@ struct Compare<'a> {
     decimals: usize,
 }
 
-fn compare(rows: &Value, c: Compare) -> Value {
-    let (me, other) = (&rows[NAVIGATOR], &rows[c.other]);
-    let (Some((a, sa)), Some((b, sb))) = (mean_se(me, c.key), mean_se(other, c.key)) else {
+fn compare(metrics: &Value, case: &str, c: Compare) -> Value {
+    let (Some((a, sa)), Some((b, sb))) = (
+        run_value(metrics, case, NAVIGATOR, c.key),
+        run_value(metrics, case, c.other, c.key),
+    ) else {
         return row(&c.id, &c.claim, "not run".into(), None, None);
     };
     let gap = a - b;
@@ -96,9 +88,9 @@ fn row(id: &str, claim: &str, here: String, holds: Option<bool>, clear: Option<b
     json!({"id": id, "claim": claim, "here": here, "holds": holds, "clear": clear})
 }
 
-/// The claims for one case's rows (`metrics.json`'s `caseK`).
-fn case_claims(case: &str, rows: &Value) -> Vec<Value> {
-    let me = &rows[NAVIGATOR];
+/// The claims for one case (`metrics.json`'s `caseK`).
+fn case_claims(metrics: &Value, case: &str) -> Vec<Value> {
+    let me = &metrics[case][NAVIGATOR];
     if me.is_null() {
         return Vec::new();
     }
@@ -122,7 +114,8 @@ fn case_claims(case: &str, rows: &Value) -> Vec<Value> {
     ));
     // Fuel of the arrivals.
     out.push(compare(
-        rows,
+        metrics,
+        case,
         Compare {
             id: format!("{case}.fuel_vs_planner"),
             claim: "burns no more than the planner (mean AFC of arrivals, t)".into(),
@@ -133,9 +126,10 @@ fn case_claims(case: &str, rows: &Value) -> Vec<Value> {
             decimals: 2,
         },
     ));
-    let opt = mean_se(&rows["optimal"], "afc_arrived").map(|v| v.0);
+    let opt = run_value(metrics, case, "optimal", "afc_arrived").map(|v| v.0);
     out.push(compare(
-        rows,
+        metrics,
+        case,
         Compare {
             id: format!("{case}.fuel_vs_optimal"),
             claim: format!(
@@ -160,7 +154,8 @@ fn case_claims(case: &str, rows: &Value) -> Vec<Value> {
     ));
     // Safety against the blind least-fuel plan in the same traffic.
     out.push(compare(
-        rows,
+        metrics,
+        case,
         Compare {
             id: format!("{case}.close_quarters_vs_optimal"),
             claim: "meets fewer close-quarters situations than the least-fuel plan (per episode)"
@@ -173,7 +168,8 @@ fn case_claims(case: &str, rows: &Value) -> Vec<Value> {
         },
     ));
     out.push(compare(
-        rows,
+        metrics,
+        case,
         Compare {
             id: format!("{case}.closest_approach_vs_optimal"),
             claim: "keeps a closest approach no smaller than the least-fuel plan's (mean, nm)"
@@ -187,7 +183,8 @@ fn case_claims(case: &str, rows: &Value) -> Vec<Value> {
     ));
     // The paper's reward.
     out.push(compare(
-        rows,
+        metrics,
+        case,
         Compare {
             id: format!("{case}.ar_vs_planner"),
             claim: "earns at least the planner's AR (the paper's reward)".into(),
@@ -212,10 +209,7 @@ pub fn claims(metrics: &Value) -> Value {
         .map(|o| o.keys().filter(|k| o[*k][NAVIGATOR].is_object()).collect())
         .unwrap_or_default();
     cases.sort();
-    let rows: Vec<Value> = cases
-        .iter()
-        .flat_map(|c| case_claims(c, &metrics[c.as_str()]))
-        .collect();
+    let rows: Vec<Value> = cases.iter().flat_map(|c| case_claims(metrics, c)).collect();
     let judged = rows.iter().filter(|r| r["holds"].is_boolean()).count();
     let hold = rows.iter().filter(|r| r["holds"] == true).count();
     json!({"claims": rows, "judged": judged, "hold": hold})

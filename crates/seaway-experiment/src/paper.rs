@@ -358,7 +358,7 @@ const FINDINGS: [Finding; 23] = [
 
 /// One value with its spread: (mean, standard error); the standard error is `None` where
 /// there is one value or no sd.
-type Val = (f64, Option<f64>);
+pub(crate) type Val = (f64, Option<f64>);
 
 /// The paper's value of `metric` for `who` in `table`.
 fn paper_value(table: &str, who: &str, metric: &str) -> Option<f64> {
@@ -387,7 +387,7 @@ fn paper_value(table: &str, who: &str, metric: &str) -> Option<f64> {
 }
 
 /// This run's value of `metric` for `who` in `table` of metrics.json.
-fn run_value(m: &Value, table: &str, who: &str, metric: &str) -> Option<Val> {
+pub(crate) fn run_value(m: &Value, table: &str, who: &str, metric: &str) -> Option<Val> {
     let v = &m[table][who][metric];
     // A case table's `{"mean", "sd", "n"}`, or Table 1's mean over `n` splits with its sd
     // beside it as `METRIC_std`.

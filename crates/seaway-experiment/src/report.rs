@@ -460,22 +460,12 @@ fn navigator_section(metrics: &Value) -> Option<Section> {
         columns: cols.iter().map(|c| (c.0.to_string(), c.1.to_string())).collect(),
         rows,
     };
-    let ccols: Vec<(&str, &str, usize)> = ["claim", "here", "holds", "clear"]
-        .iter()
-        .map(|c| (*c, *c, 0))
-        .collect();
-    let mut ct = value_table(
+    let ct = id_table(
         "navigator_claims",
         "The navigator's claims, judged on this run",
-        &ccols,
-        claims["claims"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .map(|r| (r["id"].as_str().unwrap_or("").to_string(), r)),
-        text_cell,
+        &["claim", "here", "holds", "clear"],
+        &claims["claims"],
     );
-    ct.row_heading = "id".into();
     // What one run costs, against the paper's CRL on the same case.
     let span = |v: &Value| -> Option<String> {
         let w: Vec<f64> = v.as_array()?.iter().filter_map(Value::as_f64).collect();
@@ -518,25 +508,32 @@ fn navigator_section(metrics: &Value) -> Option<Section> {
     })
 }
 
-/// The paper's findings against this run (`metrics.json` key `paper`).
-pub(crate) fn paper_section(p: &Value) -> Section {
-    let cols: Vec<(&str, &str, usize)> = ["finding", "paper", "here", "agrees", "clear"]
-        .iter()
-        .map(|c| (*c, *c, 0))
-        .collect();
-    let rows = p["findings"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .map(|r| (r["id"].as_str().unwrap_or("").to_string(), r));
-    let mut table = value_table(
-        "paper",
-        "The paper's findings, judged on this run",
+/// A text table of judged statements (`metrics.json`'s `paper.findings`, `navigator.claims`):
+/// one row per element of `rows`, keyed by its `id`, with `cols` as they are.
+fn id_table(id: &str, caption: &str, cols: &[&str], rows: &Value) -> Table {
+    let cols: Vec<(&str, &str, usize)> = cols.iter().map(|c| (*c, *c, 0)).collect();
+    let mut t = value_table(
+        id,
+        caption,
         &cols,
-        rows,
+        rows.as_array()
+            .into_iter()
+            .flatten()
+            .map(|r| (r["id"].as_str().unwrap_or("").to_string(), r)),
         text_cell,
     );
-    table.row_heading = "id".into();
+    t.row_heading = "id".into();
+    t
+}
+
+/// The paper's findings against this run (`metrics.json` key `paper`).
+pub(crate) fn paper_section(p: &Value) -> Section {
+    let table = id_table(
+        "paper",
+        "The paper's findings, judged on this run",
+        &["finding", "paper", "here", "agrees", "clear"],
+        &p["findings"],
+    );
     Section {
         title: "Against the paper".into(),
         blocks: vec![

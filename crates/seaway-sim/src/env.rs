@@ -154,10 +154,7 @@ impl World {
         } else {
             vec![scenario.from(), scenario.to()]
         };
-        let mut route_rest_nm = vec![0.0; route.len()];
-        for i in (0..route.len().saturating_sub(1)).rev() {
-            route_rest_nm[i] = route_rest_nm[i + 1] + route[i].distance_nm(route[i + 1]);
-        }
+        let route_rest_nm = lengths_to_end_nm(&route);
         let mut world = World {
             scenario,
             mask,
@@ -694,26 +691,12 @@ impl NavEnv {
         let own = self.own_kin();
         let half = s.observation.window_nm / 2.0;
         let mut near = std::mem::take(&mut self.near);
-        self.traffic.near(self.k, self.state.pos, half, &mut near);
-        let frame = self.traffic.frame(self.k);
         let (mut sum, mut n) = (0.0, 0usize);
         let mut collision = false;
         let mut begun = 0;
         let mut now_in = std::mem::take(&mut self.now_in);
         now_in.clear();
-        for &i in &near {
-            let t = &frame.ships[i as usize];
-            let (x, y) = local_nm(own.pos, t.pos);
-            if x.abs() > half || y.abs() > half {
-                continue;
-            }
-            let tk = ShipKinematics {
-                pos: t.pos,
-                sog_kn: t.sog_kn,
-                cog_deg: t.cog_deg,
-                loa_m: t.loa_m,
-                beam_m: t.beam_m,
-            };
+        for (track, _, tk) in in_view(&self.traffic, self.k, own.pos, half, &mut near) {
             let c = cpa(&own, &tk);
             let d_safe = safe_distance_nm(&own, &tk, s.safety.tau, s.safety.d_safe_floor_nm);
             sum += risk(&c, d_safe, s.safety.t_max_min);
@@ -727,8 +710,8 @@ impl NavEnv {
                 collision = true;
             }
             if c.dcpa_nm < d_safe && (0.0..=s.safety.t_max_min).contains(&c.tcpa_min) {
-                now_in.insert(t.track);
-                if !self.in_situation.contains(&t.track) {
+                now_in.insert(track);
+                if !self.in_situation.contains(&track) {
                     begun += 1;
                     *self
                         .metrics
@@ -858,13 +841,7 @@ impl NavEnv {
                 .push((left_ms / window_ms).clamp(-1.0, 1.0) as f32);
         }
         if s.observation.threats > 0 {
-            let own = ShipKinematics {
-                pos: self.state.pos,
-                sog_kn: self.state.sog_kn,
-                cog_deg: self.state.cog_deg,
-                loa_m: s.own_ship.loa_m,
-                beam_m: s.own_ship.beam_m,
-            };
+            let own = self.own_kin();
             threat_features(
                 &mut self.obs.state,
                 s,
@@ -895,6 +872,34 @@ impl NavEnv {
     }
 }
 
+/// The vessels of frame `k` inside the square window of half-side `half_nm` around `pos`, as
+/// (track, east and north offsets in nm, kinematics); `near` is the grid query's scratch.
+fn in_view<'a>(
+    traffic: &'a TrafficFrames,
+    k: usize,
+    pos: LatLon,
+    half_nm: f64,
+    near: &'a mut Vec<u32>,
+) -> impl Iterator<Item = (u32, (f64, f64), ShipKinematics)> + 'a {
+    traffic.near(k, pos, half_nm, near);
+    let frame = traffic.frame(k);
+    let near: &'a [u32] = near;
+    near.iter().filter_map(move |&i| {
+        let t = &frame.ships[i as usize];
+        let (x, y) = local_nm(pos, t.pos);
+        (x.abs() <= half_nm && y.abs() <= half_nm).then(|| {
+            let tk = ShipKinematics {
+                pos: t.pos,
+                sog_kn: t.sog_kn,
+                cog_deg: t.cog_deg,
+                loa_m: t.loa_m,
+                beam_m: t.beam_m,
+            };
+            (t.track, (x, y), tk)
+        })
+    })
+}
+
 /// How far ahead the threat slots look, in multiples of the safety term's t_max: a situation
 /// begins when a vessel's DCPA falls under the safe distance within t_max, so a policy that
 /// saw only that far would learn of each one as it began.
@@ -916,30 +921,16 @@ fn threat_features(
 ) {
     let half = s.observation.window_nm / 2.0;
     let horizon_min = THREAT_HORIZON * s.safety.t_max_min;
-    traffic.near(k, own.pos, half, near);
-    let frame = traffic.frame(k);
     // (threat, range, features) of each vessel in the square window.
-    let mut seen: Vec<(f64, f64, [f32; 5])> = Vec::with_capacity(near.len());
-    for &i in near.iter() {
-        let t = &frame.ships[i as usize];
-        let (x, y) = local_nm(own.pos, t.pos);
-        if x.abs() > half || y.abs() > half {
-            continue;
-        }
-        let tk = ShipKinematics {
-            pos: t.pos,
-            sog_kn: t.sog_kn,
-            cog_deg: t.cog_deg,
-            loa_m: t.loa_m,
-            beam_m: t.beam_m,
-        };
+    let mut seen: Vec<(f64, f64, [f32; 5])> = Vec::new();
+    for (_, (x, y), tk) in in_view(traffic, k, own.pos, half, near) {
         let c = cpa(own, &tk);
         let d_safe = safe_distance_nm(own, &tk, s.safety.tau, s.safety.d_safe_floor_nm);
         // The sense of the relative motion: r × v_rel (east, north), positive clockwise.
         let (ov, tv) = (own.velocity_kn(), tk.velocity_kn());
         let (vx, vy) = (tv.0 - ov.0, tv.1 - ov.1);
         let sense = if x * vy - y * vx > 0.0 { -1.0 } else { 1.0 };
-        let rel = (own.pos.bearing_deg(t.pos) - heading_deg).to_radians();
+        let rel = (own.pos.bearing_deg(tk.pos) - heading_deg).to_radians();
         seen.push((
             risk(&c, 2.0 * d_safe, horizon_min),
             c.range_nm,
@@ -959,6 +950,15 @@ fn threat_features(
             None => out.extend([0.0, 0.0, 1.0, 1.0, 1.0]),
         }
     }
+}
+
+/// The length of the polyline `points` from each of its points to its end, nm.
+pub fn lengths_to_end_nm(points: &[LatLon]) -> Vec<f64> {
+    let mut rest = vec![0.0; points.len()];
+    for i in (0..points.len().saturating_sub(1)).rev() {
+        rest[i] = rest[i + 1] + points[i].distance_nm(points[i + 1]);
+    }
+    rest
 }
 
 /// Has a ship at `here` passed waypoint `w` of the leg from `a`: within `within_nm` of it, or

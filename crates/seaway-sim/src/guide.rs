@@ -11,7 +11,7 @@
 //! cheapest way to catch up when fuel rises faster than speed).
 
 use crate::currents::Current;
-use crate::env::{Action, World};
+use crate::env::{lengths_to_end_nm, Action, World};
 use crate::motion::OwnShipState;
 use crate::optimal::sail::{sail, Follower};
 use crate::optimal::{plan_voyage, PlanError, PlanOptions, VoyagePlan};
@@ -52,7 +52,7 @@ impl PlanGuide {
     /// Two plans are made with that, and the cheaper kept: a fresh search, and the speeds alone
     /// planned again along the least-fuel plan's own track (the optimiser's refinement is a
     /// local search: on case 2 the fresh search with a 10-min margin burned 2.5 % more than
-    /// the least-fuel plan, its own track re-timed 0.8 %).
+    /// the least-fuel plan, its own track re-timed 0.9 %: 51.26 t against 50.78).
     pub fn plan(world: &World) -> Result<PlanGuide, PlanError> {
         let s = &world.scenario;
         let margin_s = s.action.plan_margin_min * 60.0;
@@ -113,11 +113,7 @@ impl PlanGuide {
     /// The guide of `plan` in `world`.
     pub fn new(world: &World, plan: &VoyagePlan) -> PlanGuide {
         let mut follower = plan.follower();
-        let w = &follower.waypoints;
-        let mut rest_nm = vec![0.0; w.len()];
-        for i in (0..w.len().saturating_sub(1)).rev() {
-            rest_nm[i] = rest_nm[i + 1] + w[i].distance_nm(w[i + 1]);
-        }
+        let rest_nm = lengths_to_end_nm(&follower.waypoints);
         let sailed = sail(world, &mut follower, true);
         follower.restart();
         let mut from = crate::env::initial_state(&world.scenario, &world.route).pos;

@@ -222,10 +222,10 @@ impl Env for NavEnv {
         if let Some(plan) = self.plan_command() {
             // The correction, clipped to its own range, on the plan's command; `step` clips
             // the sum to the ship's.
-            let band = self.world.scenario.action.deadband;
-            let space = Env::action_space(self);
-            a.dpsi_deg = plan.dpsi_deg + correction(a.dpsi_deg, space.high[0] as f64, band);
-            a.stw_kn = plan.stw_kn + correction(a.stw_kn, space.high[1] as f64, band);
+            let s = &self.world.scenario;
+            let band = s.action.deadband;
+            a.dpsi_deg = plan.dpsi_deg + correction(a.dpsi_deg, s.own_ship.max_turn_deg, band);
+            a.stw_kn = plan.stw_kn + correction(a.stw_kn, s.action.speed_range_kn, band);
         }
         let st = NavEnv::step(self, a);
         Ok(Transition {
