@@ -47,8 +47,7 @@ pub(crate) fn run_dir(out: &Path, scenario: &str, method: &str, seed: u64) -> Pa
 /// The result is kept in `evaluation.json` beside the run, keyed by the seeds and the
 /// checkpoint it judged, so a rerun (or the main process after a worker) reads it back.
 pub(crate) fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
-    let checkpoint = std::fs::read_to_string(dir.join("checkpoint")).unwrap_or_default();
-    let key = json!({"seeds": seeds, "checkpoint": checkpoint.trim()});
+    let key = evaluation_key(dir, seeds);
     let cache = dir.join("evaluation.json");
     if let Some(v) = read_keyed(&cache, &key) {
         if let Ok(eps) = serde_json::from_value(v["episodes"].clone()) {
@@ -73,6 +72,17 @@ pub(crate) fn evaluate_run(dir: &Path, seeds: &[u64]) -> Result<Vec<EpisodeMetri
         &serde_json::to_vec(&json!({"key": key, "episodes": eps}))?,
     )?;
     Ok(eps)
+}
+
+/// What an evaluation of `dir` on `seeds` is stored under: the seeds and the checkpoint judged.
+fn evaluation_key(dir: &Path, seeds: &[u64]) -> serde_json::Value {
+    let checkpoint = std::fs::read_to_string(dir.join("checkpoint")).unwrap_or_default();
+    json!({"seeds": seeds, "checkpoint": checkpoint.trim()})
+}
+
+/// Whether `dir` holds its evaluation on `seeds` already ([`evaluate_run`] would read it back).
+pub(crate) fn evaluated(dir: &Path, seeds: &[u64]) -> bool {
+    read_keyed(&dir.join("evaluation.json"), &evaluation_key(dir, seeds)).is_some()
 }
 
 /// The scenario every policy of the plan is judged in: traffic training never met, and the
@@ -101,7 +111,7 @@ pub(crate) fn trained_to(dir: &Path, episodes: u64) -> bool {
         .is_some_and(|s| s.episodes_finished >= episodes)
 }
 
-/// Trains (or resumes, or reuses) one run in `dir`.
+/// Trains (or resumes, or reuses) one run in `dir`; whether it trained any episode.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn train_agent(
     cfg: &ExperimentConfig,
@@ -111,7 +121,7 @@ pub(crate) fn train_agent(
     seed: u64,
     fuel_model: Option<&Path>,
     show: &mut dyn FnMut(f64, &str),
-) -> Result<()> {
+) -> Result<bool> {
     let overrides = Overrides {
         envs: cfg.agents.envs,
         ..Overrides::default()
@@ -161,7 +171,7 @@ pub(crate) fn train_agent(
             },
         )?;
     }
-    Ok(())
+    Ok(!finished)
 }
 
 /// A case's scenario as the plan trains it: the diffusion model's tracks join the embedded

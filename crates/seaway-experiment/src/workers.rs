@@ -9,6 +9,7 @@ use crate::runs::case_scenario;
 use crate::runs::episodes_done;
 use crate::runs::eval_seeds;
 use crate::runs::evaluate_run;
+use crate::runs::evaluated;
 use crate::runs::planned_runs;
 use crate::runs::train_agent;
 use crate::runs::PlannedRun;
@@ -175,7 +176,7 @@ pub fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
     // resumes it) rather than train on beside a rerun's own worker.
     #[cfg(unix)]
     let parent = std::os::unix::process::parent_id();
-    train_agent(
+    let trained = train_agent(
         cfg,
         &r.dir,
         me,
@@ -191,11 +192,14 @@ pub fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
             bar.show(f, &format!("{} {key}: {msg}", me.label))
         },
     )?;
-    // The evaluation too, so the main process only reads it back.
+    // The evaluation too, so the main process only reads it back. A run reused whole says
+    // nothing: its log (appended to by every invocation) keeps only the work done.
     let seeds = eval_seeds(cfg);
-    bar.show(1.0, &format!("{key}: evaluating on {} seeds", seeds.len()));
-    evaluate_run(&r.dir, &seeds)?;
-    bar.done(&format!("{key} trained and evaluated"));
+    if trained || !evaluated(&r.dir, &seeds) {
+        bar.show(1.0, &format!("{key}: evaluating on {} seeds", seeds.len()));
+        evaluate_run(&r.dir, &seeds)?;
+        bar.done(&format!("{key} trained and evaluated"));
+    }
     Ok(())
 }
 

@@ -353,9 +353,17 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     let csv = out.join("runs/case1/ddpg-s0/episodes.csv");
     let before = std::fs::read(&csv).unwrap();
     let ck = std::fs::read_to_string(out.join("runs/case1/crl-s0/checkpoint")).unwrap();
+    // With worker processes (more than one core) each run keeps a log of the work done.
+    let log = out.join("runs/case1/ddpg-s0.log");
+    let log_before = std::fs::read(&log).ok();
     let o = experiment(&plan, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read(&csv).unwrap(), before);
+    assert_eq!(
+        std::fs::read(&log).ok(),
+        log_before,
+        "a run reused whole adds nothing to its log"
+    );
     assert_eq!(
         std::fs::read_to_string(out.join("runs/case1/crl-s0/checkpoint")).unwrap(),
         ck
