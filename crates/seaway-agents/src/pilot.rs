@@ -31,8 +31,8 @@ pub const PLAN_MARGIN_MIN: f64 = 10.0;
 /// The largest speed correction, kn. Slowing down or speeding up costs fuel as speed cubed;
 /// a turn costs only the distance, so the speed range is narrow. With ±1 kn one seed of the
 /// 46-h voyage learned to idle early and let the pace hurry it late (54.2 t against its
-/// siblings' 51.6–52.0) and one of case 1 met twice the close-quarters situations of the
-/// others; ±0.5 kn met 17 of the full plan's 21 claims against ±1 kn's 16
+/// siblings' 51.6–52.0) and one of case 1 met 6.2 close-quarters situations to its siblings'
+/// 1.4 and 3.4; ±0.5 kn met 17 of the full plan's 21 claims against ±1 kn's 16
 /// (docs/notes/agents.md).
 pub const SPEED_RANGE_KN: f64 = 0.5;
 

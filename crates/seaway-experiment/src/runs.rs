@@ -111,7 +111,7 @@ pub(crate) fn trained_to(dir: &Path, episodes: u64) -> bool {
         .is_some_and(|s| s.episodes_finished >= episodes)
 }
 
-/// Trains (or resumes, or reuses) one run in `dir`; whether it trained any episode.
+/// Trains (or resumes, or reuses) one run in `dir`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn train_agent(
     cfg: &ExperimentConfig,
@@ -121,7 +121,7 @@ pub(crate) fn train_agent(
     seed: u64,
     fuel_model: Option<&Path>,
     show: &mut dyn FnMut(f64, &str),
-) -> Result<bool> {
+) -> Result<()> {
     let overrides = Overrides {
         envs: cfg.agents.envs,
         ..Overrides::default()
@@ -171,7 +171,7 @@ pub(crate) fn train_agent(
             },
         )?;
     }
-    Ok(!finished)
+    Ok(())
 }
 
 /// A case's scenario as the plan trains it: the diffusion model's tracks join the embedded

@@ -176,7 +176,7 @@ pub fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
     // resumes it) rather than train on beside a rerun's own worker.
     #[cfg(unix)]
     let parent = std::os::unix::process::parent_id();
-    let trained = train_agent(
+    train_agent(
         cfg,
         &r.dir,
         me,
@@ -193,9 +193,10 @@ pub fn run_worker(cfg: &ExperimentConfig, out: &Path, key: &str) -> Result<()> {
         },
     )?;
     // The evaluation too, so the main process only reads it back. A run reused whole says
-    // nothing: its log (appended to by every invocation) keeps only the work done.
+    // nothing: its log (appended to by every invocation) keeps only the work done. Training
+    // moves the checkpoint, which the stored evaluation is keyed by.
     let seeds = eval_seeds(cfg);
-    if trained || !evaluated(&r.dir, &seeds) {
+    if !evaluated(&r.dir, &seeds) {
         bar.show(1.0, &format!("{key}: evaluating on {} seeds", seeds.len()));
         evaluate_run(&r.dir, &seeds)?;
         bar.done(&format!("{key} trained and evaluated"));
