@@ -1,7 +1,7 @@
 //! CL-ABDDQN's learner: an action-branching double DQN with a dueling head, one advantage
 //! branch per action dimension over discretised heading change and speed.
 
-use crate::nets::{batch_tensors, NetConfig, Trunk};
+use crate::nets::{batch_tensors, tensors_hwc, NetConfig, Trunk};
 use crate::replay::{record_step, step_in_place, Replay};
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
@@ -146,12 +146,11 @@ impl Bdq {
         let device = seaway_kernels::device().autodiff();
         device.seed(seed);
         let q = BranchingQ::new(&net, &cfg.bins, &device);
-        let il = net.image.map_or(0, |[c, h, w]| c * h * w);
         Bdq {
             q_t: q.clone(),
             spare: Some(BranchingQ::new(&NetConfig::tiny(), &[1], &device)),
             optim: AdamConfig::new().init(),
-            replay: Replay::new(cfg.buffer_size, net.state_dim, il, cfg.bins.len()),
+            replay: Replay::new(cfg.buffer_size, net.state_dim, net.image, cfg.bins.len()),
             q,
             net,
             cfg,
@@ -215,20 +214,16 @@ impl Bdq {
         let n = b.rewards.len();
         let bins = self.cfg.bins.clone();
         let inner = self.device.clone().inner();
-        let q_next_online = Self::q_values(
-            &self.q.valid(),
-            &self.net,
-            b.next_states.clone(),
-            b.next_images.clone(),
-            &inner,
-        );
-        let q_next_target = Self::q_values(
-            &self.q_t.valid(),
-            &self.net,
-            b.next_states,
-            b.next_images,
-            &inner,
-        );
+        // The replay's images are channels-last already; one tensor serves both networks.
+        let (ns, ni) = tensors_hwc(&self.net, b.next_states, b.next_images, &inner);
+        let q_next = |m: &BranchingQ| -> Vec<Vec<f32>> {
+            m.forward(ns.clone(), ni.clone())
+                .into_iter()
+                .map(to_vec)
+                .collect()
+        };
+        let q_next_online = q_next(&self.q.valid());
+        let q_next_target = q_next(&self.q_t.valid());
         let y = bdq_targets(
             &b.rewards,
             &b.terminal,
@@ -238,7 +233,7 @@ impl Bdq {
             self.cfg.gamma as f32,
         );
         let dev = self.device.clone();
-        let (s, im) = batch_tensors(&self.net, b.states, b.images, &dev);
+        let (s, im) = tensors_hwc(&self.net, b.states, b.images, &dev);
         let y = Tensor::<1>::from_data(TensorData::new(y, [n]), &dev);
         let qs = self.q.forward(s, im);
         let mut loss: Option<Tensor<1>> = None;

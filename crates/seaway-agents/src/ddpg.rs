@@ -1,7 +1,7 @@
 //! DDPG: a deterministic actor, a Q critic, replay, target networks moved by Polyak
 //! averaging, and Gaussian exploration noise in the unit action box.
 
-use crate::nets::{batch_tensors, NetConfig, Trunk};
+use crate::nets::{batch_tensors, tensors_hwc, NetConfig, Trunk};
 use crate::replay::{record_step, step_in_place, Replay};
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
@@ -115,7 +115,6 @@ impl Ddpg {
         device.seed(seed);
         let actor = DetActor::new(&net, ad, &device);
         let critic = QCritic::new(&net, ad, &device);
-        let il = net.image.map_or(0, |[c, h, w]| c * h * w);
         let t = NetConfig::tiny();
         Ddpg {
             actor_t: actor.clone(),
@@ -124,7 +123,7 @@ impl Ddpg {
             spare_c: Some(QCritic::new(&t, 1, &device)),
             opt_actor: AdamConfig::new().init(),
             opt_critic: AdamConfig::new().init(),
-            replay: Replay::new(cfg.buffer_size, net.state_dim, il, ad),
+            replay: Replay::new(cfg.buffer_size, net.state_dim, net.image, ad),
             actor,
             critic,
             net,
@@ -167,7 +166,7 @@ impl Ddpg {
         // Target: r + γ (1 − terminal) Q'(s', μ'(s')).
         let y = {
             let inner = dev.clone().inner();
-            let (ns, ni) = batch_tensors(&self.net, b.next_states, b.next_images, &inner);
+            let (ns, ni) = tensors_hwc(&self.net, b.next_states, b.next_images, &inner);
             let at = self.actor_t.valid();
             let ct = self.critic_t.valid();
             let q = to_vec(ct.forward(ns.clone(), at.forward(ns, ni.clone()), ni));
@@ -176,7 +175,7 @@ impl Ddpg {
                 .map(|k| b.rewards[k] + g * (1.0 - b.terminal[k]) * q[k])
                 .collect::<Vec<f32>>()
         };
-        let (s, im) = batch_tensors(&self.net, b.states, b.images, &dev);
+        let (s, im) = tensors_hwc(&self.net, b.states, b.images, &dev);
         let a = Tensor::<2>::from_data(TensorData::new(b.actions, [n, ad]), &dev);
         let y = Tensor::<1>::from_data(TensorData::new(y, [n]), &dev);
         let q = self.critic.forward(s.clone(), a, im.clone());
@@ -190,9 +189,14 @@ impl Ddpg {
             self.cfg.learning_rate,
             g,
         );
-        // Actor: maximise Q(s, μ(s)); only the actor's parameters step.
+        // Actor: maximise Q(s, μ(s)); only the actor's parameters step. The critic's own
+        // parameters are not tracked here, so the backward runs only down the path from Q to
+        // the action (the state branch): the image branch, which the action does not enter,
+        // and every critic weight gradient, which this step would discard, are never computed.
         let actor_loss = self
             .critic
+            .clone()
+            .no_grad()
             .forward(s.clone(), self.actor.forward(s, im.clone()), im)
             .mean()
             .neg();

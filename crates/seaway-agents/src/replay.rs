@@ -1,7 +1,8 @@
 //! What the off-policy agents (DDPG and the branching DQN) share: the replay buffer, which
 //! stores images sparsely (index and value of each non-zero pixel: the traffic image is mostly
 //! empty sea, so a 100,000-transition buffer fits in memory where dense 48 KiB images would
-//! not), the bookkeeping of one vectorised step, the optimiser step in place, and seeded RNGs.
+//! not), indexed channels-last as the image branch reads them (a transition is sampled some
+//! thirty times, so its image is transposed once, when it is stored), the bookkeeping of one vectorised step, the optimiser step in place, and seeded RNGs.
 
 use burn::module::Module;
 use burn::optim::{GradientsParams, ModuleOptimizer};
@@ -16,11 +17,15 @@ struct SparseImage {
 }
 
 impl SparseImage {
-    fn from_dense(d: &[f32]) -> Self {
+    /// The non-zero pixels of a channel-major image (`[C][H][W]`, the environment's layout),
+    /// indexed channels-last (`[H][W][C]`).
+    fn channels_last(d: &[f32], channels: usize) -> Self {
+        let plane = d.len() / channels.max(1);
         let mut s = SparseImage::default();
         for (i, &v) in d.iter().enumerate() {
             if v != 0.0 {
-                s.idx.push(i as u32);
+                let (k, p) = (i / plane, i % plane);
+                s.idx.push((p * channels + k) as u32);
                 s.val.push(v);
             }
         }
@@ -38,6 +43,7 @@ pub struct Replay {
     cap: usize,
     sd: usize,
     il: usize,
+    channels: usize,
     ad: usize,
     states: Vec<f32>,
     next_states: Vec<f32>,
@@ -50,7 +56,8 @@ pub struct Replay {
     pos: usize,
 }
 
-/// A sampled minibatch, dense.
+/// A sampled minibatch, dense; its images channels-last (`[B][H][W][C]`, for
+/// [`crate::nets::tensors_hwc`]).
 pub struct Batch {
     pub states: Vec<f32>,
     pub images: Vec<f32>,
@@ -63,11 +70,15 @@ pub struct Batch {
 }
 
 impl Replay {
-    pub fn new(cap: usize, sd: usize, il: usize, ad: usize) -> Self {
+    /// `cap` transitions of `sd` state values, an image of `image` (`[C, H, W]`) if any, and
+    /// `ad` action values.
+    pub fn new(cap: usize, sd: usize, image: Option<[usize; 3]>, ad: usize) -> Self {
+        let (il, channels) = image.map_or((0, 1), |[c, h, w]| (c * h * w, c));
         Replay {
             cap,
             sd,
             il,
+            channels,
             ad,
             states: vec![0.0; cap * sd],
             next_states: vec![0.0; cap * sd],
@@ -102,8 +113,8 @@ impl Replay {
         self.states[p * self.sd..(p + 1) * self.sd].copy_from_slice(s);
         self.next_states[p * self.sd..(p + 1) * self.sd].copy_from_slice(ns);
         self.actions[p * self.ad..(p + 1) * self.ad].copy_from_slice(a);
-        self.images[p] = SparseImage::from_dense(im);
-        self.next_images[p] = SparseImage::from_dense(nim);
+        self.images[p] = SparseImage::channels_last(im, self.channels);
+        self.next_images[p] = SparseImage::channels_last(nim, self.channels);
         self.rewards[p] = r;
         self.terminal[p] = terminal;
         self.pos = (p + 1) % self.cap;
@@ -219,15 +230,22 @@ pub fn iter_rng(seed: u64, k: u64) -> rand::rngs::StdRng {
 mod tests {
     use super::*;
 
+    /// Images come back dense and channels-last, as `append_channels_last` lays them out.
     #[test]
     fn sparse_replay_round_trips_images() {
-        let mut r = Replay::new(4, 2, 6, 1);
-        let im = [0.0, 1.0, 0.0, 0.5, 0.0, 0.0];
+        // Two channels of a 1×3 image, channel-major.
+        let mut r = Replay::new(4, 2, Some([2, 1, 3]), 1);
+        let im = [0.0, 1.0, 0.0, 0.5, 0.0, 0.25];
         r.push(&[1.0, 2.0], &im, &[0.3], 1.5, true, &[3.0, 4.0], &[0.0; 6]);
         let b = r.sample(2, &mut iter_rng(0, 0));
-        assert_eq!(b.images, [im, im].concat());
+        let mut hwc = Vec::new();
+        let net = crate::nets::NetConfig::new(2, Some([2, 1, 3]));
+        crate::nets::append_channels_last(&net, &im, &mut hwc);
+        assert_eq!(hwc, [0.0, 0.5, 1.0, 0.0, 0.0, 0.25]);
+        assert_eq!(b.images, [hwc.clone(), hwc].concat());
+        assert_eq!(b.next_images, vec![0.0; 12]);
         assert_eq!(b.next_states, vec![3.0, 4.0, 3.0, 4.0]);
         assert_eq!(b.terminal, vec![1.0, 1.0]);
-        assert_eq!(r.images[0].idx, vec![1, 3]);
+        assert_eq!(r.images[0].idx, vec![2, 1, 5]);
     }
 }

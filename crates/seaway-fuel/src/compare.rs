@@ -3,10 +3,13 @@
 //! test split, over several splits, for each feature set; what `seaway fuel compare` prints
 //! and the experiment's fuel stage tabulates.
 
+use crate::depth_limited::DepthLimited;
 use crate::eval::{metrics, split, Split, SplitKind};
 use crate::features::{FeatureEncoder, FeatureMode};
-use crate::models::{tuning_grid, ModelError, ModelKind, ModelParams, TrainedModel};
+use crate::models::FOREST_LAMBDA;
+use crate::models::{tuning_grid, ModelError, ModelKind, ModelParams, Payload, TrainedModel};
 use crate::records::Record;
+use rayon::prelude::*;
 use seaway_core::stats::mean_std;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -281,6 +284,20 @@ fn best_on_validation(
     (x, y): (&[f32], &[f64]),
     (vx, vy): (&[f32], &[f64]),
 ) -> Result<(String, TrainedModel, f64), CompareError> {
+    if let Some(found) = forest_depth_on_validation(k, enc, &grid, (x, y), (vx, vy))? {
+        return Ok(found);
+    }
+    every_setting_on_validation(k, enc, grid, (x, y), (vx, vy))
+}
+
+/// [`best_on_validation`] by fitting every setting.
+fn every_setting_on_validation(
+    k: ModelKind,
+    enc: &FeatureEncoder,
+    grid: Vec<(String, ModelParams)>,
+    (x, y): (&[f32], &[f64]),
+    (vx, vy): (&[f32], &[f64]),
+) -> Result<(String, TrainedModel, f64), CompareError> {
     let mut best: Option<(f64, String, TrainedModel, f64)> = None;
     for (setting, p) in grid {
         let t = Instant::now();
@@ -297,6 +314,71 @@ fn best_on_validation(
     }
     let (_, setting, m, fit_s) = best.expect("a grid has at least one setting");
     Ok((setting, m, fit_s))
+}
+
+/// [`best_on_validation`] for a forest grid whose settings differ in `forest_depth` alone:
+/// the deepest forest fitted once and every shallower setting scored on it cut to its depth
+/// ([`DepthLimited`]: the forest that setting grows, leaf weights to float rounding); a
+/// shallower winner is then fitted for itself, so its model, scores and fit time are its own.
+/// `None` for any other grid.
+fn forest_depth_on_validation(
+    k: ModelKind,
+    enc: &FeatureEncoder,
+    grid: &[(String, ModelParams)],
+    (x, y): (&[f32], &[f64]),
+    (vx, vy): (&[f32], &[f64]),
+) -> Result<Option<(String, TrainedModel, f64)>, CompareError> {
+    let depth_only = |p: &ModelParams| ModelParams {
+        forest_depth: 0,
+        ..p.clone()
+    };
+    let same_but_depth = grid
+        .windows(2)
+        .all(|w| depth_only(&w[0].1) == depth_only(&w[1].1));
+    if !matches!(k, ModelKind::Rf | ModelKind::Et) || grid.len() < 2 || !same_but_depth {
+        return Ok(None);
+    }
+    let deepest = (0..grid.len())
+        .max_by_key(|&i| (grid[i].1.forest_depth, usize::MAX - i))
+        .expect("two settings at least");
+    let fit = |p: &ModelParams| -> Result<(TrainedModel, f64), CompareError> {
+        let t = Instant::now();
+        let m = TrainedModel::fit(k, *enc, p, x, y, Some((vx, vy)))?;
+        Ok((m, t.elapsed().as_secs_f64()))
+    };
+    let (deep, deep_s) = fit(&grid[deepest].1)?;
+    let Payload::Boost(boosted) = &deep.payload else {
+        unreachable!("a forest is a tree model")
+    };
+    // The validation RMSE of each setting, in grid order; the first of the least wins, as in
+    // `best_on_validation`.
+    let mut best: Option<(f64, usize)> = None;
+    for (i, (_, p)) in grid.iter().enumerate() {
+        let v_rmse = if vy.is_empty() {
+            0.0
+        } else if i == deepest {
+            metrics(&deep.predict_matrix(vx), vy).rmse
+        } else {
+            let Some(cut) = DepthLimited::new(&boosted.model, p.forest_depth, FOREST_LAMBDA) else {
+                return Ok(None);
+            };
+            let pred: Vec<f64> = vx
+                .par_chunks(enc.dim())
+                .map(|r| f64::from(cut.predict_row(r)).max(0.0))
+                .collect();
+            metrics(&pred, vy).rmse
+        };
+        if best.is_none_or(|b| v_rmse < b.0) {
+            best = Some((v_rmse, i));
+        }
+    }
+    let (_, i) = best.expect("two settings at least");
+    let (m, fit_s) = if i == deepest {
+        (deep, deep_s)
+    } else {
+        fit(&grid[i].1)?
+    };
+    Ok(Some((grid[i].0.clone(), m, fit_s)))
 }
 
 /// A model's row from its scores on every split.
@@ -337,4 +419,62 @@ fn export_csv(path: &Path, enc: &FeatureEncoder, x: &[f32], y: &[f64]) -> Result
         path: path.to_path_buf(),
         source,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{generate_fleet, FleetConfig};
+
+    /// Tuning a forest's depth from one deep fit picks the setting that fitting every depth
+    /// picks, and gives the model that setting fits, whether the deepest wins or not.
+    #[test]
+    fn forest_depth_from_one_fit_picks_what_every_fit_picks() {
+        let recs = generate_fleet(&FleetConfig {
+            vessels: 10,
+            days: 30.0,
+            seed: 5,
+            ..FleetConfig::default()
+        });
+        let enc = FeatureEncoder::new(FeatureMode::Paper);
+        let sp = split(&recs, SplitKind::VesselDay, 1);
+        let rows = |idx: &[usize]| (matrix(&enc, &recs, idx), targets(&recs, idx));
+        let ((x, y), (vx, vy), (tx, _)) = (rows(&sp.train), rows(&sp.valid), rows(&sp.test));
+        let mut deepest_won = Vec::new();
+        for kind in [ModelKind::Rf, ModelKind::Et] {
+            // Shallow grids lose to the deepest; a grid with a much deeper last setting (few
+            // rows a leaf, overfitted) gives a shallower winner.
+            for depths in [[2, 3, 5], [6, 9, 30]] {
+                let base = ModelParams {
+                    forest_trees: 16,
+                    threads: 2,
+                    ..ModelParams::default()
+                };
+                let grid: Vec<(String, ModelParams)> = depths
+                    .iter()
+                    .map(|&d| {
+                        let p = ModelParams {
+                            forest_depth: d,
+                            ..base.clone()
+                        };
+                        (format!("depth={d}"), p)
+                    })
+                    .collect();
+                let (s1, m1, _) =
+                    forest_depth_on_validation(kind, &enc, &grid, (&x, &y), (&vx, &vy))
+                        .unwrap()
+                        .expect("a depth grid");
+                let (s2, m2, _) =
+                    every_setting_on_validation(kind, &enc, grid, (&x, &y), (&vx, &vy)).unwrap();
+                assert_eq!(s1, s2, "{kind:?} {depths:?}");
+                deepest_won.push(s1 == format!("depth={}", depths[2]));
+                assert_eq!(m1.predict_matrix(&tx), m2.predict_matrix(&tx));
+            }
+        }
+        assert!(deepest_won.contains(&true) && deepest_won.contains(&false));
+        // Any other grid is left to fitting every setting.
+        let grid = tuning_grid(ModelKind::Gbdt, &ModelParams::default());
+        let got = forest_depth_on_validation(ModelKind::Gbdt, &enc, &grid, (&x, &y), (&vx, &vy));
+        assert!(got.unwrap().is_none());
+    }
 }

@@ -9,6 +9,7 @@
 //! paper's Table 1: every model on every split.
 
 pub mod compare;
+pub mod depth_limited;
 pub mod eval;
 pub mod features;
 pub mod flat_forest;

@@ -917,6 +917,10 @@ fn sample_rows(x: &[f32], y: &[f64], d: usize, max: usize, seed: u64) -> (Vec<f3
     )
 }
 
+/// The forests' L2 regularisation of leaf weights: next to none, so a leaf is its rows' mean
+/// (what [`crate::depth_limited`] rebuilds a cut node's weight with).
+pub const FOREST_LAMBDA: f64 = 1e-5;
+
 fn fit_boost(
     kind: ModelKind,
     p: &ModelParams,
@@ -967,7 +971,7 @@ fn fit_boost(
                 .num_parallel_tree(p.forest_trees)
                 .max_depth(p.forest_depth)
                 .eta(1.0)
-                .lambda(1e-5)
+                .lambda(FOREST_LAMBDA)
                 // Breiman's (and R randomForest's) p/3 features per split for regression; extra
                 // trees draw their thresholds at random over all features, as scikit-learn does.
                 .colsample_bynode(if kind == ModelKind::Rf {
