@@ -424,19 +424,13 @@ fn export_csv(path: &Path, enc: &FeatureEncoder, x: &[f32], y: &[f64]) -> Result
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::{generate_fleet, FleetConfig};
+    use crate::synth::encoded_fleet;
 
     /// Tuning a forest's depth from one deep fit picks the setting that fitting every depth
     /// picks, and gives the model that setting fits, whether the deepest wins or not.
     #[test]
     fn forest_depth_from_one_fit_picks_what_every_fit_picks() {
-        let recs = generate_fleet(&FleetConfig {
-            vessels: 10,
-            days: 30.0,
-            seed: 5,
-            ..FleetConfig::default()
-        });
-        let enc = FeatureEncoder::new(FeatureMode::Paper);
+        let (recs, enc, _, _) = encoded_fleet(10, 30.0, 5);
         let sp = split(&recs, SplitKind::VesselDay, 1);
         let rows = |idx: &[usize]| (matrix(&enc, &recs, idx), targets(&recs, idx));
         let ((x, y), (vx, vy), (tx, _)) = (rows(&sp.train), rows(&sp.valid), rows(&sp.test));

@@ -138,9 +138,8 @@ fn sums(src: &[hessboost::tree::Node], i: usize, lambda: f64) -> Option<(f64, f6
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::features::{FeatureEncoder, FeatureMode};
     use crate::models::{ModelKind, ModelParams, Payload, TrainedModel, FOREST_LAMBDA};
-    use crate::synth::{generate_fleet, FleetConfig};
+    use crate::synth::encoded_fleet;
 
     fn same_top(
         a: &[hessboost::tree::Node],
@@ -164,15 +163,7 @@ mod tests {
     /// the cut forest predicts what the depth-5 fit predicts, to float rounding.
     #[test]
     fn a_deep_forest_cut_is_the_shallow_forest() {
-        let recs = generate_fleet(&FleetConfig {
-            vessels: 12,
-            days: 20.0,
-            seed: 3,
-            ..FleetConfig::default()
-        });
-        let enc = FeatureEncoder::new(FeatureMode::Paper);
-        let x = enc.encode_records(&recs);
-        let y: Vec<f64> = recs.iter().map(|r| r.fcr_mt_per_h).collect();
+        let (_, enc, x, y) = encoded_fleet(12, 20.0, 3);
         let d = enc.dim();
         for kind in [ModelKind::Rf, ModelKind::Et] {
             let fit = |depth| {

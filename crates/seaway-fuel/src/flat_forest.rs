@@ -211,23 +211,14 @@ impl FlatForest {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::features::{FeatureEncoder, FeatureMode};
     use crate::models::{ModelKind, ModelParams, Payload, TrainedModel};
-    use crate::synth::{generate_fleet, FleetConfig};
+    use crate::synth::encoded_fleet;
 
     /// Every tree kind seaway trains predicts exactly what hessboost predicts, on rows the
     /// models saw and on rows far outside them (values on and between thresholds included).
     #[test]
     fn flat_forest_equals_hessboost_bit_for_bit() {
-        let recs = generate_fleet(&FleetConfig {
-            vessels: 12,
-            days: 20.0,
-            seed: 3,
-            ..FleetConfig::default()
-        });
-        let enc = FeatureEncoder::new(FeatureMode::Paper);
-        let x = enc.encode_records(&recs);
-        let y: Vec<f64> = recs.iter().map(|r| r.fcr_mt_per_h).collect();
+        let (_, enc, x, y) = encoded_fleet(12, 20.0, 3);
         let d = enc.dim();
         let mut covered = 0;
         for (kind, depth) in [

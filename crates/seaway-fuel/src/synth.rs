@@ -222,6 +222,25 @@ fn mean_displacement_power(ty: FuelShipType) -> f64 {
     }
 }
 
+/// Tests' data: a small generated fleet, its paper-feature encoder and matrix, and its fuel rates.
+#[cfg(test)]
+pub(crate) fn encoded_fleet(
+    vessels: usize,
+    days: f64,
+    seed: u64,
+) -> (Vec<Record>, crate::FeatureEncoder, Vec<f32>, Vec<f64>) {
+    let recs = generate_fleet(&FleetConfig {
+        vessels,
+        days,
+        seed,
+        ..FleetConfig::default()
+    });
+    let enc = crate::FeatureEncoder::new(crate::FeatureMode::Paper);
+    let x = enc.encode_records(&recs);
+    let y = recs.iter().map(|r| r.fcr_mt_per_h).collect();
+    (recs, enc, x, y)
+}
+
 /// Generates the fleet's records, vessel by vessel in parallel; same config, same records.
 pub fn generate_fleet(cfg: &FleetConfig) -> Vec<Record> {
     let total: f64 = TYPES.iter().map(|t| f64::from(t.mrv_ships)).sum();
