@@ -3,9 +3,10 @@
 //!
 //! hessboost grows a forest's trees depth-wise, and nothing a node decides depends on how deep
 //! the tree may grow below it: its rows (the tree's bootstrap sample, drawn before growth), its
-//! candidate features and extra-trees thresholds (drawn from the tree's generator in node
-//! order, all of a level before the next), its split. So the top `d` levels of a depth-24 tree
-//! are the depth-`d` tree, node for node (a test holds the structures equal). What the deep fit
+//! candidate features and extra-trees thresholds (drawn from the tree's generator as the nodes
+//! are grown, the shallower levels' draws coming first), its split. So the top `d` levels of a
+//! depth-24 tree are the depth-`d` tree, node for node (a test holds the structures equal, and
+//! would catch a hessboost that drew otherwise). What the deep fit
 //! does not store is the weight a cut node would have as a leaf, `−G / (H + λ)` over its rows;
 //! it is rebuilt from the leaves below, each `G = −w (H + λ)`, so a cut leaf agrees with the
 //! shallow fit's to the rounding of those sums (about 1e-6 relative), not to the bit.
