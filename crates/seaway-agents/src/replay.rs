@@ -1,8 +1,9 @@
 //! What the off-policy agents (DDPG and the branching DQN) share: the replay buffer, which
 //! stores images sparsely (index and value of each non-zero pixel: the traffic image is mostly
 //! empty sea, so a 100,000-transition buffer fits in memory where dense 48 KiB images would
-//! not), indexed channels-last as the image branch reads them (a transition is sampled some
-//! thirty times, so its image is transposed once, when it is stored), the bookkeeping of one vectorised step, the optimiser step in place, and seeded RNGs.
+//! not), indexed channels-last as the image branch reads them (transposed once, when stored,
+//! not at every sample), the bookkeeping of one vectorised step, the optimiser step in place,
+//! and seeded RNGs.
 
 use burn::module::Module;
 use burn::optim::{GradientsParams, ModuleOptimizer};

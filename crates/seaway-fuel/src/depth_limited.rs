@@ -84,15 +84,15 @@ impl DepthLimited {
     }
 }
 
-/// Appends the cut subtree of `src[i]` (at most `depth` levels of splits) to `out`; returns
-/// its (G, H) over the rows it holds, or `None` for a categorical split.
+/// Appends the cut subtree of `src[i]` (at most `depth` levels of splits) to `out`; `None` for
+/// a categorical split or a broken child index.
 fn cut(
     src: &[hessboost::tree::Node],
     i: usize,
     depth: usize,
     lambda: f64,
     out: &mut Vec<Node>,
-) -> Option<(f64, f64)> {
+) -> Option<()> {
     let n = src.get(i)?;
     let at = out.len();
     out.push(Node {
@@ -104,8 +104,7 @@ fn cut(
         value: n.leaf_value,
     });
     if n.is_leaf() {
-        let h = f64::from(n.sum_hess);
-        return Some((-f64::from(n.leaf_value) * (h + lambda), h));
+        return Some(());
     }
     if n.is_categorical {
         return None;
@@ -114,14 +113,14 @@ fn cut(
         // A leaf here: the weight of all the rows below.
         let (g, h) = sums(src, i, lambda)?;
         out[at].value = (-g / (h + lambda)) as f32;
-        return Some((g, h));
+        return Some(());
     }
     let l = out.len() as u32;
-    let a = cut(src, n.left as usize, depth - 1, lambda, out)?;
+    cut(src, n.left as usize, depth - 1, lambda, out)?;
     let r = out.len() as u32;
-    let b = cut(src, n.right as usize, depth - 1, lambda, out)?;
+    cut(src, n.right as usize, depth - 1, lambda, out)?;
     (out[at].left, out[at].right) = (l, r);
-    Some((a.0 + b.0, a.1 + b.1))
+    Some(())
 }
 
 /// (G, H) of the rows under `src[i]`, from its leaves.
