@@ -138,9 +138,7 @@ pub struct ImageBranch {
 }
 
 impl ImageBranch {
-    /// Both separable convolutions, with their ReLUs, as one operation
-    /// ([`seaway_kernels::conv_pair`]: image by image, in cache).
-    pub fn convs(&self, img: Tensor<4>) -> Tensor<4> {
+    fn conv_layers(&self) -> [(Tensor<2>, Tensor<1>); 4] {
         let layer = |d: &Depthwise, p: &Pointwise| {
             [
                 (d.weight.val(), d.bias.val()),
@@ -149,7 +147,30 @@ impl ImageBranch {
         };
         let [l1, l2] = layer(&self.conv1.depthwise, &self.conv1.pointwise);
         let [l3, l4] = layer(&self.conv2.depthwise, &self.conv2.pointwise);
-        seaway_kernels::conv_pair::conv_pair(img, [l1, l2, l3, l4])
+        [l1, l2, l3, l4]
+    }
+
+    /// Both separable convolutions, with their ReLUs, as one operation
+    /// ([`seaway_kernels::conv_pair`]: image by image, in cache).
+    pub fn convs(&self, img: Tensor<4>) -> Tensor<4> {
+        seaway_kernels::conv_pair::conv_pair(img, self.conv_layers())
+    }
+
+    /// The branch's `[B, hidden]` feature: the convolutions, flattened, then the dense layer
+    /// and its ReLU, as one operation that computes only where the image is not empty sea
+    /// ([`seaway_kernels::image_branch`]; the image takes no gradient).
+    pub fn forward(&self, img: Tensor<4>) -> Tensor<2> {
+        match &self.dense.bias {
+            Some(bias) => seaway_kernels::image_branch::image_branch(
+                img,
+                self.conv_layers(),
+                (self.dense.weight.val(), bias.val()),
+            ),
+            None => {
+                let x: Tensor<2> = self.convs(img).flatten(1, 3);
+                burn::tensor::activation::relu(self.dense.forward(x))
+            }
+        }
     }
 }
 
@@ -192,20 +213,7 @@ impl Trunk {
         use burn::tensor::activation::{relu, tanh};
         let s = relu(self.state2.forward(relu(self.state1.forward(state))));
         let z = match (&self.image, image) {
-            (Some(b), Some(img)) => {
-                let x = b.convs(img);
-                let x: Tensor<2> = x.flatten(1, 3);
-                // Product, bias and ReLU as one operation (the pointwise kernel's wide path).
-                let x = match &b.dense.bias {
-                    Some(bias) => seaway_kernels::pointwise::pointwise_relu(
-                        x,
-                        b.dense.weight.val(),
-                        bias.val(),
-                    ),
-                    None => relu(b.dense.forward(x)),
-                };
-                Tensor::cat(vec![s, x], 1)
-            }
+            (Some(b), Some(img)) => Tensor::cat(vec![s, b.forward(img)], 1),
             _ => s,
         };
         tanh(self.joint.forward(z))

@@ -14,6 +14,7 @@
 
 pub mod conv_pair;
 pub mod depthwise;
+pub mod image_branch;
 pub mod pointwise;
 mod simd;
 pub mod temporal_conv;
