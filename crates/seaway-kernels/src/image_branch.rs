@@ -159,7 +159,27 @@ pub mod kernel {
         i / 2..=i.div_ceil(2).min(n - 1)
     }
 
+    /// `a · b` in eight running sums added pairwise at the end: vectorised, the same bits
+    /// at any SIMD width.
+    #[inline(always)]
+    fn dot(a: &[f32], b: &[f32]) -> f32 {
+        let n = a.len().min(b.len()) / 8 * 8;
+        let mut acc = [0.0f32; 8];
+        for (ca, cb) in a[..n].chunks_exact(8).zip(b[..n].chunks_exact(8)) {
+            for k in 0..8 {
+                acc[k] += ca[k] * cb[k];
+            }
+        }
+        let mut s =
+            ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+        for (x, y) in a[n..].iter().zip(&b[n..]) {
+            s += x * y;
+        }
+        s
+    }
+
     /// `out = relu(bias + inp · w)`, `w: [inp.len(), out.len()]`.
+    #[inline(always)]
     fn pw_relu(inp: &[f32], w: &[f32], bias: &[f32], out: &mut [f32]) {
         let o = out.len();
         out.copy_from_slice(bias);
@@ -175,6 +195,7 @@ pub mod kernel {
 
     /// The 3×3 stride-2 depthwise output at `(u, v)` of a channels-last field `[n_r, n_c, c]`
     /// (`None`: all zeros), into `out` (`c` values).
+    #[inline(always)]
     fn depthwise_at(
         field: Option<&[f32]>,
         [n_r, n_c]: [usize; 2],
@@ -220,6 +241,12 @@ pub mod kernel {
 
     impl Background {
         pub fn new(wt: &Weights) -> Self {
+            background(wt)
+        }
+    }
+
+    crate::simd::wide! {
+        fn background(wt: &Weights) -> Background {
             let d = wt.d;
             let ((h1, w1), (h2, w2)) = (d.side1(), d.side2());
             let mut d1 = vec![0.0; d.c0];
@@ -246,7 +273,7 @@ pub mod kernel {
                     *a += s * b;
                 }
             }
-            Self { a1, d2, a2, y }
+            Background { a1, d2, a2, y }
         }
     }
 
@@ -297,6 +324,7 @@ pub mod kernel {
         /// The image `x`'s pixels that differ from the background and their values; the
         /// dense pre-activation into `y`. Leaves `a1`, the marks and the lists set for
         /// [`Scratch::backward`]; [`Scratch::reset`] undoes them.
+        #[inline(always)]
         fn forward(&mut self, x: &[f32], wt: &Weights, bg: &Background, y: &mut [f32]) {
             let d = wt.d;
             let ((h1, w1), (h2, w2)) = (d.side1(), d.side2());
@@ -374,6 +402,7 @@ pub mod kernel {
         }
 
         /// Back to the background after an image.
+        #[inline(always)]
         fn reset(&mut self, d: Dims, bg: &Background) {
             for &r in &self.nb1 {
                 self.a1[r * d.c1..(r + 1) * d.c1].copy_from_slice(&bg.a1[r * d.c1..(r + 1) * d.c1]);
@@ -390,6 +419,7 @@ pub mod kernel {
         /// (ReLU-masked) and its depthwise output `d2`, reading the first layer from `a1`:
         /// pointwise 2's and depthwise 2's gradients into `acc`, the first layer's output
         /// gradient into `ga1`.
+        #[inline(always)]
         fn back_pixel2(&mut self, wt: &Weights, q: usize, g2: &[f32], d2: &[f32], acc: &mut [f32]) {
             let d = wt.d;
             let ((h1, w1), w2) = (d.side1(), d.side2().1);
@@ -406,7 +436,7 @@ pub mod kernel {
             // The depthwise output's gradient.
             let gd2 = &mut self.t1;
             for (a, wr) in gd2.iter_mut().zip(pw2.chunks_exact(d.c2)) {
-                *a = wr.iter().zip(g2).map(|(&w, &g)| w * g).sum();
+                *a = dot(wr, g2);
             }
             for (a, &g) in db2_g.iter_mut().zip(gd2.iter()) {
                 *a += g;
@@ -442,6 +472,7 @@ pub mod kernel {
 
         /// Backward through the first layer from the gradient field `ga1` at the touched
         /// pixels (`x`: the image, `None` for the empty one); clears `ga1`.
+        #[inline(always)]
         fn back_layer1(&mut self, wt: &Weights, x: Option<&[f32]>, acc: &mut [f32]) {
             let d = wt.d;
             let w1 = d.side1().1;
@@ -468,7 +499,7 @@ pub mod kernel {
                 // The depthwise output's gradient, then its taps' and bias's.
                 let gd1 = &mut self.t0;
                 for (a, wr) in gd1.iter_mut().zip(pw1.chunks_exact(d.c1)) {
-                    *a = wr.iter().zip(ga.iter()).map(|(&w, &g)| w * g).sum();
+                    *a = dot(wr, ga);
                 }
                 for (a, &g) in db1_g.iter_mut().zip(gd1.iter()) {
                     *a += g;
@@ -534,17 +565,123 @@ pub mod kernel {
             .zip(x.par_chunks(IMAGES * li))
             .for_each_init(
                 || Scratch::new(d, &bg),
-                |s, (zt, xt)| {
-                    for (zb, xb) in zt.chunks_exact_mut(d.o).zip(xt.chunks_exact(li)) {
-                        s.forward(xb, wt, &bg, zb);
-                        s.reset(d, &bg);
-                        for a in zb.iter_mut() {
-                            *a = a.max(0.0);
-                        }
-                    }
-                },
+                |s, (zt, xt)| forward_task(s, xt, zt, wt, &bg),
             );
         z
+    }
+
+    crate::simd::wide! {
+        fn forward_task(s: &mut Scratch, xt: &[f32], zt: &mut [f32], wt: &Weights, bg: &Background) {
+            let d = wt.d;
+            for (zb, xb) in zt.chunks_exact_mut(d.o).zip(xt.chunks_exact(d.input())) {
+                s.forward(xb, wt, bg, zb);
+                s.reset(d, bg);
+                for a in zb.iter_mut() {
+                    *a = a.max(0.0);
+                }
+            }
+        }
+    }
+
+    crate::simd::wide! {
+        #[allow(clippy::too_many_arguments)]
+        fn backward_task(
+            s: &mut Scratch,
+            y: &mut [f32],
+            g2: &mut [f32],
+            t: usize,
+            xt: &[f32],
+            gt: &[f32],
+            wt: &Weights,
+            bg: &Background,
+        ) -> TaskGrads {
+            let d = wt.d;
+            let (li, o) = (d.input(), d.o);
+            let wd = wt.dense().0;
+            let mut tg = TaskGrads {
+                conv: vec![0.0; d.conv_len()],
+                pixels: Vec::new(),
+                deltas: Vec::new(),
+            };
+            for (k, (xb, gb)) in xt.chunks_exact(li).zip(gt.chunks_exact(o)).enumerate() {
+                s.forward(xb, wt, bg, y);
+                let nb2 = std::mem::take(&mut s.nb2);
+                let (d2, a2) = (std::mem::take(&mut s.d2), std::mem::take(&mut s.a2));
+                for (j, &q) in nb2.iter().enumerate() {
+                    let aq = &a2[j * d.c2..(j + 1) * d.c2];
+                    tg.pixels.push((t * IMAGES + k, q));
+                    tg.deltas
+                        .extend(aq.iter().zip(&bg.a2[q * d.c2..]).map(|(&a, &b)| a - b));
+                    let rows = &wd[q * d.c2 * o..(q + 1) * d.c2 * o];
+                    for ((gc, wr), &a) in g2.iter_mut().zip(rows.chunks_exact(o)).zip(aq) {
+                        *gc = if a > 0.0 { dot(wr, gb) } else { 0.0 };
+                    }
+                    s.back_pixel2(wt, q, g2, &d2[j * d.c1..(j + 1) * d.c1], &mut tg.conv);
+                }
+                s.back_layer1(wt, Some(xb), &mut tg.conv);
+                (s.nb2, s.d2, s.a2) = (nb2, d2, a2);
+                s.reset(d, bg);
+            }
+            tg
+        }
+    }
+
+    crate::simd::wide! {
+        /// Feature pixel `q`'s rows of the dense weight's gradient (`gw`) and the empty
+        /// image's features' gradient there (`gq`), from the images that differ at `q` (`at`:
+        /// image, features' difference).
+        #[allow(clippy::too_many_arguments)]
+        fn pixel_grads(
+            q: usize,
+            gw: &mut [f32],
+            gq: &mut [f32],
+            at: &[(usize, &[f32])],
+            g_sum: &[f32],
+            gy: &[f32],
+            wt: &Weights,
+            bg: &Background,
+        ) {
+            let (d, o) = (wt.d, wt.d.o);
+            let wd = wt.dense().0;
+            let mut u = g_sum.to_vec();
+            for &(img, _) in at {
+                for (a, &v) in u.iter_mut().zip(&gy[img * o..(img + 1) * o]) {
+                    *a -= v;
+                }
+            }
+            let a2 = &bg.a2[q * d.c2..(q + 1) * d.c2];
+            let rows = &wd[q * d.c2 * o..(q + 1) * d.c2 * o];
+            for (c, (gr, wr)) in gw.chunks_exact_mut(o).zip(rows.chunks_exact(o)).enumerate() {
+                for (a, &v) in gr.iter_mut().zip(g_sum) {
+                    *a = a2[c] * v;
+                }
+                for &(img, delta) in at {
+                    if delta[c] != 0.0 {
+                        for (a, &v) in gr.iter_mut().zip(&gy[img * o..(img + 1) * o]) {
+                            *a += delta[c] * v;
+                        }
+                    }
+                }
+                gq[c] = if a2[c] > 0.0 { dot(wr, &u) } else { 0.0 };
+            }
+        }
+    }
+
+    crate::simd::wide! {
+        /// The empty image's backward from its features' gradient `g_bg`: the conv
+        /// parameters' gradients, packed.
+        fn background_backward(wt: &Weights, bg: &Background, g_bg: &[f32]) -> Vec<f32> {
+            let d = wt.d;
+            let mut conv = vec![0.0f32; d.conv_len()];
+            let mut s = Scratch::new(d, bg);
+            let (h2, w2) = d.side2();
+            for q in 0..h2 * w2 {
+                let d2 = &bg.d2[q * d.c1..(q + 1) * d.c1];
+                s.back_pixel2(wt, q, &g_bg[q * d.c2..(q + 1) * d.c2], d2, &mut conv);
+            }
+            s.back_layer1(wt, None, &mut conv);
+            conv
+        }
     }
 
     /// One task's share of the backward: its conv gradients, and for every (image, feature
@@ -569,44 +706,13 @@ pub mod kernel {
             .map(|(&g, &z)| if z > 0.0 { g } else { 0.0 })
             .collect();
         let bg = Background::new(wt);
-        let wd = wt.dense().0;
         let tasks: Vec<TaskGrads> = x
             .par_chunks(IMAGES * li)
             .zip(gy.par_chunks(IMAGES * o))
             .enumerate()
             .map_init(
                 || (Scratch::new(d, &bg), vec![0.0f32; o], vec![0.0f32; d.c2]),
-                |(s, y, g2), (t, (xt, gt))| {
-                    let mut tg = TaskGrads {
-                        conv: vec![0.0; d.conv_len()],
-                        pixels: Vec::new(),
-                        deltas: Vec::new(),
-                    };
-                    for (k, (xb, gb)) in xt.chunks_exact(li).zip(gt.chunks_exact(o)).enumerate() {
-                        s.forward(xb, wt, &bg, y);
-                        let nb2 = std::mem::take(&mut s.nb2);
-                        let (d2, a2) = (std::mem::take(&mut s.d2), std::mem::take(&mut s.a2));
-                        for (j, &q) in nb2.iter().enumerate() {
-                            let aq = &a2[j * d.c2..(j + 1) * d.c2];
-                            tg.pixels.push((t * IMAGES + k, q));
-                            tg.deltas
-                                .extend(aq.iter().zip(&bg.a2[q * d.c2..]).map(|(&a, &b)| a - b));
-                            let rows = &wd[q * d.c2 * o..(q + 1) * d.c2 * o];
-                            for ((gc, wr), &a) in g2.iter_mut().zip(rows.chunks_exact(o)).zip(aq) {
-                                *gc = if a > 0.0 {
-                                    wr.iter().zip(gb).map(|(&w, &g)| w * g).sum()
-                                } else {
-                                    0.0
-                                };
-                            }
-                            s.back_pixel2(wt, q, g2, &d2[j * d.c1..(j + 1) * d.c1], &mut tg.conv);
-                        }
-                        s.back_layer1(wt, Some(xb), &mut tg.conv);
-                        (s.nb2, s.d2, s.a2) = (nb2, d2, a2);
-                        s.reset(d, &bg);
-                    }
-                    tg
-                },
+                |(s, y, g2), (t, (xt, gt))| backward_task(s, y, g2, t, xt, gt, wt, &bg),
             )
             .collect();
         // The summed output gradient, and by feature pixel the images that differ there.
@@ -629,41 +735,9 @@ pub mod kernel {
         g_wd.par_chunks_mut(d.c2 * o)
             .zip(g_bg.par_chunks_mut(d.c2))
             .enumerate()
-            .for_each(|(q, (gw, gq))| {
-                let mut u = g_sum.clone();
-                for &(img, _) in &at_pixel[q] {
-                    for (a, &v) in u.iter_mut().zip(&gy[img * o..(img + 1) * o]) {
-                        *a -= v;
-                    }
-                }
-                let a2 = &bg.a2[q * d.c2..(q + 1) * d.c2];
-                let rows = &wd[q * d.c2 * o..(q + 1) * d.c2 * o];
-                for (c, (gr, wr)) in gw.chunks_exact_mut(o).zip(rows.chunks_exact(o)).enumerate() {
-                    for (a, &v) in gr.iter_mut().zip(&g_sum) {
-                        *a = a2[c] * v;
-                    }
-                    for &(img, delta) in &at_pixel[q] {
-                        if delta[c] != 0.0 {
-                            for (a, &v) in gr.iter_mut().zip(&gy[img * o..(img + 1) * o]) {
-                                *a += delta[c] * v;
-                            }
-                        }
-                    }
-                    gq[c] = if a2[c] > 0.0 {
-                        wr.iter().zip(&u).map(|(&w, &v)| w * v).sum()
-                    } else {
-                        0.0
-                    };
-                }
-            });
+            .for_each(|(q, (gw, gq))| pixel_grads(q, gw, gq, &at_pixel[q], &g_sum, &gy, wt, &bg));
         // The empty image's backward with those gradients.
-        let mut conv_bg = vec![0.0f32; d.conv_len()];
-        let mut s = Scratch::new(d, &bg);
-        for q in 0..n2 {
-            let d2 = bg.d2[q * d.c1..(q + 1) * d.c1].to_vec();
-            s.back_pixel2(wt, q, &g_bg[q * d.c2..(q + 1) * d.c2], &d2, &mut conv_bg);
-        }
-        s.back_layer1(wt, None, &mut conv_bg);
+        let conv_bg = background_backward(wt, &bg, &g_bg);
         let partial: Vec<Vec<f32>> = tasks.into_iter().map(|t| t.conv).collect();
         let mut conv = crate::sum_in_order(&partial, d.conv_len());
         for (a, &v) in conv.iter_mut().zip(&conv_bg) {
