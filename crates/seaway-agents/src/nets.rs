@@ -4,7 +4,8 @@
 //! ReLU, depthwise 3×3 stride 2 → pointwise 32, ReLU, flatten (32×16×16 for a 64-pixel image)
 //! → 64; state → 64 → 64; concat → 64 tanh. Environments without an image use the state branch
 //! alone. The image branch runs channels-last with its own depthwise and pointwise layers
-//! (see [`Depthwise`] and [`Pointwise`] for why).
+//! (see [`Depthwise`] and [`Pointwise`] for why), and in training as one operation that skips
+//! the empty sea ([`ImageBranch::forward`]).
 
 use burn::module::{Module, Param};
 use burn::nn::{Linear, LinearConfig};

@@ -410,34 +410,41 @@ impl Generator<'_> {
             next_emit += grid;
         }
         while t <= end && s < route.length_nm() {
-            let (c, _) = route.at(s);
-            // Offset across a chord of the route, so the offset track rounds corners smoothly.
-            let brg = route.at(s - 3.0).0.bearing_deg(route.at(s + 3.0).0);
-            let mut off = offset;
-            let mut p = c.destination(brg + 90.0, off);
-            while self.mask.is_land(p) && off > 0.01 {
-                off *= 0.5;
-                p = c.destination(brg + 90.0, off);
+            // Speed and offset evolve without the position, so only a minute that emits a
+            // point, and the minute before it (whose position gives the emitted course), place
+            // the vessel: the same points as placing it every minute, at a fraction of the
+            // trigonometry.
+            if t + MS_PER_MIN >= next_emit {
+                let (c, _) = route.at(s);
+                // Offset across a chord of the route, so the offset track rounds corners
+                // smoothly.
+                let brg = route.at(s - 3.0).0.bearing_deg(route.at(s + 3.0).0);
+                let mut off = offset;
+                let mut p = c.destination(brg + 90.0, off);
+                while self.mask.is_land(p) && off > 0.01 {
+                    off *= 0.5;
+                    p = c.destination(brg + 90.0, off);
+                }
+                if self.mask.is_land(p) {
+                    p = c;
+                }
+                if t >= next_emit {
+                    let (sog_obs, cog) = match last {
+                        Some(q) if q.distance_nm(p) > 1e-4 => (sog, q.bearing_deg(p)),
+                        _ => (sog, brg),
+                    };
+                    out.push(TrackPoint {
+                        time_ms: t,
+                        lat_deg: p.lat_deg,
+                        lon_deg: p.lon_deg,
+                        sog_kn: sog_obs,
+                        cog_deg: cog,
+                        heading_deg: Some(heading_from(cog, rng)),
+                    });
+                    next_emit += grid;
+                }
+                last = Some(p);
             }
-            if self.mask.is_land(p) {
-                p = c;
-            }
-            if t >= next_emit {
-                let (sog_obs, cog) = match last {
-                    Some(q) if q.distance_nm(p) > 1e-4 => (sog, q.bearing_deg(p)),
-                    _ => (sog, brg),
-                };
-                out.push(TrackPoint {
-                    time_ms: t,
-                    lat_deg: p.lat_deg,
-                    lon_deg: p.lon_deg,
-                    sog_kn: sog_obs,
-                    cog_deg: cog,
-                    heading_deg: Some(heading_from(cog, rng)),
-                });
-                next_emit += grid;
-            }
-            last = Some(p);
             // One minute of sailing.
             sog = (cruise_kn + 0.95 * (sog - cruise_kn) + 0.3 * n01.sample(rng)).clamp(2.0, 26.0);
             offset = (offset_mean + 0.98 * (offset - offset_mean) + 0.15 * n01.sample(rng))
@@ -732,5 +739,34 @@ mod tests {
         .unwrap()
         .0;
         assert_ne!(a, other);
+    }
+
+    /// Every recorded run trained on this traffic: a change to the generator (even one meant
+    /// as a pure speed-up) must not move a single bit of it. FNV-1a over every point's fields.
+    #[test]
+    fn traffic_bits_are_pinned() {
+        let cfg = SynthConfig {
+            vessels: 40,
+            hours: 30.0,
+            seed: 3,
+            ..Default::default()
+        };
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |v: u64| {
+            for b in v.to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+            }
+        };
+        for t in generate(&cfg).unwrap().0 {
+            eat(t.mmsi.into());
+            for p in &t.points {
+                eat(p.time_ms as u64);
+                for v in [p.lat_deg, p.lon_deg, p.sog_kn, p.cog_deg] {
+                    eat(v.to_bits());
+                }
+                eat(p.heading_deg.map_or(u64::MAX, f64::to_bits));
+            }
+        }
+        assert_eq!(h, 0x4f68_a1c6_f717_b0f3, "fingerprint {h:#018x}");
     }
 }

@@ -322,8 +322,8 @@ pub mod kernel {
         }
 
         /// The image `x`'s pixels that differ from the background and their values; the
-        /// dense pre-activation into `y`. Leaves `a1`, the marks and the lists set for
-        /// [`Scratch::backward`]; [`Scratch::reset`] undoes them.
+        /// dense pre-activation into `y`. Leaves `a1`, the marks and the lists set for the
+        /// backward (`backward_task`); [`Scratch::reset`] undoes them.
         #[inline(always)]
         fn forward(&mut self, x: &[f32], wt: &Weights, bg: &Background, y: &mut [f32]) {
             let d = wt.d;

@@ -5,6 +5,8 @@
 //! - [`pointwise`]: the 1×1 convolution with its bias and ReLU as one matrix product;
 //! - [`conv_pair`]: both depthwise-separable convolutions of the image branch as one operation,
 //!   image by image in cache;
+//! - [`image_branch`]: the whole image branch (both convolutions and the dense layer) as one
+//!   operation that computes only off empty sea;
 //! - [`temporal_conv`]: the diffusion model's dilated temporal convolution;
 //! - [`tensor`]: a tensor's values, and one module's parameters averaged into another's.
 //!
