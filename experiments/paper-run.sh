@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The full plan (experiments/paper.toml) needs about 2.8 h of a 2-core machine (docs/benchmarks.md,
-# "The full plan"; 6.5 h when the record was made): close to a whole sitting on a machine that
-# does not keep its files. Its progress is kept in the repository as
+# The full plan (experiments/paper.toml) took 1 h 31 min of a 2-core machine from an empty folder
+# (docs/benchmarks.md, "The full plan"; 6.5 h when the record was made), most of a sitting on a
+# machine that does not keep its files. Its progress is kept in the repository as
 # a weight-free record (`seaway experiment --pack`), experiments/paper-run/, a few megabytes.
 #
 #   experiments/paper-run.sh run  [WORK]   carry the record into WORK/results (default
