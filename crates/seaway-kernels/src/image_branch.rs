@@ -217,10 +217,7 @@ pub mod kernel {
                     continue;
                 }
                 let at = ((r - 1) * n_c + q - 1) * c;
-                let tap = &taps[(3 * dy + dx) * c..][..c];
-                for ((a, &t), &x) in out.iter_mut().zip(tap).zip(&field[at..at + c]) {
-                    *a += t * x;
-                }
+                crate::simd::mul_add(out, &taps[(3 * dy + dx) * c..][..c], &field[at..at + c]);
             }
         }
     }
@@ -458,10 +455,8 @@ pub mod kernel {
                     let a1 = &self.a1[p * d.c1..(p + 1) * d.c1];
                     let ga = &mut self.ga1[p * d.c1..(p + 1) * d.c1];
                     let tg = &mut dw2_g[tap..tap + d.c1];
-                    for ch in 0..d.c1 {
-                        tg[ch] += a1[ch] * gd2[ch];
-                        ga[ch] += taps[tap + ch] * gd2[ch];
-                    }
+                    crate::simd::mul_add(tg, a1, gd2);
+                    crate::simd::mul_add(ga, &taps[tap..tap + d.c1], gd2);
                     if !self.touched[p] {
                         self.touched[p] = true;
                         self.nt.push(p);
