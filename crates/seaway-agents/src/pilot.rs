@@ -51,6 +51,12 @@ pub const GAMMA: f64 = 0.999;
 /// the risk it removes, and the fuel rises above the planner's.
 pub const FUEL_WEIGHT: f64 = 6.0;
 
+/// Charged per near miss (`reward.shaping.near_miss_weight`, times `(1 − d/NEAR_MISS_NM)²`).
+pub const NEAR_MISS_WEIGHT: f64 = 10.0;
+
+/// The near-miss radius, nm.
+pub const NEAR_MISS_NM: f64 = 1.0;
+
 /// log σ of the first policy, in the action space's unit scale (σ ≈ 0.22).
 pub const LOG_STD_INIT: f32 = -1.5;
 
@@ -66,6 +72,8 @@ pub fn shaping() -> Shaping {
         // The fuel weight makes a tonne cost 9 of reward; the paper's 30 for a collision would
         // then be worth about 3 t. 100 in all.
         casualty_extra: 70.0,
+        near_miss_weight: NEAR_MISS_WEIGHT,
+        near_miss_nm: NEAR_MISS_NM,
     }
 }
 

@@ -607,7 +607,8 @@ impl NavEnv {
 
         let (fcr, fuel_term) = self.charge_fuel(&w, dist, stw, cur);
         laps.lap(&mut prof.fuel_ns);
-        let (safety, risk_sum, collision, new_situations) = self.assess_traffic(&w);
+        let (safety, risk_sum, collision, new_situations, near_miss) =
+            self.assess_traffic(&w, prev);
         laps.lap(&mut prof.safety_ns);
 
         // Reward and episode end.
@@ -627,7 +628,8 @@ impl NavEnv {
             s.reward.shaping.fuel_weight * fuel_term,
             s.reward.shaping.safety_weight * safety
                 + s.reward.shaping.risk_sum_weight * risk_sum
-                + s.reward.shaping.close_quarters_penalty * f64::from(new_situations),
+                + s.reward.shaping.close_quarters_penalty * f64::from(new_situations)
+                + s.reward.shaping.near_miss_weight * near_miss,
             late,
             self.omega_nm,
         );
@@ -685,8 +687,10 @@ impl NavEnv {
     /// The traffic within the observation window after the step: the paper's safety term (the
     /// mean risk over those vessels) and whether one is hit; updates the closest approach,
     /// ASS and the close-quarters count (each situation counted once, when it begins). Returns
-    /// the safety term, the risks' sum, whether a vessel is hit and the situations begun.
-    fn assess_traffic(&mut self, w: &World) -> (f64, f64, bool, u32) {
+    /// the safety term, the risks' sum, whether a vessel is hit, the situations begun and the
+    /// near-miss sum (`reward.shaping.near_miss_*`; 0 when it is off). `prev` is where the
+    /// own ship began the step.
+    fn assess_traffic(&mut self, w: &World, prev: LatLon) -> (f64, f64, bool, u32, f64) {
         let s = &w.scenario;
         let own = self.own_kin();
         let half = s.observation.window_nm / 2.0;
@@ -694,6 +698,10 @@ impl NavEnv {
         let (mut sum, mut n) = (0.0, 0usize);
         let mut collision = false;
         let mut begun = 0;
+        let miss_nm = s.reward.shaping.near_miss_nm;
+        let charge_misses = s.reward.shaping.near_miss_weight > 0.0;
+        let mut near_miss = 0.0;
+        let before = self.traffic.frame(self.k.saturating_sub(1));
         let mut now_in = std::mem::take(&mut self.now_in);
         now_in.clear();
         for (track, _, tk) in in_view(&self.traffic, self.k, own.pos, half, &mut near) {
@@ -708,6 +716,16 @@ impl NavEnv {
             );
             if c.range_nm < (own.loa_m + tk.loa_m) / 2.0 / 1852.0 {
                 collision = true;
+            }
+            if charge_misses && c.range_nm < miss_nm + MAX_STEP_CLOSING_NM {
+                let was = before
+                    .ships
+                    .binary_search_by_key(&track, |t| t.track)
+                    .map_or(tk.pos, |i| before.ships[i].pos);
+                let d = step_closest_nm(prev, own.pos, was, tk.pos);
+                if d < miss_nm {
+                    near_miss += (1.0 - d / miss_nm).powi(2);
+                }
             }
             if c.dcpa_nm < d_safe && (0.0..=s.safety.t_max_min).contains(&c.tcpa_min) {
                 now_in.insert(track);
@@ -725,7 +743,7 @@ impl NavEnv {
         self.now_in = std::mem::replace(&mut self.in_situation, now_in);
         let safety = if n > 0 { sum / n as f64 } else { 0.0 };
         self.metrics.ass += safety;
-        (safety, sum, collision, begun)
+        (safety, sum, collision, begun, near_miss)
     }
 
     /// How the step ends the episode, if it does: a casualty (grounding or collision) overrides
@@ -898,6 +916,31 @@ fn in_view<'a>(
             (t.track, (x, y), tk)
         })
     })
+}
+
+/// A bound on how much nearer two vessels can have been during a step than at its end (both
+/// under 25 kn for 10 min, and the window's edge farther): vessels beyond `near_miss_nm` plus
+/// this need no leg-by-leg check.
+const MAX_STEP_CLOSING_NM: f64 = 8.5;
+
+/// The closest two vessels came during a step, each sailing straight from its start (`a0`,
+/// `b0`) to its end (`a1`, `b1`) at constant speed, nm.
+pub fn step_closest_nm(a0: LatLon, a1: LatLon, b0: LatLon, b1: LatLon) -> f64 {
+    // Relative position of b from a at the start and the end, in a's end-of-step frame.
+    let (sx, sy) = {
+        let (ax, ay) = local_nm(a1, a0);
+        let (bx, by) = local_nm(a1, b0);
+        (bx - ax, by - ay)
+    };
+    let (ex, ey) = local_nm(a1, b1);
+    let (dx, dy) = (ex - sx, ey - sy);
+    let d2 = dx * dx + dy * dy;
+    let t = if d2 > 0.0 {
+        (-(sx * dx + sy * dy) / d2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (sx + t * dx).hypot(sy + t * dy)
 }
 
 /// How far ahead the threat slots look, in multiples of the safety term's t_max: a situation

@@ -54,6 +54,13 @@ pub struct Shaping {
     pub late_step_penalty: f64,
     /// Charged on top of `casualty_penalty` for a collision or grounding.
     pub casualty_extra: f64,
+    /// Charged per vessel that came within `near_miss_nm` during the step, times
+    /// `(1 − d/near_miss_nm)²` with `d` the closest the two came while both sailed their
+    /// step's legs. A collision is judged at the end of a step only, once in about seventy
+    /// voyages; the near misses around it are what a policy can learn from.
+    pub near_miss_weight: f64,
+    /// The near-miss radius, nm.
+    pub near_miss_nm: f64,
 }
 
 impl Default for Shaping {
@@ -65,6 +72,8 @@ impl Default for Shaping {
             close_quarters_penalty: 0.0,
             late_step_penalty: 0.0,
             casualty_extra: 0.0,
+            near_miss_weight: 0.0,
+            near_miss_nm: 1.0,
         }
     }
 }
@@ -76,7 +85,7 @@ impl Shaping {
     }
 
     /// The fields by name, for validation.
-    pub fn fields(&self) -> [(&'static str, f64); 6] {
+    pub fn fields(&self) -> [(&'static str, f64); 8] {
         [
             ("reward.shaping.fuel_weight", self.fuel_weight),
             ("reward.shaping.safety_weight", self.safety_weight),
@@ -87,6 +96,8 @@ impl Shaping {
             ),
             ("reward.shaping.late_step_penalty", self.late_step_penalty),
             ("reward.shaping.casualty_extra", self.casualty_extra),
+            ("reward.shaping.near_miss_weight", self.near_miss_weight),
+            ("reward.shaping.near_miss_nm", self.near_miss_nm),
         ]
     }
 }

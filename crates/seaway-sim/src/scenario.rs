@@ -626,6 +626,12 @@ impl Scenario {
                 return bad(field, format!("must be at least 0 and finite, got {v}"));
             }
         }
+        if r.shaping.near_miss_weight > 0.0 && r.shaping.near_miss_nm <= 0.0 {
+            return bad(
+                "reward.shaping.near_miss_nm",
+                "must be above 0 where near_miss_weight charges near misses".into(),
+            );
+        }
         if !(o.max_turn_deg > 0.0 && o.max_turn_deg <= 180.0) {
             return bad(
                 "own_ship.max_turn_deg",

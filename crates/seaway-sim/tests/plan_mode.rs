@@ -187,3 +187,54 @@ fn a_correction_inside_the_dead_band_is_none_and_one_outside_starts_from_zero() 
         plan.dpsi_deg
     );
 }
+
+#[test]
+fn the_near_miss_charge_grows_with_its_weight_and_leaves_the_voyage_alone() {
+    let paper = Scenario::named("case1").unwrap().held_out_traffic();
+    let with = |w: f64| {
+        let mut s = paper.clone();
+        s.reward.shaping.near_miss_weight = w;
+        s.reward.shaping.near_miss_nm = 1.0;
+        assert_eq!(s.reward.papers(), paper.reward);
+        let w = World::new(s).unwrap();
+        let mut env = NavEnv::new(w.clone()).unwrap();
+        run_episode(&mut env, &mut Planner::default(), 1_000_003, 500).unwrap()
+    };
+    let (a, b, c) = (with(0.0), with(1.0), with(3.0));
+    assert_eq!(a.afc, c.afc, "the same voyage");
+    assert!(
+        a.min_cpa_nm.unwrap() < 1.0,
+        "the voyage ends a step within 1 nm of a vessel: {:?}",
+        a.min_cpa_nm
+    );
+    let (one, three) = (a.ar - b.ar, a.ar - c.ar);
+    assert!(one > 0.0, "a near miss is charged: {one}");
+    assert!(
+        (three - 3.0 * one).abs() < 1e-9,
+        "{three} against 3 × {one}"
+    );
+}
+
+#[test]
+fn the_closest_approach_during_a_step_is_between_its_ends() {
+    use seaway_core::geo::LatLon;
+    use seaway_sim::env::step_closest_nm;
+    let p = |lat: f64, lon: f64| LatLon {
+        lat_deg: lat,
+        lon_deg: lon,
+    };
+    // Crossing at right angles through the same point at mid-step: they meet.
+    let (a0, a1) = (p(5.6, 79.0), p(5.6, 79.04));
+    let (b0, b1) = (p(5.58, 79.02), p(5.62, 79.02));
+    assert!(step_closest_nm(a0, a1, b0, b1) < 1e-6);
+    // The ends are 1.2 nm apart each way, yet they meet between them: an end-of-step check
+    // misses it.
+    assert!(step_closest_nm(a0, a1, b0, b1) < 0.01 && a1.distance_nm(b1) > 1.0);
+    // Side by side on parallel courses 0.5 nm apart: 0.5 nm throughout.
+    let off = 0.5 / 60.0;
+    let d = step_closest_nm(a0, a1, p(5.6 + off, 79.0), p(5.6 + off, 79.04));
+    assert!((d - 0.5).abs() < 1e-3, "{d}");
+    // Opening: the closest is at the start.
+    let d = step_closest_nm(a0, a1, p(5.6 + off, 79.0), p(5.6 + off, 78.96));
+    assert!((d - 0.5).abs() < 1e-3, "{d}");
+}
