@@ -14,7 +14,8 @@
 //! - potential-based progress (haste does not pay) and a discount [`GAMMA`] that sees the
 //!   whole voyage;
 //! - shaping terms ([`shaping`]): fuel weighed [`FUEL_WEIGHT`] times, the risks summed over the
-//!   vessels in view, a charge per close-quarters situation, per late step and per casualty;
+//!   vessels in view, a charge per close-quarters situation, per near miss within
+//!   [`NEAR_MISS_NM`] during a step, per late step and per casualty;
 //! - a narrow first exploration ([`LOG_STD_INIT`]): the plan is already a good voyage.
 //!
 //! It is judged, like every method, by the paper's reward.
@@ -52,6 +53,10 @@ pub const GAMMA: f64 = 0.999;
 pub const FUEL_WEIGHT: f64 = 6.0;
 
 /// Charged per near miss (`reward.shaping.near_miss_weight`, times `(1 − d/NEAR_MISS_NM)²`).
+/// Collisions are judged at a step's end, once in about seventy training voyages; the charge
+/// teaches from the near misses around them: on 20 held-out realisations per run it took
+/// cases 1 and 3 from one collision in 60 voyages to none; 30 gave way into the coast and
+/// other vessels in case 2 (docs/notes/agents.md).
 pub const NEAR_MISS_WEIGHT: f64 = 10.0;
 
 /// The near-miss radius, nm.
