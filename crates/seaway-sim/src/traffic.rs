@@ -20,6 +20,8 @@ pub struct TargetShip {
 /// Ships of one frame, bucketed by cell (compressed rows: `start[c]..start[c + 1]`).
 #[derive(Debug, Clone)]
 pub struct Frame {
+    /// In the order of their tracks (`track` ascending), so that a vessel is found again in
+    /// the frame before by binary search.
     pub ships: Vec<TargetShip>,
     start: Vec<u32>,
     order: Vec<u32>,
@@ -71,6 +73,7 @@ impl TrafficFrames {
                     }
                 }
             }
+            debug_assert!(ships.windows(2).all(|w| w[0].track < w[1].track));
             // Bucket by cell.
             let cell_of = |p: LatLon| {
                 let i = (((p.lat_deg - bbox.lat_min_deg) / cell_deg) as usize).min(n_lat - 1);
