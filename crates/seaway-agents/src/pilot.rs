@@ -55,8 +55,9 @@ pub const FUEL_WEIGHT: f64 = 6.0;
 /// Charged per near miss (`reward.shaping.near_miss_weight`, times `(1 − d/NEAR_MISS_NM)²`).
 /// Collisions are judged at a step's end, once in about seventy training voyages; the charge
 /// teaches from the near misses around them: on 20 held-out realisations per run it took
-/// cases 1 and 3 from one collision in 60 voyages to none; 30 gave way into the coast and
-/// other vessels in case 2 (docs/notes/agents.md).
+/// cases 1 and 3 from one collision in 60 voyages to none; 30 (with a 5-min margin) had two
+/// groundings and two collisions in case 2's 60, against one grounding at 10
+/// (docs/notes/agents.md).
 pub const NEAR_MISS_WEIGHT: f64 = 10.0;
 
 /// The near-miss radius, nm.

@@ -717,7 +717,7 @@ impl NavEnv {
             if c.range_nm < (own.loa_m + tk.loa_m) / 2.0 / 1852.0 {
                 collision = true;
             }
-            if charge_misses && c.range_nm < miss_nm + MAX_STEP_CLOSING_NM {
+            if charge_misses {
                 let was = before
                     .ships
                     .binary_search_by_key(&track, |t| t.track)
@@ -918,11 +918,6 @@ fn in_view<'a>(
     })
 }
 
-/// A bound on how much nearer two vessels can have been during a step than at its end (both
-/// under 25 kn for 10 min, and the window's edge farther): vessels beyond `near_miss_nm` plus
-/// this need no leg-by-leg check.
-const MAX_STEP_CLOSING_NM: f64 = 8.5;
-
 /// The closest two vessels came during a step, each sailing straight from its start (`a0`,
 /// `b0`) to its end (`a1`, `b1`) at constant speed, nm.
 pub fn step_closest_nm(a0: LatLon, a1: LatLon, b0: LatLon, b1: LatLon) -> f64 {
@@ -933,14 +928,9 @@ pub fn step_closest_nm(a0: LatLon, a1: LatLon, b0: LatLon, b1: LatLon) -> f64 {
         (bx - ax, by - ay)
     };
     let (ex, ey) = local_nm(a1, b1);
-    let (dx, dy) = (ex - sx, ey - sy);
-    let d2 = dx * dx + dy * dy;
-    let t = if d2 > 0.0 {
-        (-(sx * dx + sy * dy) / d2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (sx + t * dx).hypot(sy + t * dy)
+    // The relative leg from s to e, nearest the origin: the origin from s, off the leg s→e.
+    let (x, y) = off_leg((ex - sx, ey - sy), (-sx, -sy));
+    x.hypot(y)
 }
 
 /// How far ahead the threat slots look, in multiples of the safety term's t_max: a situation
@@ -1049,15 +1039,19 @@ pub fn step_fuel_rate(
 /// The closest distance (nm) from `p` to the leg `a → b`, in the flat local frame at `a` (legs
 /// are a few nautical miles long).
 pub fn leg_closest_nm(a: LatLon, b: LatLon, p: LatLon) -> f64 {
-    let (bx, by) = local_nm(a, b);
-    let (px, py) = local_nm(a, p);
+    let (x, y) = off_leg(local_nm(a, b), local_nm(a, p));
+    (x.powi(2) + y.powi(2)).sqrt()
+}
+
+/// The offset of `p` from the nearest point of the leg from the origin to `b` (plane, nm).
+fn off_leg((bx, by): (f64, f64), (px, py): (f64, f64)) -> (f64, f64) {
     let len2 = bx * bx + by * by;
     let f = if len2 > 0.0 {
         ((px * bx + py * by) / len2).clamp(0.0, 1.0)
     } else {
         0.0
     };
-    ((px - f * bx).powi(2) + (py - f * by).powi(2)).sqrt()
+    (px - f * bx, py - f * by)
 }
 
 /// Where the state's positions are normalised: `(lat0, lon0, span_deg)` with
