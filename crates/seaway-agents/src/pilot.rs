@@ -15,7 +15,8 @@
 //!   whole voyage;
 //! - shaping terms ([`shaping`]): fuel weighed [`FUEL_WEIGHT`] times, the risks summed over the
 //!   vessels in view, a charge per close-quarters situation, per near miss within
-//!   [`NEAR_MISS_NM`] during a step, per late step and per casualty;
+//!   [`NEAR_MISS_NM`] during a step, per late step and per casualty, and one per step for
+//!   the turn off the plan ([`TURN_WEIGHT`]);
 //! - a narrow first exploration ([`LOG_STD_INIT`]): the plan is already a good voyage.
 //!
 //! It is judged, like every method, by the paper's reward.
@@ -63,6 +64,13 @@ pub const NEAR_MISS_WEIGHT: f64 = 10.0;
 /// The near-miss radius, nm.
 pub const NEAR_MISS_NM: f64 = 1.0;
 
+/// Charged per step for the heading correction sailed (`reward.shaping.turn_weight`, times
+/// `|Δψ| / max_turn_deg`). Without it the policy turns off the plan where nothing needs it
+/// (on a realisation where it met no close-quarters situation, seed 1 of case 1 sailed 1.2 nm
+/// further than seed 2 and burned 0.36 t more); with it case 1 burned 22.10 t over 180
+/// held-out voyages against 22.28 t, at the same one collision (docs/notes/agents.md).
+pub const TURN_WEIGHT: f64 = 0.5;
+
 /// log σ of the first policy, in the action space's unit scale (σ ≈ 0.22).
 pub const LOG_STD_INIT: f32 = -1.5;
 
@@ -80,6 +88,7 @@ pub fn shaping() -> Shaping {
         casualty_extra: 70.0,
         near_miss_weight: NEAR_MISS_WEIGHT,
         near_miss_nm: NEAR_MISS_NM,
+        turn_weight: TURN_WEIGHT,
     }
 }
 

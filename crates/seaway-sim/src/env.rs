@@ -584,6 +584,7 @@ impl NavEnv {
             .dpsi_deg
             .clamp(-s.own_ship.max_turn_deg, s.own_ship.max_turn_deg);
         let stw = a.stw_kn.clamp(s.own_ship.stw_min_kn, s.own_ship.stw_max_kn);
+        let turn_off_plan = self.turn_off_plan(dpsi);
         let dt_s = s.time.step_min * 60.0;
         let dest = s.to();
         // Distance to go: along the route (straight to the destination unless the `waypoint`
@@ -629,7 +630,8 @@ impl NavEnv {
             s.reward.shaping.safety_weight * safety
                 + s.reward.shaping.risk_sum_weight * risk_sum
                 + s.reward.shaping.close_quarters_penalty * f64::from(new_situations)
-                + s.reward.shaping.near_miss_weight * near_miss,
+                + s.reward.shaping.near_miss_weight * near_miss
+                + s.reward.shaping.turn_weight * turn_off_plan,
             late,
             self.omega_nm,
         );
@@ -671,6 +673,19 @@ impl NavEnv {
             fcr_mt_per_h: fcr,
             safety,
         }
+    }
+
+    /// How far the step's heading change `dpsi` (within the ship's turn limit) is off the
+    /// plan's command, in units of the turn limit (`reward.shaping.turn_weight`); 0 outside
+    /// the `plan` mode or with the charge off. The command is held to the limit too, so
+    /// sailing it costs nothing.
+    fn turn_off_plan(&self, dpsi: f64) -> f64 {
+        let s = &self.world.scenario;
+        if self.guide.is_none() || s.reward.shaping.turn_weight == 0.0 {
+            return 0.0;
+        }
+        let max = s.own_ship.max_turn_deg;
+        (dpsi - self.command.dpsi_deg.clamp(-max, max)).abs() / max
     }
 
     /// The fuel of the step just sailed (`dist` nm at `stw` kn through water in current `cur`):

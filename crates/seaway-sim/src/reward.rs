@@ -61,6 +61,12 @@ pub struct Shaping {
     pub near_miss_weight: f64,
     /// The near-miss radius, nm.
     pub near_miss_nm: f64,
+    /// Charged per step of the `plan` action mode for the heading correction the step sails,
+    /// times `|Δψ| / max_turn_deg` (Δψ the heading change off the plan's command). A needless
+    /// turn costs fuel only later, as distance the pace makes up over the rest of the voyage:
+    /// too faint and too late to teach. A speed correction is not charged: its fuel is in the
+    /// same step's fuel term. The L1 form leaves the turns where they are needed.
+    pub turn_weight: f64,
 }
 
 impl Default for Shaping {
@@ -74,6 +80,7 @@ impl Default for Shaping {
             casualty_extra: 0.0,
             near_miss_weight: 0.0,
             near_miss_nm: 1.0,
+            turn_weight: 0.0,
         }
     }
 }
@@ -85,7 +92,7 @@ impl Shaping {
     }
 
     /// The fields by name, for validation.
-    pub fn fields(&self) -> [(&'static str, f64); 8] {
+    pub fn fields(&self) -> [(&'static str, f64); 9] {
         [
             ("reward.shaping.fuel_weight", self.fuel_weight),
             ("reward.shaping.safety_weight", self.safety_weight),
@@ -98,6 +105,7 @@ impl Shaping {
             ("reward.shaping.casualty_extra", self.casualty_extra),
             ("reward.shaping.near_miss_weight", self.near_miss_weight),
             ("reward.shaping.near_miss_nm", self.near_miss_nm),
+            ("reward.shaping.turn_weight", self.turn_weight),
         ]
     }
 }

@@ -632,6 +632,12 @@ impl Scenario {
                 "must be above 0 where near_miss_weight charges near misses".into(),
             );
         }
+        if r.shaping.turn_weight > 0.0 && self.action.mode != ActionMode::Plan {
+            return bad(
+                "reward.shaping.turn_weight",
+                "charges turns off the plan: it needs action.mode = \"plan\"".into(),
+            );
+        }
         if !(o.max_turn_deg > 0.0 && o.max_turn_deg <= 180.0) {
             return bad(
                 "own_ship.max_turn_deg",

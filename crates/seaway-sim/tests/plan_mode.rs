@@ -238,3 +238,51 @@ fn the_closest_approach_during_a_step_is_between_its_ends() {
     let d = step_closest_nm(a0, a1, p(5.6 + off, 79.0), p(5.6 + off, 78.96));
     assert!((d - 0.5).abs() < 1e-3, "{d}");
 }
+
+#[test]
+fn the_turn_charge_grows_with_its_weight_and_spares_the_plan_the_dead_band_and_the_speed() {
+    let mut paper = plan_case1();
+    paper.action.deadband = 0.1;
+    let max_deg = paper.own_ship.max_turn_deg as f32;
+    let range_kn = paper.action.speed_range_kn as f32;
+    let with = |w: f64, correction: [f32; 2]| {
+        let mut s = paper.clone();
+        s.reward.shaping.turn_weight = w;
+        let mut env = NavEnv::new(World::new(s).unwrap()).unwrap();
+        sail(&mut env, 1_000_000, |_| correction);
+        env.metrics.clone()
+    };
+    // Sailing the plan, a turn inside the dead band or a speed correction cost nothing.
+    for c in [[0.0, 0.0], [0.05 * max_deg, 0.0], [0.0, -0.35 * range_kn]] {
+        let (free, charged) = (with(0.0, c), with(2.0, c));
+        assert_eq!(free.ar, charged.ar, "{c:?}");
+        assert_eq!(free.afc, charged.afc);
+    }
+    // A turn to starboard every step, which the plan's follower steers back from.
+    let turn = [0.3 * max_deg, 0.0];
+    let (a, b, c) = (with(0.0, turn), with(1.0, turn), with(3.0, turn));
+    assert_eq!(a.afc, c.afc, "the same voyage");
+    assert_eq!(a.steps, c.steps);
+    let (one, three) = (a.ar - b.ar, a.ar - c.ar);
+    let per_step = one / a.steps as f64;
+    // At most (0.3 − 0.1) / 0.9 of the limit once the dead band is taken off (less where
+    // the sum with the plan's own turn reaches the limit).
+    let beyond = (0.3 - 0.1) / 0.9;
+    assert!(
+        per_step > 0.5 * beyond && per_step <= beyond + 1e-9,
+        "{per_step} a step against {beyond}"
+    );
+    assert!(
+        (three - 3.0 * one).abs() < 1e-9,
+        "{three} against 3 × {one}"
+    );
+}
+
+#[test]
+fn the_turn_charge_needs_the_plan_mode() {
+    let mut s = Scenario::named("case1").unwrap();
+    s.reward.shaping.turn_weight = 1.0;
+    let err = s.validate("case1").unwrap_err().to_string();
+    assert!(err.contains("reward.shaping.turn_weight"), "{err}");
+    assert!(err.contains("plan"), "{err}");
+}
