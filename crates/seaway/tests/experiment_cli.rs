@@ -254,7 +254,23 @@ fn a_tiny_plan_runs_end_to_end_and_the_report_agrees_with_metrics_json() {
     // its seven claims are judged.
     let pilot = read_json(&out.join("runs/case1/pilot-s0/config.json"));
     assert_eq!(pilot["scenario"]["action"]["mode"], "plan");
-    assert_eq!(m["navigator"]["judged"], 7, "{}", m["navigator"]);
+    // Every claim is there; all are judged but the two on the fuel of arrivals, which wait
+    // for one (a policy of this budget may not arrive).
+    let claims = m["navigator"]["claims"]
+        .as_array()
+        .expect("navigator claims");
+    assert_eq!(claims.len(), 7, "{}", m["navigator"]);
+    let judged = claims.iter().filter(|c| !c["holds"].is_null()).count();
+    assert_eq!(m["navigator"]["judged"], judged);
+    let arrivals = m["case1"]["pilot"]["outcomes"]["arrival"]
+        .as_u64()
+        .unwrap_or(0);
+    assert_eq!(
+        judged,
+        if arrivals > 0 { 7 } else { 5 },
+        "{}",
+        m["navigator"]
+    );
     for who in ["pilot", "planner", "optimal"] {
         let row = html_row(&html, "navigator", &format!("case1.{who}"))
             .unwrap_or_else(|| panic!("navigator row {who}"));
