@@ -9,7 +9,8 @@ use crate::motion::{advance, OwnShipState};
 use crate::reward::{step_reward, RewardCase};
 use crate::safety::{cpa, encounter, local_nm, risk, safe_distance_nm, Encounter, ShipKinematics};
 use crate::scenario::{
-    ActionMode, CurrentSource, DestinationSlots, PositionFrame, Scenario, TrafficSource,
+    ActionMode, CurrentSource, DestinationSlots, PositionFrame, Scenario, ThreatMotion,
+    TrafficSource,
 };
 use crate::traffic::TrafficFrames;
 use seaway_core::geo::{normalize_deg, LatLon, MS_PER_KN};
@@ -956,9 +957,10 @@ const THREAT_HORIZON: f64 = 4.0;
 /// Appends `observation.threats` × 5 values to `out`: the vessels in view of `own` that threaten
 /// most (the safety term's risk with twice the safe distance and four times t_max), then the
 /// nearest, each as the sine and cosine of its bearing relative to the own `heading_deg`, range
-/// over half the window, signed DCPA over twice the safe distance, and TCPA over four times
-/// t_max; empty slots read 0, 0, 1, 1, 1.
-fn threat_features(
+/// over half the window (or over `observation.threat_range_nm`, the circle it considers), signed DCPA over twice the safe distance, and TCPA over four times
+/// t_max; empty slots read 0, 0, 1, 1, 1. Each vessel's motion is its reported one or, with
+/// `observation.threat_motion = "displaced"`, its displacement from frame `k − 1`.
+pub fn threat_features(
     out: &mut Vec<f32>,
     s: &Scenario,
     traffic: &TrafficFrames,
@@ -967,11 +969,33 @@ fn threat_features(
     heading_deg: f64,
     near: &mut Vec<u32>,
 ) {
-    let half = s.observation.window_nm / 2.0;
+    // The square window, or the circle of `threat_range_nm`.
+    let circle = s.observation.threat_range_nm;
+    let reach = if circle > 0.0 {
+        circle
+    } else {
+        s.observation.window_nm / 2.0
+    };
     let horizon_min = THREAT_HORIZON * s.safety.t_max_min;
+    let before = (s.observation.threat_motion == ThreatMotion::Displaced && k > 0)
+        .then(|| traffic.frame(k - 1));
+    let step_h = traffic.step_ms as f64 / 3_600_000.0;
     // (threat, range, features) of each vessel in the square window.
     let mut seen: Vec<(f64, f64, [f32; 5])> = Vec::new();
-    for (_, (x, y), tk) in in_view(traffic, k, own.pos, half, near) {
+    for (track, (x, y), mut tk) in in_view(traffic, k, own.pos, reach, near) {
+        if circle > 0.0 && x.hypot(y) > circle {
+            continue;
+        }
+        if let Some(was) = before.and_then(|f| {
+            f.ships
+                .binary_search_by_key(&track, |t| t.track)
+                .ok()
+                .map(|i| f.ships[i].pos)
+        }) {
+            let (dx, dy) = local_nm(was, tk.pos);
+            tk.sog_kn = dx.hypot(dy) / step_h;
+            tk.cog_deg = normalize_deg(dx.atan2(dy).to_degrees());
+        }
         let c = cpa(own, &tk);
         let d_safe = safe_distance_nm(own, &tk, s.safety.tau, s.safety.d_safe_floor_nm);
         // The sense of the relative motion: r × v_rel (east, north), positive clockwise.
@@ -985,7 +1009,7 @@ fn threat_features(
             [
                 rel.sin() as f32,
                 rel.cos() as f32,
-                (c.range_nm / half).min(1.0) as f32,
+                (c.range_nm / reach).min(1.0) as f32,
                 (sense * c.dcpa_nm / (2.0 * d_safe)).clamp(-1.0, 1.0) as f32,
                 (c.tcpa_min / horizon_min).clamp(-1.0, 1.0) as f32,
             ],

@@ -239,13 +239,53 @@ pub struct Observation {
     /// Beyond the paper: the state also describes this many vessels in view, the most
     /// threatening first (the safety term's risk with twice the safe distance and four times
     /// t_max, then the nearest), five values each: the sine and cosine of the bearing relative
-    /// to the own heading, the range over half the window, the DCPA over twice the safe
+    /// to the own heading, the range over half the window (see `threat_range_nm`), the DCPA over twice the safe
     /// distance, signed by the sense of the relative motion (positive: the vessel moves
     /// clockwise round the own ship; −1..1), and the TCPA over four times t_max (−1..1). A slot
     /// with no vessel reads 0, 0, 1, 1, 1 (far and clear). The image shows the traffic too,
     /// but a policy learns to react to a few numbers far sooner than to a picture.
     #[serde(skip_serializing_if = "is_zero_usize")]
     pub threats: usize,
+    /// Beyond the paper: the motion the threat slots predict each vessel's closest approach
+    /// from. `reported` (the default) its AIS course and speed; `displaced` its displacement
+    /// over the last step (the reported motion where the vessel was not in the frame before).
+    /// Which predicts better depends on the traffic: on case 2's five judged realisations the
+    /// embedded synthetic vessels' next positions were missed by 0.75 nm in the median from
+    /// their reports and 0.40 nm from their displacements, the diffusion model's by 0.10 and
+    /// 0.30 nm (docs/notes/agents.md). The judge (close quarters, the safety term) keeps the
+    /// reports.
+    #[serde(skip_serializing_if = "ThreatMotion::is_reported")]
+    pub threat_motion: ThreatMotion,
+    /// Beyond the paper: the threat slots consider the vessels within this range, nm, and
+    /// give their range over it; 0 (the default) the image's square window, the range over its
+    /// half-side. A vessel met head-on closes 4 nm in a 10-min step, so one that enters the
+    /// 10-nm window is seen a step before it passes: the vessels of 7 of the 15 closest
+    /// approaches of the 2026-12-24 record's case-2 pilot were outside the window two steps
+    /// before (docs/notes/agents.md).
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub threat_range_nm: f64,
+}
+
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// The motion the threat slots predict from (`observation.threat_motion`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ThreatMotion {
+    /// The vessel's reported course and speed over ground.
+    #[default]
+    Reported,
+    /// Its displacement over the last step.
+    Displaced,
+}
+
+impl ThreatMotion {
+    /// The default, left out of a serialised scenario so that older run configs compare equal.
+    pub fn is_reported(&self) -> bool {
+        *self == ThreatMotion::Reported
+    }
 }
 
 /// How the state's positions are normalised (`observation.position_frame`).
@@ -347,6 +387,8 @@ impl Default for Observation {
             destination_scale_nm: 20.0,
             time_to_deadline: false,
             threats: 0,
+            threat_motion: ThreatMotion::Reported,
+            threat_range_nm: 0.0,
         }
     }
 }
@@ -679,6 +721,26 @@ impl Scenario {
                     "must be positive, got {}",
                     self.observation.destination_scale_nm
                 ),
+            );
+        }
+        let r = self.observation.threat_range_nm;
+        if !(r >= 0.0 && r.is_finite()) {
+            return bad(
+                "observation.threat_range_nm",
+                format!("must be at least 0 (0: the image's window) and finite, got {r}"),
+            );
+        }
+        if (r > 0.0 || !self.observation.threat_motion.is_reported())
+            && self.observation.threats == 0
+        {
+            let field = if r > 0.0 {
+                "observation.threat_range_nm"
+            } else {
+                "observation.threat_motion"
+            };
+            return bad(
+                field,
+                "sets what the threat slots see: it needs observation.threats > 0".into(),
             );
         }
         Ok(())

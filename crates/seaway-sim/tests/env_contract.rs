@@ -6,10 +6,11 @@
 
 use seaway_core::geo::LatLon;
 use seaway_core::track::{Track, TrackPoint, VesselStatic};
-use seaway_sim::env::{render_image, Action, NavEnv, World};
+use seaway_sim::env::{render_image, threat_features, Action, NavEnv, World};
 use seaway_sim::gym::{check_env, AutoReset, Env, EpisodeStats, ResetOptions};
 use seaway_sim::motion::OwnShipState;
-use seaway_sim::scenario::{DestinationSlots, Scenario};
+use seaway_sim::safety::{safe_distance_nm, ShipKinematics};
+use seaway_sim::scenario::{DestinationSlots, Scenario, ThreatMotion};
 use seaway_sim::traffic::TrafficFrames;
 use seaway_sim::vec_env::Envs;
 
@@ -123,6 +124,134 @@ fn target(lat: f64, lon: f64, sog_kn: f64, cog_deg: f64) -> Track {
             })
             .collect(),
     }
+}
+
+/// A vessel that reports one motion and sails another: the threat slot predicts its closest
+/// approach from the report, or from its last displacement where asked and where there is one.
+#[test]
+fn the_threat_slot_predicts_from_the_report_or_the_displacement() {
+    let mut s = Scenario::named("case1").unwrap();
+    s.observation.threats = 1;
+    // Open sea; the own ship sails north at 12 kn. At step 1 the vessel lies 2 nm east and
+    // 1 nm north of it and reports 12 kn north (no relative motion: DCPA the range, now), but
+    // its positions move west 2 nm a step (12 kn).
+    let own_pos = LatLon::new(4.0, 84.0);
+    let own = ShipKinematics {
+        pos: own_pos,
+        sog_kn: 12.0,
+        cog_deg: 0.0,
+        loa_m: s.own_ship.loa_m,
+        beam_m: s.own_ship.beam_m,
+    };
+    let mut tr = target(0.0, 0.0, 12.0, 0.0);
+    for (k, p) in tr.points.iter_mut().enumerate() {
+        let at = own_pos
+            .destination(0.0, 1.0)
+            .destination(90.0, 4.0 - 2.0 * k as f64);
+        (p.time_ms, p.lat_deg, p.lon_deg) = (k as i64 * 600_000, at.lat_deg, at.lon_deg);
+    }
+    let frames = TrafficFrames::build(&[tr], 0, 600_000, 3, s.region.bbox());
+    let t = ShipKinematics {
+        loa_m: 180.0,
+        beam_m: 28.0,
+        ..own
+    };
+    let d2 = 2.0 * safe_distance_nm(&own, &t, s.safety.tau, s.safety.d_safe_floor_nm);
+    assert!(d2 > 0.8, "the DCPA below must not be clamped");
+    let slot = |s: &Scenario, k: usize| {
+        let mut out = Vec::new();
+        threat_features(&mut out, s, &frames, k, &own, 0.0, &mut Vec::new());
+        assert_eq!(out.len(), 5);
+        out
+    };
+    let close = |a: f32, b: f64, what: &str| {
+        assert!((f64::from(a) - b).abs() < 5e-3, "{what}: {a} against {b}")
+    };
+    // Reported: bearing atan(2/1) to starboard, √5 nm off, DCPA the range, TCPA now.
+    let r = slot(&s, 1);
+    let range = 5f64.sqrt();
+    close(r[0], 2.0 / range, "sin bearing");
+    close(r[1], 1.0 / range, "cos bearing");
+    close(r[2], range / 5.0, "range");
+    close(r[3].abs(), (range / d2).min(1.0), "DCPA");
+    close(r[4], 0.0, "TCPA");
+    // Displaced: relative motion 12 kn west and 12 kn south, so the closest approach is
+    // 1/√2 nm off, 7.5 minutes on, the vessel passing astern (clockwise: positive).
+    s.observation.threat_motion = ThreatMotion::Displaced;
+    let d = slot(&s, 1);
+    assert_eq!(
+        &d[..3],
+        &r[..3],
+        "bearing and range do not depend on the motion"
+    );
+    close(d[3], 0.5f64.sqrt() / d2, "DCPA");
+    close(d[4], 7.5 / 60.0, "TCPA");
+    // At the first frame there is no displacement yet: the report stands in.
+    let mut reported = s.clone();
+    reported.observation.threat_motion = ThreatMotion::Reported;
+    assert_eq!(slot(&reported, 0), slot(&s, 0));
+    // Asked for without threat slots, it is refused by name.
+    s.observation.threats = 0;
+    let e = s.validate("case1").unwrap_err().to_string();
+    assert!(e.contains("observation.threat_motion"), "{e}");
+}
+
+/// The threat slots see the image's square window by default, or the circle of
+/// `observation.threat_range_nm`, and give the range over what they see.
+#[test]
+fn the_threat_slots_see_the_window_or_their_own_range() {
+    let mut s = Scenario::named("case1").unwrap();
+    s.observation.threats = 1;
+    let own_pos = LatLon::new(4.0, 84.0);
+    let own = ShipKinematics {
+        pos: own_pos,
+        sog_kn: 12.0,
+        cog_deg: 0.0,
+        loa_m: s.own_ship.loa_m,
+        beam_m: s.own_ship.beam_m,
+    };
+    let slot = |s: &Scenario, at: LatLon| {
+        let frames = TrafficFrames::build(
+            &[target(at.lat_deg, at.lon_deg, 12.0, 180.0)],
+            0,
+            600_000,
+            3,
+            s.region.bbox(),
+        );
+        let mut out = Vec::new();
+        threat_features(&mut out, s, &frames, 1, &own, 0.0, &mut Vec::new());
+        out
+    };
+    let empty = vec![0.0, 0.0, 1.0, 1.0, 1.0];
+    // 8 nm ahead, met head-on: outside the 10-nm window, so unseen by default.
+    let ahead = own_pos.destination(0.0, 8.0);
+    assert_eq!(slot(&s, ahead), empty);
+    s.observation.threat_range_nm = 12.0;
+    let seen = slot(&s, ahead);
+    assert!((seen[2] - 8.0 / 12.0).abs() < 1e-3, "{seen:?}");
+    assert!(seen[4] > 0.0 && seen[4] < 1.0, "closing: {seen:?}");
+    // 4.5 nm north and 4.5 nm east: in the square window, but 6.4 nm off, outside a 6-nm
+    // circle.
+    let corner = own_pos.destination(0.0, 4.5).destination(90.0, 4.5);
+    s.observation.threat_range_nm = 0.0;
+    let in_square = slot(&s, corner);
+    assert_ne!(in_square, empty);
+    assert_eq!(
+        in_square[2], 1.0,
+        "past the half-side: the range reads full"
+    );
+    s.observation.threat_range_nm = 6.0;
+    assert_eq!(slot(&s, corner), empty);
+    // Bad values and the range without slots are refused by name.
+    for bad in [-1.0, f64::NAN] {
+        s.observation.threat_range_nm = bad;
+        let e = s.validate("case1").unwrap_err().to_string();
+        assert!(e.contains("observation.threat_range_nm"), "{e}");
+    }
+    s.observation.threat_range_nm = 12.0;
+    s.observation.threats = 0;
+    let e = s.validate("case1").unwrap_err().to_string();
+    assert!(e.contains("observation.threat_range_nm"), "{e}");
 }
 
 #[test]
