@@ -126,23 +126,29 @@ fn target(lat: f64, lon: f64, sog_kn: f64, cog_deg: f64) -> Track {
     }
 }
 
-/// A vessel that reports one motion and sails another: the threat slot predicts its closest
-/// approach from the report, or from its last displacement where asked and where there is one.
-#[test]
-fn the_threat_slot_predicts_from_the_report_or_the_displacement() {
+/// Case 1 with one threat slot, and an own ship in open sea sailing north at 12 kn.
+fn threat_scene() -> (Scenario, ShipKinematics) {
     let mut s = Scenario::named("case1").unwrap();
     s.observation.threats = 1;
-    // Open sea; the own ship sails north at 12 kn. At step 1 the vessel lies 2 nm east and
-    // 1 nm north of it and reports 12 kn north (no relative motion: DCPA the range, now), but
-    // its positions move west 2 nm a step (12 kn).
-    let own_pos = LatLon::new(4.0, 84.0);
     let own = ShipKinematics {
-        pos: own_pos,
+        pos: LatLon::new(4.0, 84.0),
         sog_kn: 12.0,
         cog_deg: 0.0,
         loa_m: s.own_ship.loa_m,
         beam_m: s.own_ship.beam_m,
     };
+    (s, own)
+}
+
+/// A vessel that reports one motion and sails another: the threat slot predicts its closest
+/// approach from the report, or from its last displacement where asked and where there is one.
+#[test]
+fn the_threat_slot_predicts_from_the_report_or_the_displacement() {
+    let (mut s, own) = threat_scene();
+    let own_pos = own.pos;
+    // Open sea; the own ship sails north at 12 kn. At step 1 the vessel lies 2 nm east and
+    // 1 nm north of it and reports 12 kn north (no relative motion: DCPA the range, now), but
+    // its positions move west 2 nm a step (12 kn).
     let mut tr = target(0.0, 0.0, 12.0, 0.0);
     for (k, p) in tr.points.iter_mut().enumerate() {
         let at = own_pos
@@ -200,16 +206,8 @@ fn the_threat_slot_predicts_from_the_report_or_the_displacement() {
 /// `observation.threat_range_nm`, and give the range over what they see.
 #[test]
 fn the_threat_slots_see_the_window_or_their_own_range() {
-    let mut s = Scenario::named("case1").unwrap();
-    s.observation.threats = 1;
-    let own_pos = LatLon::new(4.0, 84.0);
-    let own = ShipKinematics {
-        pos: own_pos,
-        sog_kn: 12.0,
-        cog_deg: 0.0,
-        loa_m: s.own_ship.loa_m,
-        beam_m: s.own_ship.beam_m,
-    };
+    let (mut s, own) = threat_scene();
+    let own_pos = own.pos;
     let slot = |s: &Scenario, at: LatLon| {
         let frames = TrafficFrames::build(
             &[target(at.lat_deg, at.lon_deg, 12.0, 180.0)],
