@@ -957,8 +957,9 @@ const THREAT_HORIZON: f64 = 4.0;
 /// Appends `observation.threats` × 5 values to `out`: the vessels in view of `own` that threaten
 /// most (the safety term's risk with twice the safe distance and four times t_max), then the
 /// nearest, each as the sine and cosine of its bearing relative to the own `heading_deg`, range
-/// over half the window (or over `observation.threat_range_nm`, the circle it considers), signed DCPA over twice the safe distance, and TCPA over four times
-/// t_max; empty slots read 0, 0, 1, 1, 1. Each vessel's motion is its reported one or, with
+/// over half the window (or over `observation.threat_range_nm`, the circle it then considers),
+/// signed DCPA over twice the safe distance, and TCPA over four times t_max; empty slots read
+/// 0, 0, 1, 1, 1. Each vessel's motion is its reported one or, with
 /// `observation.threat_motion = "displaced"`, its displacement from frame `k − 1`.
 pub fn threat_features(
     out: &mut Vec<f32>,
@@ -980,7 +981,7 @@ pub fn threat_features(
     let before = (s.observation.threat_motion == ThreatMotion::Displaced && k > 0)
         .then(|| traffic.frame(k - 1));
     let step_h = traffic.step_ms as f64 / 3_600_000.0;
-    // (threat, range, features) of each vessel in the square window.
+    // (threat, range, features) of each vessel in view.
     let mut seen: Vec<(f64, f64, [f32; 5])> = Vec::new();
     for (track, (x, y), mut tk) in in_view(traffic, k, own.pos, reach, near) {
         if circle > 0.0 && x.hypot(y) > circle {

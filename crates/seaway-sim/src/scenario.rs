@@ -239,11 +239,11 @@ pub struct Observation {
     /// Beyond the paper: the state also describes this many vessels in view, the most
     /// threatening first (the safety term's risk with twice the safe distance and four times
     /// t_max, then the nearest), five values each: the sine and cosine of the bearing relative
-    /// to the own heading, the range over half the window (see `threat_range_nm`), the DCPA over twice the safe
-    /// distance, signed by the sense of the relative motion (positive: the vessel moves
-    /// clockwise round the own ship; −1..1), and the TCPA over four times t_max (−1..1). A slot
-    /// with no vessel reads 0, 0, 1, 1, 1 (far and clear). The image shows the traffic too,
-    /// but a policy learns to react to a few numbers far sooner than to a picture.
+    /// to the own heading, the range over half the window (see `threat_range_nm`), the DCPA
+    /// over twice the safe distance, signed by the sense of the relative motion (positive: the
+    /// vessel moves clockwise round the own ship; −1..1), and the TCPA over four times t_max
+    /// (−1..1). A slot with no vessel reads 0, 0, 1, 1, 1 (far and clear). The image shows the
+    /// traffic too, but a policy learns to react to a few numbers far sooner than to a picture.
     #[serde(skip_serializing_if = "is_zero_usize")]
     pub threats: usize,
     /// Beyond the paper: the motion the threat slots predict each vessel's closest approach
