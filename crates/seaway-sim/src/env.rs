@@ -734,10 +734,7 @@ impl NavEnv {
                 collision = true;
             }
             if charge_misses {
-                let was = before
-                    .ships
-                    .binary_search_by_key(&track, |t| t.track)
-                    .map_or(tk.pos, |i| before.ships[i].pos);
+                let was = before.pos_of(track).unwrap_or(tk.pos);
                 let d = step_closest_nm(prev, own.pos, was, tk.pos);
                 if d < miss_nm {
                     near_miss += (1.0 - d / miss_nm).powi(2);
@@ -987,15 +984,9 @@ pub fn threat_features(
         if circle > 0.0 && x.hypot(y) > circle {
             continue;
         }
-        if let Some(was) = before.and_then(|f| {
-            f.ships
-                .binary_search_by_key(&track, |t| t.track)
-                .ok()
-                .map(|i| f.ships[i].pos)
-        }) {
-            let (dx, dy) = local_nm(was, tk.pos);
-            tk.sog_kn = dx.hypot(dy) / step_h;
-            tk.cog_deg = normalize_deg(dx.atan2(dy).to_degrees());
+        if let Some(was) = before.and_then(|f| f.pos_of(track)) {
+            tk.sog_kn = was.distance_nm(tk.pos) / step_h;
+            tk.cog_deg = was.bearing_deg(tk.pos);
         }
         let c = cpa(own, &tk);
         let d_safe = safe_distance_nm(own, &tk, s.safety.tau, s.safety.d_safe_floor_nm);

@@ -730,18 +730,19 @@ impl Scenario {
                 format!("must be at least 0 (0: the image's window) and finite, got {r}"),
             );
         }
-        if (r > 0.0 || !self.observation.threat_motion.is_reported())
-            && self.observation.threats == 0
-        {
-            let field = if r > 0.0 {
-                "observation.threat_range_nm"
-            } else {
-                "observation.threat_motion"
+        if self.observation.threats == 0 {
+            let needs_slots = |field: &str| {
+                bad(
+                    field,
+                    "sets what the threat slots see: it needs observation.threats > 0".into(),
+                )
             };
-            return bad(
-                field,
-                "sets what the threat slots see: it needs observation.threats > 0".into(),
-            );
+            if r > 0.0 {
+                return needs_slots("observation.threat_range_nm");
+            }
+            if !self.observation.threat_motion.is_reported() {
+                return needs_slots("observation.threat_motion");
+            }
         }
         Ok(())
     }

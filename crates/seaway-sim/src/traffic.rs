@@ -27,6 +27,16 @@ pub struct Frame {
     order: Vec<u32>,
 }
 
+impl Frame {
+    /// Where the vessel of `track` is in this frame, if it is at sea in it.
+    pub fn pos_of(&self, track: u32) -> Option<LatLon> {
+        self.ships
+            .binary_search_by_key(&track, |t| t.track)
+            .ok()
+            .map(|i| self.ships[i].pos)
+    }
+}
+
 /// Traffic on the grid `t0 + k · step` for k in 0..frames.
 #[derive(Debug, Clone)]
 pub struct TrafficFrames {
