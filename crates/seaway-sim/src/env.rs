@@ -4,7 +4,7 @@
 //! because bootstrapping differs. Observations live in buffers reused from step to step.
 
 use crate::currents::{Current, CurrentField, MonthlyGrid, NoCurrent};
-use crate::guide::PlanGuide;
+use crate::guide::{turn_diameter_nm, PlanGuide};
 use crate::motion::{advance, OwnShipState};
 use crate::reward::{step_reward, RewardCase};
 use crate::safety::{cpa, encounter, local_nm, risk, safe_distance_nm, Encounter, ShipKinematics};
@@ -378,6 +378,9 @@ pub struct EpisodeMetrics {
     /// discount γ ([`NavEnv::set_discount`], `seaway eval --gamma`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub discounted_ar: Option<f64>,
+    /// Steps whose command the safety filter changed (`action.shield_margin`).
+    #[serde(default)]
+    pub shield_steps: u32,
 }
 
 /// Time spent in each part of `step`, nanoseconds summed over the steps profiled.
@@ -585,13 +588,18 @@ impl NavEnv {
             .dpsi_deg
             .clamp(-s.own_ship.max_turn_deg, s.own_ship.max_turn_deg);
         let stw = a.stw_kn.clamp(s.own_ship.stw_min_kn, s.own_ship.stw_max_kn);
-        let turn_off_plan = self.turn_off_plan(dpsi);
         let dt_s = s.time.step_min * 60.0;
+        let cur = w.currents.current(self.state.pos, self.time_ms);
+        let (dpsi, stw) = if s.action.shield_margin > 0.0 {
+            self.shielded(&w, dpsi, stw, cur)
+        } else {
+            (dpsi, stw)
+        };
+        let turn_off_plan = self.turn_off_plan(dpsi);
         let dest = s.to();
         // Distance to go: along the route (straight to the destination unless the `waypoint`
         // route turns), so that in case 2 the way round the island is progress.
         let d_pre = self.to_go_nm();
-        let cur = w.currents.current(self.state.pos, self.time_ms);
         let prev = self.state.pos;
         self.state = advance(&self.state, dpsi, stw, cur, dt_s);
         self.k += 1;
@@ -674,6 +682,74 @@ impl NavEnv {
             fcr_mt_per_h: fcr,
             safety,
         }
+    }
+
+    /// The command the safety filter sails for `(dpsi, stw)` ([`crate::shield`]): the vessels
+    /// of the step's first frame in view, on their reported motion; candidates whose leg, run
+    /// on a nautical mile, touches land are not chosen. Counts the steps it changed.
+    fn shielded(&mut self, w: &World, dpsi: f64, stw: f64, cur: Current) -> (f64, f64) {
+        use crate::shield;
+        let s = &w.scenario;
+        let dt_s = s.time.step_min * 60.0;
+        let own = self.own_kin();
+        let half = s.observation.window_nm / 2.0;
+        let mut near = std::mem::take(&mut self.near);
+        let seen: Vec<shield::Seen> = in_view(&self.traffic, self.k, own.pos, half, &mut near)
+            .map(|(_, offset_nm, tk)| shield::Seen {
+                offset_nm,
+                velocity_kn: tk.velocity_kn(),
+                d_safe_nm: safe_distance_nm(&own, &tk, s.safety.tau, s.safety.d_safe_floor_nm),
+            })
+            .collect();
+        self.near = near;
+        if seen.is_empty() {
+            return (dpsi, stw);
+        }
+        let o = &s.own_ship;
+        let dest = s.to();
+        let leg_nm = stw * dt_s / 3600.0;
+        let turns = own.pos.distance_nm(dest) > turn_diameter_nm(leg_nm, o.max_turn_deg);
+        let commands = shield::candidate_commands(
+            dpsi,
+            stw,
+            o.max_turn_deg,
+            (o.stw_min_kn, o.stw_max_kn),
+            turns,
+        );
+        let candidate = |(d, v): (f64, f64)| {
+            let next = advance(&self.state, d, v, cur, dt_s);
+            let c = next.cog_deg.to_radians();
+            let run_on = next.pos.rhumb_destination(next.cog_deg, 1.0);
+            let clear = !w.mask.leg_touches_land(own.pos, run_on, 0.25);
+            let c = shield::Candidate {
+                dpsi_deg: d,
+                stw_kn: v,
+                end_nm: local_nm(own.pos, next.pos),
+                velocity_kn: (next.sog_kn * c.sin(), next.sog_kn * c.cos()),
+                arrives: leg_closest_nm(own.pos, next.pos, dest) < self.omega_nm,
+            };
+            (c, clear)
+        };
+        // Most steps: the asked command is clear, and nothing else need be sailed out.
+        let asked = candidate(commands[0]).0;
+        let (step_h, t_max_h) = (dt_s / 3600.0, s.safety.t_max_min / 60.0);
+        if shield::shortfall_nm(&asked, &seen, step_h, t_max_h, s.action.shield_margin) == 0.0 {
+            return (dpsi, stw);
+        }
+        let (candidates, clear): (Vec<_>, Vec<_>) = commands.iter().map(|&c| candidate(c)).unzip();
+        let i = shield::choose(
+            &candidates,
+            &clear,
+            &seen,
+            step_h,
+            t_max_h,
+            s.action.shield_margin,
+            o.max_turn_deg,
+        );
+        if i > 0 {
+            self.metrics.shield_steps += 1;
+        }
+        commands[i]
     }
 
     /// How far the step's heading change `dpsi` (within the ship's turn limit) is off the
@@ -1075,7 +1151,7 @@ pub fn leg_closest_nm(a: LatLon, b: LatLon, p: LatLon) -> f64 {
 }
 
 /// The offset of `p` from the nearest point of the leg from the origin to `b` (plane, nm).
-fn off_leg((bx, by): (f64, f64), (px, py): (f64, f64)) -> (f64, f64) {
+pub(crate) fn off_leg((bx, by): (f64, f64), (px, py): (f64, f64)) -> (f64, f64) {
     let len2 = bx * bx + by * by;
     let f = if len2 > 0.0 {
         ((px * bx + py * by) / len2).clamp(0.0, 1.0)
@@ -1137,6 +1213,7 @@ fn empty_metrics(seed: u64) -> EpisodeMetrics {
         co2_t: 0.0,
         min_cpa_nm: None,
         close_quarters: BTreeMap::new(),
+        shield_steps: 0,
         steps: 0,
         distance_nm: 0.0,
         track: Vec::new(),

@@ -160,8 +160,51 @@ impl PlanGuide {
             Some(_) => a.stw_kn,
             None => s.own_ship.stw_max_kn,
         };
+        // Only the destination can be missed: a waypoint counts as passed once the ship is
+        // past the line square to its leg.
+        let w = &self.follower.waypoints;
+        if next + 1 < w.len() {
+            return a;
+        }
+        let dest = w[w.len() - 1];
+        let o = &s.own_ship;
+        let leg_h = s.time.step_min / 60.0;
+        let near = state.pos.distance_nm(dest);
+        if a.dpsi_deg.abs() > o.max_turn_deg
+            && near < turn_diameter_nm(a.stw_kn * leg_h, o.max_turn_deg)
+        {
+            // Turning round for it: slowly, so that the circle is small; and where it lies
+            // inside the circle of a turn towards it (which would circle it for ever), the
+            // other way round, the circle on the far side.
+            a.stw_kn = o.stw_min_kn;
+            let r = turn_diameter_nm(o.stw_min_kn * leg_h, o.max_turn_deg) / 2.0;
+            if inside_turn(state, dest, a.dpsi_deg.signum(), r, o.max_turn_deg) {
+                a.dpsi_deg = -a.dpsi_deg.signum() * o.max_turn_deg;
+            }
+        }
         a
     }
+}
+
+/// Whether `target` lies within 1.2 radii of the centre of the circle (radius `r_nm`) the ship
+/// sails turning to `side` (+1 starboard, −1 port) by `max_turn_deg` each step: the polygon's
+/// centre lies 90° + half a turn off the heading.
+fn inside_turn(
+    state: &OwnShipState,
+    target: LatLon,
+    side: f64,
+    r_nm: f64,
+    max_turn_deg: f64,
+) -> bool {
+    let c = (state.heading_deg + side * (90.0 + max_turn_deg / 2.0)).to_radians();
+    let (x, y) = crate::safety::local_nm(state.pos, target);
+    (x - r_nm * c.sin()).hypot(y - r_nm * c.cos()) < 1.2 * r_nm
+}
+
+/// The diameter of the circle a ship sails turning by `max_turn_deg` each step of `leg_nm`
+/// (the polygon's circumcircle), nm.
+pub fn turn_diameter_nm(leg_nm: f64, max_turn_deg: f64) -> f64 {
+    leg_nm / (max_turn_deg.to_radians() / 2.0).sin()
 }
 
 /// Distance to sail from `pos` along `waypoints`, steering for waypoint `next`.

@@ -12,6 +12,7 @@
 //! - [`gym`]: the Gymnasium-style `Env` trait, spaces and wrappers; [`vec_env`]: the vectorised
 //!   environment (copies stepped in parallel, auto-reset, the curriculum's episode counter);
 //! - [`guide`]: the `plan` action mode, where an action corrects the least-fuel plan;
+//!   [`shield`]: the safety filter that keeps a command clear of the vessels in view;
 //! - [`route`]: the shortest sea route around land; [`optimal`]: the least-fuel voyage
 //!   (weather routing) the `optimal` reference policy sails; [`policy`]: the `Policy` trait
 //!   and the reference policies.
@@ -32,5 +33,6 @@ pub mod reward;
 pub mod route;
 pub mod safety;
 pub mod scenario;
+pub mod shield;
 pub mod traffic;
 pub mod vec_env;

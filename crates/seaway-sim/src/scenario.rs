@@ -340,6 +340,13 @@ pub struct ActionConfig {
     /// ones start from zero at its edge, so that a policy can sail the plan exactly where
     /// nothing needs correcting (a Gaussian policy's mean is never exactly zero).
     pub deadband: f64,
+    /// The safety filter ([`crate::shield`]), any mode: before each step the command is
+    /// checked against the vessels in view on their reported motion, and where one would come
+    /// within this many safe distances (during the step, or within t_max after it) the
+    /// nearest command of the ship's turn range and three speeds that stays clearer is sailed
+    /// instead. 0: off (the paper's and the default).
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub shield_margin: f64,
 }
 
 /// `action.mode`.
@@ -363,6 +370,7 @@ impl Default for ActionConfig {
             plan_margin_min: 10.0,
             speed_range_kn: 2.0,
             deadband: 0.0,
+            shield_margin: 0.0,
         }
     }
 }
@@ -706,6 +714,15 @@ impl Scenario {
             return bad(
                 "action.deadband",
                 format!("must be in [0, 1), got {}", a.deadband),
+            );
+        }
+        if !(a.shield_margin >= 0.0 && a.shield_margin.is_finite()) {
+            return bad(
+                "action.shield_margin",
+                format!(
+                    "must be a finite number of safe distances, at least 0, got {}",
+                    a.shield_margin
+                ),
             );
         }
         if !(a.speed_range_kn > 0.0 && a.speed_range_kn.is_finite()) {

@@ -286,3 +286,41 @@ fn the_turn_charge_needs_the_plan_mode() {
     assert!(err.contains("reward.shaping.turn_weight"), "{err}");
     assert!(err.contains("plan"), "{err}");
 }
+
+/// A destination left close abeam (the arrival circle just missed after giving way) is reached
+/// in a few steps: turning for it at full speed would circle it for ever, so the guide turns
+/// round slowly, holding its course first until the destination lies outside that circle.
+#[test]
+fn a_destination_missed_close_abeam_is_reached_without_circling() {
+    let w = World::new(plan_case1()).expect("world");
+    let to = w.scenario.to();
+    for (abeam_nm, stw_kn) in [(2.0, 15.0), (1.5, 12.0), (3.0, 15.0)] {
+        let mut env = NavEnv::new(w.clone()).expect("env");
+        let e = env.world.scenario.curriculum.episodes;
+        Env::reset(&mut env, 1_000_000, ResetOptions { episode: e }).expect("reset");
+        // Past the destination's meridian, heading east, `abeam_nm` north of it, late (the
+        // guide then asks the ship's top speed).
+        let heading = 90.0;
+        env.state.pos = to.destination(0.0, abeam_nm).destination(90.0, 0.3);
+        env.state.heading_deg = heading;
+        env.state.cog_deg = heading;
+        env.state.stw_kn = stw_kn;
+        env.state.sog_kn = stw_kn;
+        env.k = env.world.max_steps - 40;
+        env.time_ms = env.world.scenario.start_ms() + env.k as i64 * env.world.scenario.step_ms();
+        let mut steps = 0;
+        loop {
+            let t = Env::step(&mut env, &[0.0, 0.0]).expect("a step");
+            steps += 1;
+            if t.done() {
+                break;
+            }
+        }
+        assert_eq!(
+            env.metrics.outcome,
+            seaway_sim::env::Outcome::Arrival,
+            "{abeam_nm} nm abeam at {stw_kn} kn"
+        );
+        assert!(steps <= 14, "{abeam_nm} nm abeam: {steps} steps to arrive");
+    }
+}
