@@ -719,16 +719,14 @@ impl NavEnv {
         let candidate = |(d, v): (f64, f64)| {
             let next = advance(&self.state, d, v, cur, dt_s);
             let c = next.cog_deg.to_radians();
-            let run_on = next.pos.rhumb_destination(next.cog_deg, 1.0);
-            let clear = !w.mask.leg_touches_land(own.pos, run_on, 0.25);
-            let c = shield::Candidate {
+            let cand = shield::Candidate {
                 dpsi_deg: d,
                 stw_kn: v,
                 end_nm: local_nm(own.pos, next.pos),
                 velocity_kn: (next.sog_kn * c.sin(), next.sog_kn * c.cos()),
                 arrives: leg_closest_nm(own.pos, next.pos, dest) < self.omega_nm,
             };
-            (c, clear)
+            (cand, next)
         };
         // Most steps: the asked command is clear, and nothing else need be sailed out.
         let asked = candidate(commands[0]).0;
@@ -736,10 +734,21 @@ impl NavEnv {
         if shield::shortfall_nm(&asked, &seen, step_h, t_max_h, s.action.shield_margin) == 0.0 {
             return (dpsi, stw);
         }
-        let (candidates, clear): (Vec<_>, Vec<_>) = commands.iter().map(|&c| candidate(c)).unzip();
+        let (candidates, ends): (Vec<_>, Vec<_>) = commands.iter().map(|&c| candidate(c)).unzip();
+        // Clear of land a leg beyond its end, and in plan mode on the way back: the guide
+        // steers straight for its waypoint.
+        let back_to = self.guide.as_ref().map(|g| g.target());
+        let clear = |i: usize| {
+            let next: &OwnShipState = &ends[i];
+            let run_on = next
+                .pos
+                .rhumb_destination(next.cog_deg, own.pos.distance_nm(next.pos));
+            !w.mask.leg_touches_land(own.pos, run_on, 0.25)
+                && back_to.is_none_or(|t| !w.mask.leg_touches_land(next.pos, t, 0.25))
+        };
         let i = shield::choose(
             &candidates,
-            &clear,
+            clear,
             &seen,
             step_h,
             t_max_h,

@@ -131,6 +131,12 @@ impl PlanGuide {
         }
     }
 
+    /// The waypoint the follower steers for now.
+    pub fn target(&self) -> LatLon {
+        let w = &self.follower.waypoints;
+        w[self.follower.next_waypoint().min(w.len() - 1)]
+    }
+
     /// Back to the plan's first leg, for a new episode.
     pub fn restart(&mut self) {
         self.follower.restart();
@@ -160,26 +166,27 @@ impl PlanGuide {
             Some(_) => a.stw_kn,
             None => s.own_ship.stw_max_kn,
         };
-        // Only the destination can be missed: a waypoint counts as passed once the ship is
-        // past the line square to its leg.
+        // Only the destination can be missed (a waypoint counts as passed once the ship is past
+        // the line square to its leg), and only then is the ship past the plan's voyage, at
+        // top speed, with its widest turn.
         let w = &self.follower.waypoints;
-        if next + 1 < w.len() {
+        if next + 1 < w.len() || k < self.pace_nm.len() {
             return a;
         }
         let dest = w[w.len() - 1];
         let o = &s.own_ship;
         let leg_h = s.time.step_min / 60.0;
-        let near = state.pos.distance_nm(dest);
+        let side = a.dpsi_deg.signum();
+        let r_at = |stw_kn: f64| turn_diameter_nm(stw_kn * leg_h, o.max_turn_deg) / 2.0;
         if a.dpsi_deg.abs() > o.max_turn_deg
-            && near < turn_diameter_nm(a.stw_kn * leg_h, o.max_turn_deg)
+            && inside_turn(state, dest, side, r_at(a.stw_kn), o.max_turn_deg)
         {
-            // Turning round for it: slowly, so that the circle is small; and where it lies
-            // inside the circle of a turn towards it (which would circle it for ever), the
-            // other way round, the circle on the far side.
+            // A turn for it at this speed would circle it for ever. Turn round slowly, so that
+            // the circle is small; where it lies inside even that circle, the other way round,
+            // the circle on the far side.
             a.stw_kn = o.stw_min_kn;
-            let r = turn_diameter_nm(o.stw_min_kn * leg_h, o.max_turn_deg) / 2.0;
-            if inside_turn(state, dest, a.dpsi_deg.signum(), r, o.max_turn_deg) {
-                a.dpsi_deg = -a.dpsi_deg.signum() * o.max_turn_deg;
+            if inside_turn(state, dest, side, r_at(a.stw_kn), o.max_turn_deg) {
+                a.dpsi_deg = -side * o.max_turn_deg;
             }
         }
         a

@@ -120,13 +120,13 @@ pub fn candidate_commands(
     out
 }
 
-/// The filter's choice among `candidates` (the first is the command asked for; `clear` says
-/// which keep off land): the asked one when it leaves no shortfall, else the one with the least,
+/// The filter's choice among `candidates` (the first is the command asked for; `clear(i)` says
+/// whether candidate `i` keeps off land, asked only of those that would be chosen): the asked one when it leaves no shortfall, else the one with the least,
 /// and among those within a metre of it the nearest to the asked command, turns to starboard
 /// preferred (COLREGs rules 14–15). Returns the index chosen.
 pub fn choose(
     candidates: &[Candidate],
-    clear: &[bool],
+    mut clear: impl FnMut(usize) -> bool,
     seen: &[Seen],
     step_h: f64,
     t_max_h: f64,
@@ -146,9 +146,6 @@ pub fn choose(
     };
     let mut best = (0usize, f64::INFINITY, f64::INFINITY);
     for (i, c) in candidates.iter().enumerate() {
-        if i > 0 && !clear[i] {
-            continue;
-        }
         let s = shortfall_nm(c, seen, step_h, t_max_h, margin);
         let d = deviation(c);
         let better = if (s - best.1).abs() < 1.0 / 1852.0 {
@@ -156,7 +153,8 @@ pub fn choose(
         } else {
             s < best.1
         };
-        if better {
+        // The land test is the dear part: only for a candidate that would be chosen.
+        if better && (i == 0 || clear(i)) {
             best = (i, s, d);
         }
     }
@@ -207,16 +205,15 @@ mod tests {
             .into_iter()
             .map(|(d, v)| straight(d, v, 0.0, step_h))
             .collect();
-        let clear = vec![true; cands.len()];
         // Nothing in view: the asked command.
-        assert_eq!(choose(&cands, &clear, &[], step_h, 0.25, 2.0, 30.0), 0);
+        assert_eq!(choose(&cands, |_| true, &[], step_h, 0.25, 2.0, 30.0), 0);
         // Head-on 8 nm ahead: it turns, and to starboard (a positive heading change).
         let head_on = Seen {
             offset_nm: (0.0, 8.0),
             velocity_kn: (0.0, -12.0),
             d_safe_nm: 0.5,
         };
-        let i = choose(&cands, &clear, &[head_on], step_h, 0.25, 2.0, 30.0);
+        let i = choose(&cands, |_| true, &[head_on], step_h, 0.25, 2.0, 30.0);
         let c = cands[i];
         assert!(c.dpsi_deg > 0.0, "{c:?}");
         assert!(
@@ -224,8 +221,15 @@ mod tests {
                 < shortfall_nm(&cands[0], &[head_on], step_h, 0.25, 2.0)
         );
         // With the starboard side closed by land, it goes to port.
-        let clear: Vec<bool> = cands.iter().map(|c| c.dpsi_deg <= 0.0).collect();
-        let j = choose(&cands, &clear, &[head_on], step_h, 0.25, 2.0, 30.0);
+        let j = choose(
+            &cands,
+            |i| cands[i].dpsi_deg <= 0.0,
+            &[head_on],
+            step_h,
+            0.25,
+            2.0,
+            30.0,
+        );
         assert!(cands[j].dpsi_deg < 0.0, "{:?}", cands[j]);
     }
 }

@@ -287,9 +287,10 @@ fn the_turn_charge_needs_the_plan_mode() {
     assert!(err.contains("plan"), "{err}");
 }
 
-/// A destination left close abeam (the arrival circle just missed after giving way) is reached
-/// in a few steps: turning for it at full speed would circle it for ever, so the guide turns
-/// round slowly, holding its course first until the destination lies outside that circle.
+/// A destination left close abeam past the plan's voyage (the arrival circle just missed after
+/// giving way) is reached in a few steps: turning for it at the top speed the guide then asks
+/// would circle it for ever, so the guide turns round slowly, the far way round where the
+/// destination lies inside even the slow circle.
 #[test]
 fn a_destination_missed_close_abeam_is_reached_without_circling() {
     let w = World::new(plan_case1()).expect("world");
