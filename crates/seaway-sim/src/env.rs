@@ -685,8 +685,9 @@ impl NavEnv {
     }
 
     /// The command the safety filter sails for `(dpsi, stw)` ([`crate::shield`]): the vessels
-    /// of the step's first frame in view, on their reported motion; candidates whose leg, run
-    /// on a nautical mile, touches land are not chosen. Counts the steps it changed.
+    /// of the step's first frame in view, on their reported motion; a candidate is not chosen
+    /// where its leg run on as far again, or (plan mode) the straight way from its end back to
+    /// the guide's waypoint, touches land. Counts the steps it changed.
     fn shielded(&mut self, w: &World, dpsi: f64, stw: f64, cur: Current) -> (f64, f64) {
         use crate::shield;
         let s = &w.scenario;
