@@ -4,7 +4,7 @@
 //! vessels in view, each carried on its reported course and speed: the closest the two come
 //! during the step, and the DCPA within the safety term's t_max after it from the own ship's
 //! new course and speed. Where some vessel would come within `margin` safe distances, the
-//! filter sails instead the command of a small set (the ship's turn range in 5° steps, three
+//! filter sails instead the command of a small set (the ship's turn range in 5° steps, four
 //! speeds) that leaves the least shortfall, the nearest to the one asked for among equals and
 //! clear of land. It sees what the agent sees (the frame of the step's start, reported
 //! motion), never the traffic's future.
@@ -121,9 +121,10 @@ pub fn candidate_commands(
 }
 
 /// The filter's choice among `candidates` (the first is the command asked for; `clear(i)` says
-/// whether candidate `i` keeps off land, asked only of those that would be chosen): the asked one when it leaves no shortfall, else the one with the least,
-/// and among those within a metre of it the nearest to the asked command, turns to starboard
-/// preferred (COLREGs rules 14–15). Returns the index chosen.
+/// whether candidate `i` keeps off land, asked only of those that would be chosen): the one
+/// with the least shortfall, and among those within a metre of it the nearest to the asked
+/// command (so the asked one where it leaves none), turns to starboard preferred (COLREGs
+/// rules 14–15). Returns the index chosen.
 pub fn choose(
     candidates: &[Candidate],
     mut clear: impl FnMut(usize) -> bool,
@@ -134,9 +135,6 @@ pub fn choose(
     max_turn_deg: f64,
 ) -> usize {
     let asked = candidates[0];
-    if shortfall_nm(&asked, seen, step_h, t_max_h, margin) == 0.0 {
-        return 0;
-    }
     let deviation = |c: &Candidate| {
         let turn = (c.dpsi_deg - asked.dpsi_deg) / max_turn_deg;
         // A hair more for port, so that equal choices go to starboard.
