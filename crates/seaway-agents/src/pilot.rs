@@ -17,7 +17,8 @@
 //!   vessels in view, a charge per close-quarters situation, per near miss within
 //!   [`NEAR_MISS_NM`] during a step, per late step and per casualty, and one per step for
 //!   the turn off the plan ([`TURN_WEIGHT`]);
-//! - a narrow first exploration ([`LOG_STD_INIT`]): the plan is already a good voyage.
+//! - a narrow first exploration ([`LOG_STD_INIT`]): the plan is already a good voyage;
+//! - the safety filter on its command ([`SHIELD_MARGIN`]), which the policy learns beside.
 //!
 //! It is judged, like every method, by the paper's reward.
 
@@ -71,6 +72,15 @@ pub const NEAR_MISS_NM: f64 = 1.0;
 /// held-out voyages against 22.28 t, at the same one collision (docs/notes/agents.md).
 pub const TURN_WEIGHT: f64 = 0.5;
 
+/// The safety filter's margin (`action.shield_margin`, [`seaway_sim::shield`]), in safe
+/// distances, in training and judging alike: the command is checked against the vessels in
+/// view, on their reports and their last displacement, and against land, and where it falls
+/// short the nearest clear command of a small set is sailed. Trained with it, on 60 held-out
+/// realisations per case, 0, 2 and 0 of 180 voyages met a casualty in cases 1–3 (the pilot
+/// without it: 1 and 3 in cases 1 and 2); at 1.0, 0, 4 and 0, at 0.1 t less fuel in case 1
+/// (docs/notes/agents.md).
+pub const SHIELD_MARGIN: f64 = 1.25;
+
 /// log σ of the first policy, in the action space's unit scale (σ ≈ 0.22).
 pub const LOG_STD_INIT: f32 = -1.5;
 
@@ -102,6 +112,7 @@ pub fn scenario(mut s: Scenario, gamma: f64) -> Scenario {
     s.observation.threats = THREATS;
     s.reward.progress_discount = Some(gamma);
     s.reward.shaping = shaping();
+    s.action.shield_margin = SHIELD_MARGIN;
     s
 }
 

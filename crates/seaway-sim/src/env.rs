@@ -623,7 +623,9 @@ impl NavEnv {
 
         // Reward and episode end.
         let late = self.time_ms > s.deadline_ms();
-        let grounded = w.mask.leg_touches_land(prev, self.state.pos, 0.25);
+        let grounded = w
+            .mask
+            .leg_touches_land(prev, self.state.pos, GROUNDING_SAMPLE_NM);
         laps.lap(&mut prof.land_ns);
         let d_arrive = if s.episode.arrival_on_leg {
             leg_closest_nm(prev, self.state.pos, dest)
@@ -685,38 +687,43 @@ impl NavEnv {
     }
 
     /// The command the safety filter sails for `(dpsi, stw)` ([`crate::shield`]): the vessels
-    /// of the step's first frame in view, on their reported motion; a candidate is not chosen
-    /// where its leg run on as far again, or (plan mode) the straight way from its end back to
-    /// the guide's waypoint, touches land. Counts the steps it changed.
+    /// of the step's first frame in view, each carried on its reported motion and, where the
+    /// frame before has it, on its last displacement too (both must keep clear); a command is
+    /// not sailed where its leg (tested as grounding is judged), that leg run on as far again,
+    /// or (plan mode) the straight way from its end back to the guide's waypoint touches land,
+    /// the asked one included. Counts the steps it changed.
     fn shielded(&mut self, w: &World, dpsi: f64, stw: f64, cur: Current) -> (f64, f64) {
         use crate::shield;
         let s = &w.scenario;
         let dt_s = s.time.step_min * 60.0;
+        let (step_h, t_max_h) = (dt_s / 3600.0, s.safety.t_max_min / 60.0);
         let own = self.own_kin();
         let half = s.observation.window_nm / 2.0;
+        let before = self.k.checked_sub(1).map(|k| self.traffic.frame(k));
         let mut near = std::mem::take(&mut self.near);
-        let seen: Vec<shield::Seen> = in_view(&self.traffic, self.k, own.pos, half, &mut near)
-            .map(|(_, offset_nm, tk)| shield::Seen {
+        let mut seen: Vec<shield::Seen> = Vec::new();
+        for (track, offset_nm, tk) in in_view(&self.traffic, self.k, own.pos, half, &mut near) {
+            let d_safe_nm = safe_distance_nm(&own, &tk, s.safety.tau, s.safety.d_safe_floor_nm);
+            seen.push(shield::Seen {
                 offset_nm,
                 velocity_kn: tk.velocity_kn(),
-                d_safe_nm: safe_distance_nm(&own, &tk, s.safety.tau, s.safety.d_safe_floor_nm),
-            })
-            .collect();
-        self.near = near;
-        if seen.is_empty() {
-            return (dpsi, stw);
+                d_safe_nm,
+            });
+            // A report's course can wander far off the vessel's motion (the embedded lanes'
+            // by 37°, docs/notes/agents.md); its displacement over the last step is the
+            // other witness.
+            if let Some(was) = before.and_then(|f| f.pos_of(track)) {
+                let (x, y) = local_nm(was, tk.pos);
+                seen.push(shield::Seen {
+                    offset_nm,
+                    velocity_kn: (x / step_h, y / step_h),
+                    d_safe_nm,
+                });
+            }
         }
+        self.near = near;
         let o = &s.own_ship;
         let dest = s.to();
-        let leg_nm = stw * dt_s / 3600.0;
-        let turns = own.pos.distance_nm(dest) > turn_diameter_nm(leg_nm, o.max_turn_deg);
-        let commands = shield::candidate_commands(
-            dpsi,
-            stw,
-            o.max_turn_deg,
-            (o.stw_min_kn, o.stw_max_kn),
-            turns,
-        );
         let candidate = |(d, v): (f64, f64)| {
             let next = advance(&self.state, d, v, cur, dt_s);
             let c = next.cog_deg.to_radians();
@@ -729,31 +736,64 @@ impl NavEnv {
             };
             (cand, next)
         };
-        // Most steps: the asked command is clear, and nothing else need be sailed out.
-        let asked = candidate(commands[0]).0;
-        let (step_h, t_max_h) = (dt_s / 3600.0, s.safety.t_max_min / 60.0);
-        if shield::shortfall_nm(&asked, &seen, step_h, t_max_h, s.action.shield_margin) == 0.0 {
-            return (dpsi, stw);
-        }
-        let (candidates, ends): (Vec<_>, Vec<_>) = commands.iter().map(|&c| candidate(c)).unzip();
-        // Clear of land a leg beyond its end, and in plan mode on the way back: the guide
-        // steers straight for its waypoint.
+        // Clear of land: the leg itself as the step's grounding test samples it (a sliver of
+        // coast between another test's samples grounds the ship all the same), the leg run on
+        // as far again, and in plan mode the way back, for the guide steers straight for its
+        // waypoint. A leg that arrives ends the voyage: nothing after it counts.
         let back_to = self.guide.as_ref().map(|g| g.target());
-        let clear = |i: usize| {
-            let next: &OwnShipState = &ends[i];
+        let clear = |c: &shield::Candidate, next: &OwnShipState| {
+            if w.mask
+                .leg_touches_land(own.pos, next.pos, GROUNDING_SAMPLE_NM)
+            {
+                return false;
+            }
+            if c.arrives {
+                return true;
+            }
             let run_on = next
                 .pos
-                .rhumb_destination(next.cog_deg, own.pos.distance_nm(next.pos));
-            !w.mask.leg_touches_land(own.pos, run_on, 0.25)
-                && back_to.is_none_or(|t| !w.mask.leg_touches_land(next.pos, t, 0.25))
+                .rhumb_destination(next.cog_deg, RUN_ON_LEGS * own.pos.distance_nm(next.pos));
+            !w.mask
+                .leg_touches_land(next.pos, run_on, GROUNDING_SAMPLE_NM)
+                && back_to
+                    .is_none_or(|t| !w.mask.leg_touches_land(next.pos, t, GROUNDING_SAMPLE_NM))
+        };
+        // Most steps: the asked command is clear, and nothing else need be sailed out.
+        let (asked, asked_end) = candidate((dpsi, stw));
+        let margin = s.action.shield_margin;
+        if shield::shortfall_nm(&asked, &seen, step_h, t_max_h, margin) == 0.0
+            && clear(&asked, &asked_end)
+        {
+            return (dpsi, stw);
+        }
+        let leg_nm = stw * dt_s / 3600.0;
+        let turns = own.pos.distance_nm(dest) > turn_diameter_nm(leg_nm, o.max_turn_deg);
+        let commands = shield::candidate_commands(
+            dpsi,
+            stw,
+            o.max_turn_deg,
+            (o.stw_min_kn, o.stw_max_kn),
+            turns,
+        );
+        let (candidates, ends): (Vec<_>, Vec<_>) = commands.iter().map(|&c| candidate(c)).unzip();
+        // A slower command must leave the deadline within reach at top speed: waiting for a
+        // vessel to pass is worth the time only while there is time (near a crowded port a
+        // filter that slowed to let vessels pass arrived late).
+        let (to, ti) = self.target();
+        let rest_nm = w.route_rest_nm[ti];
+        let left_h = (s.deadline_ms() - self.time_ms - s.step_ms()) as f64 / 3.6e6;
+        let in_time = |c: &shield::Candidate, next: &OwnShipState| {
+            c.stw_kn >= stw
+                || c.arrives
+                || (next.pos.distance_nm(to) + rest_nm) / o.stw_max_kn <= left_h
         };
         let i = shield::choose(
             &candidates,
-            clear,
+            |i| in_time(&candidates[i], &ends[i]) && clear(&candidates[i], &ends[i]),
             &seen,
             step_h,
             t_max_h,
-            s.action.shield_margin,
+            margin,
             o.max_turn_deg,
         );
         if i > 0 {
@@ -970,7 +1010,7 @@ impl NavEnv {
             );
         }
         if let Some(g) = &mut self.guide {
-            self.command = g.command(s, cur, &self.state, self.k);
+            self.command = g.command(s, &self.world.mask, cur, &self.state, self.k);
             let o = &s.own_ship;
             self.obs.state.extend([
                 (self.command.dpsi_deg / o.max_turn_deg).clamp(-1.0, 1.0) as f32,
@@ -1031,6 +1071,16 @@ pub fn step_closest_nm(a0: LatLon, a1: LatLon, b0: LatLon, b1: LatLon) -> f64 {
     let (x, y) = off_leg((ex - sx, ey - sy), (-sx, -sy));
     x.hypot(y)
 }
+
+/// The spacing of the samples a leg is tested for land at, nm: a step grounds the ship where
+/// one of them is land (the plan's simulator tests its legs alike).
+pub const GROUNDING_SAMPLE_NM: f64 = 0.25;
+
+/// How far the safety filter runs a command's leg on beyond its end, in legs, to test it for
+/// land: a ship heading for a coast needs about its turning radius (two legs at 12 kn) to
+/// turn away, and with one leg a dodge south of Dondra Head came back for the plan's
+/// waypoint there heading into the coast (docs/notes/agents.md).
+const RUN_ON_LEGS: f64 = 2.0;
 
 /// How far ahead the threat slots look, in multiples of the safety term's t_max: a situation
 /// begins when a vessel's DCPA falls under the safe distance within t_max, so a policy that

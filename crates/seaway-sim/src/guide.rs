@@ -11,12 +11,13 @@
 //! cheapest way to catch up when fuel rises faster than speed).
 
 use crate::currents::Current;
-use crate::env::{lengths_to_end_nm, Action, World};
+use crate::env::{lengths_to_end_nm, Action, World, GROUNDING_SAMPLE_NM};
 use crate::motion::OwnShipState;
-use crate::optimal::sail::{sail, Follower};
+use crate::optimal::sail::{crab_heading_deg, sail, Follower};
 use crate::optimal::{plan_voyage, PlanError, PlanOptions, VoyagePlan};
 use crate::scenario::Scenario;
-use seaway_core::geo::LatLon;
+use seaway_core::geo::{angle_diff_deg, LatLon};
+use seaway_core::land::LandMask;
 
 /// The pace's bounds: the schedule's speed is scaled by at most this much either way.
 const PACE_MIN: f64 = 0.8;
@@ -147,9 +148,15 @@ impl PlanGuide {
     /// to sail against how far the plan had at this step (clamped to [0.8, 1.3]; at the ship's
     /// top speed once the plan's own voyage is over). On the plan's own voyage the scale is
     /// exactly 1, and the command is the follower's to the bit.
+    ///
+    /// The follower steers straight for its waypoint; after a turn to give way that line can
+    /// cross land (a dodge inside a cape, with the waypoint beyond it). Where it touches
+    /// `mask`, the guide steers instead for the furthest point of the plan's track, back from
+    /// the waypoint, that a straight line from the ship reaches clear of land.
     pub fn command(
         &mut self,
         s: &Scenario,
+        mask: &LandMask,
         cur: Current,
         state: &OwnShipState,
         k: usize,
@@ -160,6 +167,12 @@ impl PlanGuide {
             return a;
         }
         let next = self.follower.next_waypoint();
+        if let Some(p) = self.rejoin(mask, state.pos) {
+            a.dpsi_deg = angle_diff_deg(
+                state.heading_deg,
+                crab_heading_deg(state.pos, p, a.stw_kn, cur),
+            );
+        }
         let left = rest_of(&self.follower.waypoints, &self.rest_nm, next, state.pos);
         a.stw_kn = match self.pace_nm.get(k) {
             Some(&p) if p > PACE_FLOOR_NM => a.stw_kn * (left / p).clamp(PACE_MIN, PACE_MAX),
@@ -192,6 +205,30 @@ impl PlanGuide {
         a
     }
 }
+
+impl PlanGuide {
+    /// Where to steer from `pos` when the straight way to the follower's waypoint touches
+    /// land: the furthest point of the track before it, in tenths of each leg going back to
+    /// the start, that a straight line reaches clear of land; `None` where the way to the
+    /// waypoint is clear, or no such point is.
+    fn rejoin(&self, mask: &LandMask, pos: LatLon) -> Option<LatLon> {
+        let w = &self.follower.waypoints;
+        let next = self.follower.next_waypoint().min(w.len() - 1);
+        let clear = |p: LatLon| !mask.leg_touches_land(pos, p, GROUNDING_SAMPLE_NM);
+        if next == 0 || clear(w[next]) {
+            return None;
+        }
+        (1..=next).rev().find_map(|i| {
+            (0..REJOIN_POINTS)
+                .map(|j| w[i - 1].interpolate(w[i], f64::from(j) / f64::from(REJOIN_POINTS)))
+                .rev()
+                .find(|&p| clear(p))
+        })
+    }
+}
+
+/// Points tried on each leg of the track when the way to the waypoint is blocked by land.
+const REJOIN_POINTS: u32 = 10;
 
 /// Whether `target` lies within 1.2 radii of the centre of the circle (radius `r_nm`) the ship
 /// sails turning to `side` (+1 starboard, −1 port) by `max_turn_deg` each step: the polygon's

@@ -341,10 +341,11 @@ pub struct ActionConfig {
     /// nothing needs correcting (a Gaussian policy's mean is never exactly zero).
     pub deadband: f64,
     /// The safety filter ([`crate::shield`]), any mode: before each step the command is
-    /// checked against the vessels in view on their reported motion, and where one would come
-    /// within this many safe distances (during the step, or within t_max after it) the
-    /// nearest command of the ship's turn range and three speeds that stays clearer is sailed
-    /// instead. 0: off (the paper's and the default).
+    /// checked against the vessels in view on their reported motion and their last
+    /// displacement, and against land; where a vessel would come within this many safe
+    /// distances (during the step, or within t_max after it) or the leg would near land, the
+    /// nearest command of the ship's turn range and four speeds that is clear of land and
+    /// stays clearer of the vessels is sailed instead. 0: off (the paper's and the default).
     #[serde(skip_serializing_if = "is_zero_f64")]
     pub shield_margin: f64,
 }

@@ -1,18 +1,21 @@
 //! A safety filter on the ship's command (beyond the paper; `action.shield_margin`).
 //!
 //! Before a step is sailed, the command (heading change and speed) is checked against the
-//! vessels in view, each carried on its reported course and speed: the closest the two come
-//! during the step, and the DCPA within the safety term's t_max after it from the own ship's
-//! new course and speed. Where some vessel would come within `margin` safe distances, the
-//! filter sails instead the command of a small set (the ship's turn range in 5° steps, four
-//! speeds) that leaves the least shortfall, the nearest to the one asked for among equals and
-//! clear of land. It sees what the agent sees (the frame of the step's start, reported
-//! motion), never the traffic's future.
+//! vessels in view, each carried on its reported course and speed and on its displacement
+//! over the last step: the closest the two come during the step, and the DCPA within the
+//! safety term's t_max after it from the own ship's new course and speed. Where some vessel
+//! would come within `margin` safe distances, or the command's leg would near land, the filter
+//! sails instead the command of a small set (the ship's turn range in 5° steps, four speeds)
+//! that is clear of land and leaves the least shortfall, the nearest to the one asked for among
+//! equals. It sees what the agent sees (the frames up to the step's start), never the
+//! traffic's future.
 //!
 //! Why (docs/notes/agents.md): the pilot's collisions and close-quarters situations in case 2
 //! came from vessels that were in view for several steps while the learned correction held the
 //! plan's course; a close-quarters situation is a DCPA under the safe distance by the reported
-//! motion, which the filter can compute as well as the judge.
+//! motion, which the filter can compute as well as the judge. A learned correction does not
+//! see land, and trained with the filter one steered onto a coast: the land test covers the
+//! asked command too.
 
 /// One vessel as the filter sees it, in the own ship's local frame at the step's start.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,10 +124,11 @@ pub fn candidate_commands(
 }
 
 /// The filter's choice among `candidates` (the first is the command asked for; `clear(i)` says
-/// whether candidate `i` keeps off land, asked only of those that would be chosen): the one
-/// with the least shortfall, and among those within a metre of it the nearest to the asked
-/// command (so the asked one where it leaves none), turns to starboard preferred (COLREGs
-/// rules 14–15). Returns the index chosen.
+/// whether candidate `i` keeps off land, asked only of those that would be chosen): of those
+/// clear of land, the one with the least shortfall, and among those within a metre of it the
+/// nearest to the asked command (so the asked one where it is clear and leaves none), turns to
+/// starboard preferred (COLREGs rules 14–15). Returns the index chosen; 0, the asked command,
+/// where none is clear.
 pub fn choose(
     candidates: &[Candidate],
     mut clear: impl FnMut(usize) -> bool,
@@ -152,7 +156,7 @@ pub fn choose(
             s < best.1
         };
         // The land test is the dear part: only for a candidate that would be chosen.
-        if better && (i == 0 || clear(i)) {
+        if better && clear(i) {
             best = (i, s, d);
         }
     }
@@ -229,5 +233,16 @@ mod tests {
             30.0,
         );
         assert!(cands[j].dpsi_deg < 0.0, "{:?}", cands[j]);
+        // Nothing in view, but the asked command closed by land: the nearest that is clear.
+        let k = choose(
+            &cands,
+            |i| cands[i].dpsi_deg >= 10.0 - 1e-9,
+            &[],
+            step_h,
+            0.25,
+            2.0,
+            30.0,
+        );
+        assert_eq!((cands[k].dpsi_deg, cands[k].stw_kn), (10.0, 12.0));
     }
 }

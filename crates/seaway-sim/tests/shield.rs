@@ -1,5 +1,6 @@
 //! The safety filter (`action.shield_margin`): it gives way to a vessel on a collision course,
-//! to starboard, leaves a clear sea's voyage to the bit, and refuses bad margins by name.
+//! to starboard, keeps a command for the coast off it, leaves a clear sea's voyage to the bit,
+//! and refuses bad margins by name.
 
 use seaway_core::track::{Track, TrackPoint, VesselStatic};
 use seaway_sim::env::{initial_state, Action, NavEnv, Outcome, World};
@@ -119,4 +120,46 @@ fn a_bad_margin_is_refused_by_name() {
         let e = s.validate("t.toml").unwrap_err().to_string();
         assert!(e.contains("action.shield_margin"), "{e}");
     }
+}
+
+/// Steers every step for Galle, on Sri Lanka's south-west coast, at 12 kn through an empty
+/// sea: the metrics after at most `steps` steps.
+fn for_the_coast(s: Scenario, steps: usize) -> seaway_sim::env::EpisodeMetrics {
+    let galle = seaway_core::geo::LatLon::new(6.03, 80.22);
+    let mut env = NavEnv::new(World::new(s).unwrap()).unwrap();
+    env.reset(0, 10_000).unwrap();
+    for _ in 0..steps {
+        let to = env.state.pos.bearing_deg(galle);
+        let st = env.step(Action {
+            dpsi_deg: seaway_core::geo::angle_diff_deg(env.state.heading_deg, to),
+            stw_kn: 12.0,
+        });
+        if st.terminated || st.truncated {
+            break;
+        }
+    }
+    env.metrics.clone()
+}
+
+#[test]
+fn the_filter_keeps_a_command_for_the_coast_off_it() {
+    let mut s = Scenario::named("case1").unwrap();
+    s.traffic.source = TrafficSource::None;
+    let blind = for_the_coast(s.clone(), 80);
+    assert_eq!(
+        blind.outcome,
+        Outcome::Grounding,
+        "the test should reach land"
+    );
+    s.action.shield_margin = 1.0;
+    let guarded = for_the_coast(s, 80);
+    assert_ne!(guarded.outcome, Outcome::Grounding);
+    assert!(guarded.shield_steps >= 1, "the filter never acted");
+    // It sailed on along the coast rather than stopping short of it.
+    assert!(
+        guarded.steps >= blind.steps,
+        "{} < {}",
+        guarded.steps,
+        blind.steps
+    );
 }

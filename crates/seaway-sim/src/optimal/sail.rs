@@ -5,7 +5,10 @@
 //! same [`Follower`], so the environment repeats the simulator's voyage bit for bit.
 
 use crate::currents::Current;
-use crate::env::{initial_state, leg_closest_nm, step_fuel_rate, waypoint_passed, Action, World};
+use crate::env::{
+    initial_state, leg_closest_nm, step_fuel_rate, waypoint_passed, Action, World,
+    GROUNDING_SAMPLE_NM,
+};
 use crate::motion::{advance, OwnShipState};
 use crate::policy::Planner;
 use crate::safety::local_nm;
@@ -208,7 +211,10 @@ pub fn sail_costed(world: &World, f: &mut Follower, record: bool, costed: bool) 
                 waypoint: f.next_waypoint(),
             });
         }
-        if world.mask.leg_touches_land(prev, state.pos, 0.25) {
+        if world
+            .mask
+            .leg_touches_land(prev, state.pos, GROUNDING_SAMPLE_NM)
+        {
             out.grounded = true;
             return out;
         }
