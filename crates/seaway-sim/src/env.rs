@@ -755,8 +755,7 @@ impl NavEnv {
                 .rhumb_destination(next.cog_deg, RUN_ON_LEGS * own.pos.distance_nm(next.pos));
             !w.mask
                 .leg_touches_land(next.pos, run_on, GROUNDING_SAMPLE_NM)
-                && back_to
-                    .is_none_or(|t| !w.mask.leg_touches_land(next.pos, t, GROUNDING_SAMPLE_NM))
+                && back_to.is_none_or(|t| !way_touches_land(&w.mask, next.pos, t))
         };
         // Most steps: the asked command is clear, and nothing else need be sailed out.
         let (asked, asked_end) = candidate((dpsi, stw));
@@ -1075,6 +1074,23 @@ pub fn step_closest_nm(a0: LatLon, a1: LatLon, b0: LatLon, b1: LatLon) -> f64 {
 /// The spacing of the samples a leg is tested for land at, nm: a step grounds the ship where
 /// one of them is land (the plan's simulator tests its legs alike).
 pub const GROUNDING_SAMPLE_NM: f64 = 0.25;
+
+/// How far along a way back to the plan (the safety filter's, the guide's) is tested for land,
+/// nm: about three legs. Land further on is met by a later step's test, and the whole way to
+/// a waypoint tens of miles off, sampled every step near a coast, cost more than the rest of
+/// the step.
+pub const LAND_LOOKAHEAD_NM: f64 = 6.0;
+
+/// Whether the first [`LAND_LOOKAHEAD_NM`] of the way from `from` to `to` touch land.
+pub fn way_touches_land(mask: &LandMask, from: LatLon, to: LatLon) -> bool {
+    let d = from.distance_nm(to);
+    let end = if d > LAND_LOOKAHEAD_NM {
+        from.interpolate(to, LAND_LOOKAHEAD_NM / d)
+    } else {
+        to
+    };
+    mask.leg_touches_land(from, end, GROUNDING_SAMPLE_NM)
+}
 
 /// How far the safety filter runs a command's leg on beyond its end, in legs, to test it for
 /// land: a ship heading for a coast needs about its turning radius (two legs at 12 kn) to

@@ -11,7 +11,7 @@
 //! cheapest way to catch up when fuel rises faster than speed).
 
 use crate::currents::Current;
-use crate::env::{lengths_to_end_nm, Action, World, GROUNDING_SAMPLE_NM};
+use crate::env::{lengths_to_end_nm, way_touches_land, Action, World, GROUNDING_SAMPLE_NM};
 use crate::motion::OwnShipState;
 use crate::optimal::sail::{crab_heading_deg, sail, Follower};
 use crate::optimal::{plan_voyage, PlanError, PlanOptions, VoyagePlan};
@@ -151,7 +151,7 @@ impl PlanGuide {
     ///
     /// The follower steers straight for its waypoint; after a turn to give way that line can
     /// cross land (a dodge inside a cape, with the waypoint beyond it). Where it touches
-    /// `mask`, the guide steers instead for the furthest point of the plan's track, back from
+    /// `mask` within [`LAND_LOOKAHEAD_NM`](crate::env::LAND_LOOKAHEAD_NM), the guide steers instead for the furthest point of the plan's track, back from
     /// the waypoint, that a straight line from the ship reaches clear of land.
     pub fn command(
         &mut self,
@@ -208,16 +208,16 @@ impl PlanGuide {
 
 impl PlanGuide {
     /// Where to steer from `pos` when the straight way to the follower's waypoint touches
-    /// land: the furthest point of the track before it, in tenths of each leg going back to
-    /// the start, that a straight line reaches clear of land; `None` where the way to the
-    /// waypoint is clear, or no such point is.
+    /// land within [`LAND_LOOKAHEAD_NM`](crate::env::LAND_LOOKAHEAD_NM): the furthest point of the track before it, in tenths
+    /// of each leg going back to the start, that a straight line reaches clear of land; `None`
+    /// where the way to the waypoint is clear that far, or no such point is.
     fn rejoin(&self, mask: &LandMask, pos: LatLon) -> Option<LatLon> {
         let w = &self.follower.waypoints;
         let next = self.follower.next_waypoint().min(w.len() - 1);
-        let clear = |p: LatLon| !mask.leg_touches_land(pos, p, GROUNDING_SAMPLE_NM);
-        if next == 0 || clear(w[next]) {
+        if next == 0 || !way_touches_land(mask, pos, w[next]) {
             return None;
         }
+        let clear = |p: LatLon| !mask.leg_touches_land(pos, p, GROUNDING_SAMPLE_NM);
         (1..=next).rev().find_map(|i| {
             (0..REJOIN_POINTS)
                 .map(|j| w[i - 1].interpolate(w[i], f64::from(j) / f64::from(REJOIN_POINTS)))
