@@ -31,7 +31,8 @@ pub struct TrainArgs {
     pub no_curriculum: bool,
     /// Train seaway's navigator (the plan's `pilot` method, with PPO): the action corrects the
     /// least-fuel plan (`action.mode = "plan"`), with potential-based progress, the time to the
-    /// deadline in the state and a stronger safety term (docs/notes/agents.md).
+    /// deadline in the state, a stronger safety term and the safety filter on its command
+    /// (`action.shield_margin = 1.25`; docs/notes/agents.md).
     #[arg(long)]
     pub pilot: bool,
     #[arg(long, default_value = "case1")]
