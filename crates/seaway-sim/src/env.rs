@@ -689,9 +689,11 @@ impl NavEnv {
     /// The command the safety filter sails for `(dpsi, stw)` ([`crate::shield`]): the vessels
     /// of the step's first frame in view, each carried on its reported motion and, where the
     /// frame before has it, on its last displacement too (both must keep clear); a command is
-    /// not sailed where its leg (tested as grounding is judged), that leg run on as far again,
-    /// or (plan mode) the straight way from its end back to the guide's waypoint touches land,
-    /// the asked one included. Counts the steps it changed.
+    /// not sailed where its leg (tested as grounding is judged), that leg run on
+    /// [`RUN_ON_LEGS`] beyond its end, or (plan mode) the first [`LAND_LOOKAHEAD_NM`] of the
+    /// straight way from its end back to the guide's waypoint touch land, the asked one
+    /// included; nor a slower one that leaves the deadline out of reach. Counts the steps it
+    /// changed.
     fn shielded(&mut self, w: &World, dpsi: f64, stw: f64, cur: Current) -> (f64, f64) {
         use crate::shield;
         let s = &w.scenario;
@@ -738,7 +740,7 @@ impl NavEnv {
         };
         // Clear of land: the leg itself as the step's grounding test samples it (a sliver of
         // coast between another test's samples grounds the ship all the same), the leg run on
-        // as far again, and in plan mode the way back, for the guide steers straight for its
+        // beyond its end, and in plan mode the way back, for the guide steers straight for its
         // waypoint. A leg that arrives ends the voyage: nothing after it counts.
         let back_to = self.guide.as_ref().map(|g| g.target());
         let clear = |c: &shield::Candidate, next: &OwnShipState| {

@@ -151,8 +151,9 @@ impl PlanGuide {
     ///
     /// The follower steers straight for its waypoint; after a turn to give way that line can
     /// cross land (a dodge inside a cape, with the waypoint beyond it). Where it touches
-    /// `mask` within [`LAND_LOOKAHEAD_NM`](crate::env::LAND_LOOKAHEAD_NM), the guide steers instead for the furthest point of the plan's track, back from
-    /// the waypoint, that a straight line from the ship reaches clear of land.
+    /// `mask` within [`LAND_LOOKAHEAD_NM`](crate::env::LAND_LOOKAHEAD_NM), the guide steers
+    /// instead for the furthest point of the plan's track, back from the waypoint, that a
+    /// straight line from the ship reaches clear of land.
     pub fn command(
         &mut self,
         s: &Scenario,
@@ -208,9 +209,10 @@ impl PlanGuide {
 
 impl PlanGuide {
     /// Where to steer from `pos` when the straight way to the follower's waypoint touches
-    /// land within [`LAND_LOOKAHEAD_NM`](crate::env::LAND_LOOKAHEAD_NM): the furthest point of the track before it, in tenths
-    /// of each leg going back to the start, that a straight line reaches clear of land; `None`
-    /// where the way to the waypoint is clear that far, or no such point is.
+    /// land within [`LAND_LOOKAHEAD_NM`](crate::env::LAND_LOOKAHEAD_NM): the furthest point of
+    /// the track before it, in tenths of each leg going back to the start, that a straight line
+    /// reaches clear of land; `None` where the way to the waypoint is clear that far, or no
+    /// such point is.
     fn rejoin(&self, mask: &LandMask, pos: LatLon) -> Option<LatLon> {
         let w = &self.follower.waypoints;
         let next = self.follower.next_waypoint().min(w.len() - 1);
