@@ -762,9 +762,8 @@ impl NavEnv {
         // Most steps: the asked command is clear, and nothing else need be sailed out.
         let (asked, asked_end) = candidate((dpsi, stw));
         let margin = s.action.shield_margin;
-        if shield::shortfall_nm(&asked, &seen, step_h, t_max_h, margin) == 0.0
-            && clear(&asked, &asked_end)
-        {
+        let asked_clear = clear(&asked, &asked_end);
+        if asked_clear && shield::shortfall_nm(&asked, &seen, step_h, t_max_h, margin) == 0.0 {
             return (dpsi, stw);
         }
         let leg_nm = stw * dt_s / 3600.0;
@@ -780,17 +779,21 @@ impl NavEnv {
         // A slower command must leave the deadline within reach at top speed: waiting for a
         // vessel to pass is worth the time only while there is time (near a crowded port a
         // filter that slowed to let vessels pass arrived late).
-        let (to, ti) = self.target();
-        let rest_nm = w.route_rest_nm[ti];
         let left_h = (s.deadline_ms() - self.time_ms - s.step_ms()) as f64 / 3.6e6;
         let in_time = |c: &shield::Candidate, next: &OwnShipState| {
-            c.stw_kn >= stw
-                || c.arrives
-                || (next.pos.distance_nm(to) + rest_nm) / o.stw_max_kn <= left_h
+            c.stw_kn >= stw || c.arrives || self.to_go_from_nm(next.pos) / o.stw_max_kn <= left_h
         };
+        // The asked command (index 0) was tested for land above.
         let i = shield::choose(
             &candidates,
-            |i| in_time(&candidates[i], &ends[i]) && clear(&candidates[i], &ends[i]),
+            |i| {
+                in_time(&candidates[i], &ends[i])
+                    && if i == 0 {
+                        asked_clear
+                    } else {
+                        clear(&candidates[i], &ends[i])
+                    }
+            },
             &seen,
             step_h,
             t_max_h,
@@ -952,8 +955,14 @@ impl NavEnv {
     /// The distance to go, nm: to the next waypoint, then along the remaining legs (with no
     /// turning points, the distance to the destination).
     pub fn to_go_nm(&self) -> f64 {
+        self.to_go_from_nm(self.state.pos)
+    }
+
+    /// The distance to go from `pos` towards the waypoint the ship is heading for, then along
+    /// the remaining legs, nm.
+    fn to_go_from_nm(&self, pos: LatLon) -> f64 {
         let (t, i) = self.target();
-        self.state.pos.distance_nm(t) + self.world.route_rest_nm[i]
+        pos.distance_nm(t) + self.world.route_rest_nm[i]
     }
 
     /// Writes the observation of the current state into the reused buffers.
