@@ -6,7 +6,7 @@
 //! the plan is blind to the traffic. Here the plan does what a plan does well (track, speeds,
 //! the deadline) and the agent learns only what it cannot: when and how far to give way.
 //! It trains with
-//! - the plan reached [`PLAN_MARGIN_MIN`] before the deadline, corrections of up to the
+//! - the plan timed to reach the destination at the deadline ([`PLAN_MARGIN_MIN`]), corrections of up to the
 //!   ship's turn and [`SPEED_RANGE_KN`], and a dead band ([`DEADBAND`]) so that "no correction"
 //!   is an action a Gaussian policy can take;
 //! - the time left to the deadline and the [`THREATS`] riskiest vessels (bearing, range, DCPA,
@@ -26,10 +26,14 @@ use crate::train::AgentConfig;
 use seaway_sim::reward::Shaping;
 use seaway_sim::scenario::{ActionMode, Scenario};
 
-/// The plan reaches the destination this many minutes before the deadline, so that time lost
-/// giving way near the end still arrives in time (the plan alone: 1.2 % above the least-fuel
-/// plan's fuel in case 1, 21.85 t against 21.59).
-pub const PLAN_MARGIN_MIN: f64 = 10.0;
+/// The plan reaches the destination this many minutes before the deadline: none. Time lost
+/// giving way is made up by the guide's pace, and the safety filter gives way only where the
+/// deadline stays within reach, the turn back included; the arrival circle (ω_f = 1 nm, some
+/// 5 min) is the last step's slack. With 10 min the plan alone burned 21.85 t in case 1 (21.70
+/// timed to the deadline, the least-fuel plan 21.59) and the trained pilot about the planner's
+/// 22.25 (22.19–22.29 t on four trainings); timed to the deadline, six trainings burned 22.10 t
+/// on 60 held-out realisations each, none late (docs/notes/agents.md).
+pub const PLAN_MARGIN_MIN: f64 = 0.0;
 
 /// The largest speed correction, kn. Slowing down or speeding up costs fuel as speed cubed;
 /// a turn costs only the distance, so the speed range is narrow. With ±1 kn one seed of the
@@ -74,7 +78,8 @@ pub const TURN_WEIGHT: f64 = 0.5;
 
 /// The safety filter's margin (`action.shield_margin`, [`seaway_sim::shield`]), in safe
 /// distances, in training and judging alike: the command is checked against the vessels in
-/// view, on their reports and their last displacement, and against land, and where it falls
+/// view, on their reports (over the step also with the course turned 15° either way) and their
+/// last displacement, and against land, and where it falls
 /// short the nearest clear command of a small set is sailed. The record's nine runs with it met
 /// no casualty in 540 voyages on 60 held-out realisations per case (the pilot without it: 1 and
 /// 3 collisions in cases 1 and 2); a first version of the filter trained at 1.0 collided in 4 of

@@ -7,13 +7,15 @@ use seaway_agents::train::{
 };
 use seaway_sim::scenario::{Scenario, HELD_OUT_SEED0};
 
-/// Three hours east across open water south-west of Sri Lanka (30 nm at 10 kn), light traffic.
+/// Three hours east across open water south-west of Sri Lanka (30 nm at 10 kn), traffic dense
+/// enough that the safety filter gives way for the untrained policy (with 60 vessels it sailed
+/// its plan untouched, the fuel floor: nothing for training to improve on).
 fn short_voyage() -> Scenario {
     let mut s = Scenario::named("case1").expect("case1");
     s.name = "short".into();
     s.route.to = [5.6, 79.0];
     s.time.window_h = 3.0;
-    s.traffic.vessels = 60;
+    s.traffic.vessels = 300;
     s.curriculum.episodes = 40;
     s
 }
@@ -35,7 +37,9 @@ fn training_burns_less_fuel_than_the_untrained_policy_at_equal_arrival() {
     .unwrap();
     assert!(pilot::agent(&mut agent));
     let scenario = pilot::scenario(short_voyage(), agent.gamma());
-    let cfg = new_run_config(Algo::Ppo, scenario, true, 300, 3, agent).unwrap();
+    // 2,000 episodes: at 300 the policy still burned 0.4 % more than its start, at 1,000 0.1 %
+    // less (the plan's budget), at 2,000 0.9 % less.
+    let cfg = new_run_config(Algo::Ppo, scenario, true, 2_000, 3, agent).unwrap();
     std::fs::write(dir.join("config.json"), serde_json::to_vec(&cfg).unwrap()).unwrap();
     // The policy the run starts from: the same seed initialises the same weights.
     let untrained = Agent::new(&cfg.agent, cfg.net, cfg.seed);

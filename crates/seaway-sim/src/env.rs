@@ -13,7 +13,7 @@ use crate::scenario::{
     TrafficSource,
 };
 use crate::traffic::TrafficFrames;
-use seaway_core::geo::{normalize_deg, LatLon, MS_PER_KN};
+use seaway_core::geo::{angle_diff_deg, normalize_deg, LatLon, MS_PER_KN};
 use seaway_core::land::{Land, LandMask};
 use seaway_core::time::UnixMs;
 use seaway_fuel::features::FuelInput;
@@ -710,7 +710,17 @@ impl NavEnv {
                 offset_nm,
                 velocity_kn: tk.velocity_kn(),
                 d_safe_nm,
+                step_only: false,
             });
+            // A report's course wanders: over the step it is carried turned either way too.
+            for turn_deg in [shield::COURSE_WANDER_DEG, -shield::COURSE_WANDER_DEG] {
+                seen.push(shield::Seen {
+                    offset_nm,
+                    velocity_kn: shield::turned(tk.velocity_kn(), turn_deg),
+                    d_safe_nm,
+                    step_only: true,
+                });
+            }
             // A report's course can wander far off the vessel's motion (the embedded lanes'
             // by 37°, docs/notes/agents.md); its displacement over the last step is the
             // other witness.
@@ -720,6 +730,7 @@ impl NavEnv {
                     offset_nm,
                     velocity_kn: (x / step_h, y / step_h),
                     d_safe_nm,
+                    step_only: false,
                 });
             }
         }
@@ -776,23 +787,24 @@ impl NavEnv {
             turns,
         );
         let (candidates, ends): (Vec<_>, Vec<_>) = commands.iter().map(|&c| candidate(c)).unzip();
-        // A slower command must leave the deadline within reach at top speed: waiting for a
-        // vessel to pass is worth the time only while there is time (near a crowded port a
-        // filter that slowed to let vessels pass arrived late).
+        // A command other than the asked one must leave the deadline within reach at top
+        // speed, the turn back included: giving way is worth the time only while there is
+        // time (near a crowded port a filter that slowed to let vessels pass arrived late; with
+        // the plan timed to the deadline, one that turned 80° away eight steps from the end).
         let left_h = (s.deadline_ms() - self.time_ms - s.step_ms()) as f64 / 3.6e6;
+        let reach_kn = o.stw_max_kn - cur.speed_kn();
         let in_time = |c: &shield::Candidate, next: &OwnShipState| {
-            c.stw_kn >= stw || c.arrives || self.to_go_from_nm(next.pos) / o.stw_max_kn <= left_h
+            c.arrives || self.reach_h(next, reach_kn, o.max_turn_deg, step_h) <= left_h
         };
         // The asked command (index 0) was tested for land above.
         let i = shield::choose(
             &candidates,
             |i| {
-                in_time(&candidates[i], &ends[i])
-                    && if i == 0 {
-                        asked_clear
-                    } else {
-                        clear(&candidates[i], &ends[i])
-                    }
+                if i == 0 {
+                    asked_clear
+                } else {
+                    in_time(&candidates[i], &ends[i]) && clear(&candidates[i], &ends[i])
+                }
             },
             &seen,
             step_h,
@@ -956,6 +968,27 @@ impl NavEnv {
     /// turning points, the distance to the destination).
     pub fn to_go_nm(&self) -> f64 {
         self.to_go_from_nm(self.state.pos)
+    }
+
+    /// Hours a ship at `from` needs to sail the distance to go at `speed_kn` over ground, having
+    /// first turned for its waypoint by at most `max_turn_deg` a step of `step_h` hours (the
+    /// steps of the turn sailed at that speed too): the safety filter's test that a command
+    /// leaves the deadline within reach.
+    fn reach_h(&self, from: &OwnShipState, speed_kn: f64, max_turn_deg: f64, step_h: f64) -> f64 {
+        let speed_kn = speed_kn.max(1e-3);
+        let (target, _) = self.target();
+        let (mut pos, mut course, mut h) = (from.pos, from.cog_deg, 0.0);
+        // A turn of 180° at most; each step turns its most until the target is within a turn.
+        for _ in 0..=(180.0 / max_turn_deg.max(1.0)).ceil() as usize {
+            let off = angle_diff_deg(course, pos.bearing_deg(target));
+            if off.abs() <= max_turn_deg {
+                break;
+            }
+            course += max_turn_deg * off.signum();
+            pos = pos.rhumb_destination(course, speed_kn * step_h);
+            h += step_h;
+        }
+        h + self.to_go_from_nm(pos) / speed_kn
     }
 
     /// The distance to go from `pos` towards the waypoint the ship is heading for, then along

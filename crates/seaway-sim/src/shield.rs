@@ -3,7 +3,8 @@
 //! Before a step is sailed, the command (heading change and speed) is checked against the
 //! vessels in view, each carried on its reported course and speed and on its displacement
 //! over the last step: the closest the two come during the step, and the DCPA within the
-//! safety term's t_max after it from the own ship's new course and speed. Where some vessel
+//! safety term's t_max after it from the own ship's new course and speed; and during the step
+//! on the reported course turned [`COURSE_WANDER_DEG`] either way. Where some vessel
 //! would come within `margin` safe distances, or the command's leg would near land, the filter
 //! sails instead the command of a small set (the ship's turn range in 5° steps, four speeds)
 //! that is clear of land and leaves the least shortfall, the nearest to the one asked for among
@@ -26,6 +27,8 @@ pub struct Seen {
     pub velocity_kn: (f64, f64),
     /// The safe distance to it, nm (`safety::safe_distance_nm`).
     pub d_safe_nm: f64,
+    /// Whether only the step itself counts, not the closest approach after it.
+    pub step_only: bool,
 }
 
 /// A command the filter may sail: the heading change (deg), speed through water (kn), where
@@ -49,8 +52,8 @@ fn segment_distance((ax, ay): (f64, f64), (bx, by): (f64, f64)) -> f64 {
 
 /// How far the candidate falls short of `margin` safe distances, summed over `seen`, nm: for
 /// each vessel the closest approach during the step of `step_h` hours (both sailing straight)
-/// and, after it, the closest within `t_max_h` hours on the candidate's velocity and the
-/// vessel's reported one. 0: every vessel stays clear.
+/// and, after it (unless `step_only`), the closest within `t_max_h` hours on the candidate's
+/// velocity and the vessel's. 0: every vessel stays clear.
 pub fn shortfall_nm(c: &Candidate, seen: &[Seen], step_h: f64, t_max_h: f64, margin: f64) -> f64 {
     if c.arrives {
         return 0.0;
@@ -69,9 +72,29 @@ pub fn shortfall_nm(c: &Candidate, seen: &[Seen], step_h: f64, t_max_h: f64, mar
         // After the step: the relative motion from r1 over the horizon.
         let w = (vx - c.velocity_kn.0, vy - c.velocity_kn.1);
         let after = segment_distance(r1, (r1.0 + w.0 * t_max_h, r1.1 + w.1 * t_max_h));
-        short += (need - during.min(after)).max(0.0);
+        let closest = if v.step_only {
+            during
+        } else {
+            during.min(after)
+        };
+        short += (need - closest).max(0.0);
     }
     short
+}
+
+/// The filter carries each vessel's reported course turned this much either way besides the
+/// course itself, deg, over the step alone (the collision is judged at its end). The embedded
+/// lanes' reports wander off the vessels' motion (docs/notes/agents.md); with the report and
+/// the last displacement alone, six policies trained with the plan timed to the deadline collided
+/// in 3 of 360 case-1 voyages on held-out traffic, each with a vessel whose next step went 26–54°
+/// off its report. Judged again with the turned courses: none, for 0.06 t more (0.12 t where
+/// they count after the step too, which trained one seed of three into giving way wide).
+pub const COURSE_WANDER_DEG: f64 = 15.0;
+
+/// `velocity_kn` (east, north) turned by `deg` clockwise.
+pub fn turned((east, north): (f64, f64), deg: f64) -> (f64, f64) {
+    let (sin, cos) = deg.to_radians().sin_cos();
+    (east * cos + north * sin, north * cos - east * sin)
 }
 
 /// Heading changes the filter tries, as fractions of the ship's turn limit (5° steps at 30°).
@@ -180,22 +203,38 @@ mod tests {
     }
 
     #[test]
+    fn a_velocity_turns_clockwise() {
+        let (e, n) = turned((0.0, 10.0), 90.0);
+        assert!((e - 10.0).abs() < 1e-9 && n.abs() < 1e-9, "{e} {n}");
+        let (e, n) = turned((10.0, 0.0), -90.0);
+        assert!(e.abs() < 1e-9 && (n - 10.0).abs() < 1e-9, "{e} {n}");
+    }
+
+    #[test]
     fn a_vessel_head_on_is_a_shortfall_and_one_abeam_going_away_is_none() {
         let step_h = 1.0 / 6.0;
         let north = straight(0.0, 12.0, 0.0, step_h);
-        // 6 nm ahead, coming south at 12 kn: they meet inside the step.
+        // 6 nm ahead, coming south at 12 kn: they meet 5 min after the step.
         let head_on = Seen {
             offset_nm: (0.0, 6.0),
             velocity_kn: (0.0, -12.0),
             d_safe_nm: 0.5,
+            step_only: false,
         };
         let s = shortfall_nm(&north, &[head_on], step_h, 0.25, 2.0);
         assert!((s - 1.0).abs() < 1e-9, "{s}");
+        // Over the step alone they close to 2 nm only: clear.
+        let over_step = Seen {
+            step_only: true,
+            ..head_on
+        };
+        assert_eq!(shortfall_nm(&north, &[over_step], step_h, 0.25, 2.0), 0.0);
         // 3 nm to the east going east: never closer than 3 nm.
         let away = Seen {
             offset_nm: (3.0, 0.0),
             velocity_kn: (12.0, 0.0),
             d_safe_nm: 0.5,
+            step_only: false,
         };
         assert_eq!(shortfall_nm(&north, &[away], step_h, 0.25, 2.0), 0.0);
     }
@@ -214,6 +253,7 @@ mod tests {
             offset_nm: (0.0, 8.0),
             velocity_kn: (0.0, -12.0),
             d_safe_nm: 0.5,
+            step_only: false,
         };
         let i = choose(&cands, |_| true, &[head_on], step_h, 0.25, 2.0, 30.0);
         let c = cands[i];
