@@ -79,11 +79,11 @@ pub const TURN_WEIGHT: f64 = 0.5;
 /// The safety filter's margin (`action.shield_margin`, [`seaway_sim::shield`]), in safe
 /// distances, in training and judging alike: the command is checked against the vessels in
 /// view, on their reports (over the step also with the course turned 15° either way) and their
-/// last displacement, and against land, and where it falls
-/// short the nearest clear command of a small set is sailed. The record's nine runs with it met
-/// no casualty in 540 voyages on 60 held-out realisations per case (the pilot without it: 1 and
-/// 3 collisions in cases 1 and 2); a first version of the filter trained at 1.0 collided in 4 of
-/// case 2's 180 voyages (1.25: 2) and burned 0.1 t less in case 1 (docs/notes/agents.md).
+/// last displacement, and against land, and where it falls short the nearest clear command of
+/// a small set is sailed. The records of sessions 13 and 14 met no casualty in 540 voyages each
+/// on 60 held-out realisations per case (the pilot without it: 1 and 3 collisions in cases 1 and
+/// 2); a first version of the filter trained at 1.0 collided in 4 of case 2's 180 voyages (1.25:
+/// 2) and burned 0.1 t less in case 1 (docs/notes/agents.md).
 pub const SHIELD_MARGIN: f64 = 1.25;
 
 /// log σ of the first policy, in the action space's unit scale (σ ≈ 0.22).
