@@ -687,13 +687,14 @@ impl NavEnv {
     }
 
     /// The command the safety filter sails for `(dpsi, stw)` ([`crate::shield`]): the vessels
-    /// of the step's first frame in view, each carried on its reported motion and, where the
-    /// frame before has it, on its last displacement too (both must keep clear); a command is
+    /// of the step's first frame in view, each carried on its reported motion, over the step
+    /// also on its reported course turned [`shield::COURSE_WANDER_DEG`] either way, and where
+    /// the frame before has it on its last displacement (all must keep clear); a command is
     /// not sailed where its leg (tested as grounding is judged), that leg run on
     /// [`RUN_ON_LEGS`] beyond its end, or (plan mode) the first [`LAND_LOOKAHEAD_NM`] of the
     /// straight way from its end back to the guide's waypoint touch land, the asked one
-    /// included; nor a slower one that leaves the deadline out of reach. Counts the steps it
-    /// changed.
+    /// included; nor one other than the asked that leaves the deadline out of reach, the turn
+    /// back included ([`NavEnv::reach_h`]). Counts the steps it changed.
     fn shielded(&mut self, w: &World, dpsi: f64, stw: f64, cur: Current) -> (f64, f64) {
         use crate::shield;
         let s = &w.scenario;
@@ -706,24 +707,24 @@ impl NavEnv {
         let mut seen: Vec<shield::Seen> = Vec::new();
         for (track, offset_nm, tk) in in_view(&self.traffic, self.k, own.pos, half, &mut near) {
             let d_safe_nm = safe_distance_nm(&own, &tk, s.safety.tau, s.safety.d_safe_floor_nm);
+            let reported = tk.velocity_kn();
             seen.push(shield::Seen {
                 offset_nm,
-                velocity_kn: tk.velocity_kn(),
+                velocity_kn: reported,
                 d_safe_nm,
                 step_only: false,
             });
-            // A report's course wanders: over the step it is carried turned either way too.
+            // A report's course can wander far off the vessel's motion (the embedded lanes'
+            // by 37°, docs/notes/agents.md): over the step it is carried turned either way
+            // too, and its displacement over the last step is the other witness.
             for turn_deg in [shield::COURSE_WANDER_DEG, -shield::COURSE_WANDER_DEG] {
                 seen.push(shield::Seen {
                     offset_nm,
-                    velocity_kn: shield::turned(tk.velocity_kn(), turn_deg),
+                    velocity_kn: shield::turned(reported, turn_deg),
                     d_safe_nm,
                     step_only: true,
                 });
             }
-            // A report's course can wander far off the vessel's motion (the embedded lanes'
-            // by 37°, docs/notes/agents.md); its displacement over the last step is the
-            // other witness.
             if let Some(was) = before.and_then(|f| f.pos_of(track)) {
                 let (x, y) = local_nm(was, tk.pos);
                 seen.push(shield::Seen {
